@@ -1,0 +1,62 @@
+cmake_minimum_required(VERSION 3.16)
+project(nmpc VERSION 0.1.0 LANGUAGES CXX)
+
+if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
+  set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
+endif()
+
+option(NMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
+option(NMPC_BUILD_BENCHMARKS "Build the Catch2 benchmarks" ON)
+option(NMPC_BUILD_APPS "Build the programs in apps/" ON)
+option(NMPC_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
+
+# Each dependency is a Debian 12 package; say which one when it is missing.
+function(nmpc_require found what package)
+  if(NOT ${found})
+    message(FATAL_ERROR "${what} not found: install the Debian package "
+                        "'${package}' (or run scripts/setup.sh)")
+  endif()
+endfunction()
+
+find_package(Eigen3 3.3 QUIET NO_MODULE)
+nmpc_require(Eigen3_FOUND "Eigen3" libeigen3-dev)
+find_package(Ceres QUIET)
+nmpc_require(Ceres_FOUND "Ceres Solver" libceres-dev)
+
+find_package(PkgConfig QUIET)
+if(PkgConfig_FOUND)
+  pkg_check_modules(IPOPT QUIET IMPORTED_TARGET ipopt)
+endif()
+if(IPOPT_FOUND)
+  set(_nmpc_ipopt_default ON)
+else()
+  set(_nmpc_ipopt_default OFF)
+endif()
+option(NMPC_WITH_IPOPT "Build the Ipopt-based target nmpc::ipopt" ${_nmpc_ipopt_default})
+if(NMPC_WITH_IPOPT)
+  nmpc_require(IPOPT_FOUND "Ipopt (pkg-config 'ipopt')" coinor-libipopt-dev)
+endif()
+
+if(NMPC_SANITIZE)
+  add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
+add_subdirectory(lib)
+
+if(NMPC_BUILD_APPS)
+  find_package(CLI11 QUIET CONFIG)
+  if(NOT CLI11_FOUND)
+    find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp)
+    nmpc_require(CLI11_INCLUDE_DIR "CLI11" libcli11-dev)
+    add_library(CLI11::CLI11 INTERFACE IMPORTED)
+    target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
+  endif()
+  add_subdirectory(apps)
+endif()
+
+if(NMPC_BUILD_TESTS OR NMPC_BUILD_BENCHMARKS)
+  enable_testing()
+  add_subdirectory(tests)
+endif()

@@ -1,0 +1,208 @@
+// nmpc_check_jacobians: every Jacobian the toolkit computes with ceres::Jet,
+// against central finite differences at many seeded random points.
+//
+//   nmpc_check_jacobians [--tol 1e-6] [--samples 200] [--seed 1] [--json FILE]
+//
+// For each function it prints the largest absolute error, the largest
+// relative error |ad - fd| / max(1, |fd|) (absolute floor 1, see
+// nmpc/check/jacobian_check.h) and the entry where it occurs. Exit status:
+// 0 all within --tol, 1 some function exceeds it, 2 bad command line or file.
+#include <cmath>
+#include <cstdio>
+#include <fstream>
+#include <functional>
+#include <random>
+#include <string>
+#include <vector>
+
+#include <CLI/CLI.hpp>
+
+#include "nmpc/check/jacobian_check.h"
+#include "nmpc/model/autodiff_dynamics.h"
+#include "nmpc/model/pendulum.h"
+#include "nmpc/model/two_link_arm.h"
+
+namespace {
+
+// One checked function g(p) with its exact Jacobian, on points drawn by
+// `sample`. Its columns are reported in named blocks (e.g. _x and _u).
+struct Check {
+  std::string name;
+  int input_size = 0, output_size = 0;
+  std::function<void(std::mt19937*, Eigen::VectorXd*)> sample;
+  std::function<bool(const Eigen::VectorXd&, Eigen::VectorXd*, Eigen::MatrixXd*)> eval;
+  std::vector<std::pair<std::string, int>> blocks;  // suffix, column count
+};
+
+struct Row {
+  std::string function;
+  nmpc::JacobianComparison cmp;
+  bool passed = false;
+};
+
+template <class Model>
+void AddModelChecks(const std::string& prefix, const Model& model,
+                    std::vector<Check>* checks) {
+  constexpr int nx = Model::kNx, nu = Model::kNu, nq = Model::kNq;
+  using Dyn = nmpc::AutoDiffDynamics<Model>;
+  auto sample = [](std::mt19937* rng, Eigen::VectorXd* p) {
+    std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-3, 3),
+        torque(-20, 20);
+    p->resize(nx + nu);
+    for (int i = 0; i < nq; ++i) {
+      (*p)[i] = angle(*rng);
+      (*p)[nq + i] = rate(*rng);
+    }
+    for (int j = 0; j < nu; ++j) (*p)[nx + j] = torque(*rng);
+  };
+  struct Variant {
+    const char* name;
+    bool discrete;
+    nmpc::IntegrationMethod method;
+  };
+  for (const Variant& v : {Variant{"f", false, nmpc::IntegrationMethod::kRk4},
+                           Variant{"phi_rk4", true, nmpc::IntegrationMethod::kRk4},
+                           Variant{"phi_euler", true, nmpc::IntegrationMethod::kEuler}}) {
+    nmpc::Discretization d;
+    d.method = v.method;
+    auto dyn = std::make_shared<Dyn>(model, d);
+    const bool discrete = v.discrete;
+    Check c;
+    c.name = prefix + "." + v.name;
+    c.input_size = nx + nu;
+    c.output_size = nx;
+    c.sample = sample;
+    c.eval = [dyn, discrete](const Eigen::VectorXd& p, Eigen::VectorXd* y,
+                             Eigen::MatrixXd* J) {
+      const typename Dyn::State x = p.head<nx>();
+      const typename Dyn::Input u = p.tail<nu>();
+      typename Dyn::State out;
+      typename Dyn::StateMatrix A;
+      typename Dyn::InputMatrix B;
+      const bool ok = J == nullptr
+                          ? (discrete ? dyn->Discrete(x, u, &out) : dyn->Continuous(x, u, &out))
+                          : (discrete ? dyn->Discrete(x, u, &out, &A, &B)
+                                      : dyn->Continuous(x, u, &out, &A, &B));
+      *y = out;
+      if (J != nullptr) {
+        J->resize(nx, nx + nu);
+        *J << A, B;
+      }
+      return ok;
+    };
+    c.blocks = {{"_x", nx}, {"_u", nu}};
+    checks->push_back(c);
+  }
+}
+
+std::vector<Row> RunChecks(const std::vector<Check>& checks, int samples,
+                           unsigned seed, double tol) {
+  std::vector<Row> rows;
+  for (const Check& c : checks) {
+    std::mt19937 rng(seed);
+    std::vector<nmpc::JacobianComparison> worst(c.blocks.size());
+    bool failed_eval = false;
+    for (int s = 0; s < samples; ++s) {
+      Eigen::VectorXd p, y;
+      Eigen::MatrixXd exact, approx;
+      c.sample(&rng, &p);
+      const nmpc::VectorFunction f = [&c](const Eigen::VectorXd& q, Eigen::VectorXd* out) {
+        return c.eval(q, out, nullptr);
+      };
+      if (!c.eval(p, &y, &exact) || !nmpc::CentralDifference(f, p, c.output_size, &approx)) {
+        failed_eval = true;
+        continue;
+      }
+      int col = 0;
+      for (size_t b = 0; b < c.blocks.size(); ++b) {
+        const int n = c.blocks[b].second;
+        worst[b].Merge(nmpc::CompareJacobians(exact.middleCols(col, n),
+                                              approx.middleCols(col, n)));
+        col += n;
+      }
+    }
+    for (size_t b = 0; b < c.blocks.size(); ++b) {
+      Row r;
+      r.function = c.name + c.blocks[b].first;
+      r.cmp = worst[b];
+      if (failed_eval) r.cmp.max_rel_err = r.cmp.max_abs_err = INFINITY;
+      r.passed = r.cmp.max_rel_err <= tol;
+      rows.push_back(r);
+    }
+  }
+  return rows;
+}
+
+bool WriteJson(const std::string& path, const std::vector<Row>& rows, double tol) {
+  std::ofstream out(path);
+  if (!out) return false;
+  auto num = [](double v) {
+    if (!std::isfinite(v)) return std::string("null");
+    char buf[32];
+    std::snprintf(buf, sizeof buf, "%.6e", v);
+    return std::string(buf);
+  };
+  out << "[\n";
+  for (size_t i = 0; i < rows.size(); ++i) {
+    const Row& r = rows[i];
+    out << "  {\"function\": \"" << r.function << "\", \"max_abs_err\": "
+        << num(r.cmp.max_abs_err) << ", \"max_rel_err\": " << num(r.cmp.max_rel_err)
+        << ", \"worst_entry\": [" << r.cmp.worst_row << ", " << r.cmp.worst_col
+        << "], \"tol\": " << num(tol) << ", \"passed\": " << (r.passed ? "true" : "false")
+        << "}" << (i + 1 < rows.size() ? "," : "") << "\n";
+  }
+  out << "]\n";
+  return static_cast<bool>(out);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Checks every ceres::Jet Jacobian of the toolkit against central "
+               "finite differences."};
+  double tol = 1e-6;
+  int samples = 200;
+  unsigned seed = 1;
+  std::string json;
+  app.add_option("--tol", tol, "pass when max |ad - fd| / max(1, |fd|) <= tol")
+      ->check(CLI::PositiveNumber)
+      ->capture_default_str();
+  app.add_option("--samples", samples, "random points per function")
+      ->check(CLI::Range(1, 1000000))
+      ->capture_default_str();
+  app.add_option("--seed", seed, "seed of the random points")->capture_default_str();
+  app.add_option("--json", json, "also write the table to this file as JSON");
+  try {
+    app.parse(argc, argv);
+  } catch (const CLI::CallForHelp& e) {
+    return app.exit(e);
+  } catch (const CLI::ParseError& e) {
+    std::fprintf(stderr, "nmpc_check_jacobians: %s\n", e.what());
+    return 2;
+  }
+
+  std::vector<Check> checks;
+  AddModelChecks("arm", nmpc::TwoLinkArm(), &checks);
+  AddModelChecks("arm_nominal_0.3",
+                 nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(0.3)), &checks);
+  AddModelChecks("pendulum", nmpc::Pendulum(), &checks);
+
+  const std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
+  std::printf("%-28s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
+              "worst", "result");
+  bool all = true;
+  for (const Row& r : rows) {
+    std::printf("%-28s %12.3e %12.3e  (%d,%d)  %s\n", r.function.c_str(), r.cmp.max_abs_err,
+                r.cmp.max_rel_err, r.cmp.worst_row, r.cmp.worst_col,
+                r.passed ? "ok" : "FAIL");
+    all = all && r.passed;
+  }
+  std::printf("%zu functions, %d samples each, seed %u, tol %.1e: %s\n", rows.size(),
+              samples, seed, tol, all ? "all passed" : "SOME FAILED");
+  if (!json.empty() && !WriteJson(json, rows, tol)) {
+    std::fprintf(stderr, "nmpc_check_jacobians: cannot write --json file '%s'\n",
+                 json.c_str());
+    return 2;
+  }
+  return all ? 0 : 1;
+}

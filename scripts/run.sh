@@ -1,0 +1,9 @@
+#!/usr/bin/env bash
+# The main command: installs what is missing, builds (Release, build/), and
+# runs the main job. Extra arguments go to the program.
+set -euo pipefail
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j "$(nproc 2>/dev/null || echo 2)"
+build/apps/nmpc_check_jacobians "$@"

@@ -1,0 +1,47 @@
+find_package(GTest QUIET)
+nmpc_require(GTest_FOUND "GoogleTest" libgtest-dev)
+include(GoogleTest)
+
+# The unit tests: one file per library file, all in one executable to keep
+# link time down on 2 cores. Tests that replace global operator new live in
+# their own executables.
+add_executable(nmpc_tests
+  check/jacobian_check_test.cc
+  model/autodiff_dynamics_test.cc
+  model/integrator_test.cc
+  model/manipulator_test.cc
+  model/pendulum_test.cc
+  model/two_link_arm_test.cc
+)
+target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
+gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST)
+
+# The Jacobian checker, as a user runs it: passes at the default tolerance,
+# fails (non-zero) at an absurd one, and rejects a bad flag with status 2.
+if(NMPC_BUILD_APPS)
+  add_test(NAME app.check_jacobians.passes COMMAND nmpc_check_jacobians --samples 50)
+  add_test(NAME app.check_jacobians.fails_at_tiny_tol
+           COMMAND nmpc_check_jacobians --samples 5 --tol 1e-15)
+  set_tests_properties(app.check_jacobians.fails_at_tiny_tol PROPERTIES WILL_FAIL TRUE)
+  add_test(NAME app.check_jacobians.json
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/jacobians.json
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/check_jacobians_json.cmake)
+  foreach(bad "--tol;-1" "--tol;abc" "--samples;0" "--no-such-flag")
+    string(REPLACE ";" "_" name "${bad}")
+    add_test(NAME app.check_jacobians.bad_flag${name}
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
+                     "-DARGS=${bad}" -DSTATUS=2
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  endforeach()
+endif()
+
+# find_package(nmpc) from a consumer project, against an install into a
+# temporary prefix. Not in the sanitizer build (it checks packaging only).
+if(NOT NMPC_SANITIZE)
+  add_test(NAME install.find_package
+           COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
+                   -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
+                   -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_check.cmake)
+endif()
