@@ -15,7 +15,7 @@
 #include <string>
 #include <vector>
 
-#include <CLI/CLI.hpp>
+#include "common/cli.h"
 
 #include "nmpc/check/jacobian_check.h"
 #include "nmpc/model/autodiff_dynamics.h"
@@ -159,7 +159,8 @@ bool WriteJson(const std::string& path, const std::vector<Row>& rows, double tol
 
 int main(int argc, char** argv) {
   CLI::App app{"Checks every ceres::Jet Jacobian of the toolkit against central "
-               "finite differences."};
+               "finite differences.",
+               "nmpc_check_jacobians"};
   double tol = 1e-6;
   int samples = 200;
   unsigned seed = 1;
@@ -172,14 +173,7 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--seed", seed, "seed of the random points")->capture_default_str();
   app.add_option("--json", json, "also write the table to this file as JSON");
-  try {
-    app.parse(argc, argv);
-  } catch (const CLI::CallForHelp& e) {
-    return app.exit(e);
-  } catch (const CLI::ParseError& e) {
-    std::fprintf(stderr, "nmpc_check_jacobians: %s\n", e.what());
-    return 2;
-  }
+  if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
 
   std::vector<Check> checks;
   AddModelChecks("arm", nmpc::TwoLinkArm(), &checks);

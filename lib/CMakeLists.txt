@@ -1,9 +1,16 @@
 include(GNUInstallDirs)
 
 add_library(nmpc
+  src/common/status.cc
+  src/control/error_state.cc
+  src/control/gauss_newton_nmpc.cc
+  src/control/hybrid_mpc.cc
+  src/control/pd_id.cc
   src/model/integrator.cc
   src/model/pendulum.cc
   src/model/two_link_arm.cc
+  src/sim/metrics.cc
+  src/sim/paper_scenario.cc
 )
 add_library(nmpc::nmpc ALIAS nmpc)
 target_compile_features(nmpc PUBLIC cxx_std_17)

@@ -7,11 +7,17 @@ include(GoogleTest)
 # their own executables.
 add_executable(nmpc_tests
   check/jacobian_check_test.cc
+  control/gauss_newton_nmpc_test.cc
+  control/hybrid_mpc_test.cc
+  control/pd_id_test.cc
   model/autodiff_dynamics_test.cc
   model/integrator_test.cc
   model/manipulator_test.cc
   model/pendulum_test.cc
   model/two_link_arm_test.cc
+  sim/closed_loop_test.cc
+  sim/metrics_test.cc
+  sim/paper_scenario_test.cc
 )
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
 gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST)

@@ -1,0 +1,248 @@
+// nmpc_compare: the solver comparison on the paper scenario (SCENARIO.md).
+//
+//   nmpc_compare [--controllers pd_id,mpc,nmpc] [--mismatch 0.1,0.2,0.3]
+//                [--out results] [--scenario paper] [--duration 10] [--no-plots]
+//
+// Runs each controller at each model mismatch, prints a table like the
+// paper's Table II / Fig. 4, and writes to --out:
+//   summary.csv                        one row per run (columns below)
+//   trajectory_<controller>_<delta>.csv per run: t, q, q_ref, dq, tau, ms, status
+//   rmse.png, tracking.png             gnuplot plots (when gnuplot is installed)
+// Exit status: 0 done, 1 a run diverged, 2 bad command line or output folder.
+#include <cerrno>
+#include <cstdio>
+#include <cstdlib>
+#include <cstring>
+#include <fstream>
+#include <sstream>
+#include <string>
+#include <sys/stat.h>
+#include <vector>
+
+#include "common/cli.h"
+#include "nmpc/sim/paper_scenario.h"
+
+namespace {
+
+using nmpc::TwoLinkArm;
+
+struct RunRow {
+  std::string controller;
+  double mismatch = 0.0;
+  nmpc::ClosedLoopResult<TwoLinkArm> result;
+};
+
+std::string FormatDelta(double d) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", d);
+  return buf;
+}
+
+bool MakeDirectory(const std::string& path, std::string* why) {
+  std::string partial;
+  std::stringstream parts(path);
+  std::string piece;
+  if (!path.empty() && path[0] == '/') partial = "/";
+  while (std::getline(parts, piece, '/')) {
+    if (piece.empty()) continue;
+    partial += piece + "/";
+    if (mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
+      *why = "cannot create output folder '" + partial + "': " + std::strerror(errno);
+      return false;
+    }
+  }
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    *why = "output path '" + path + "' is not a folder";
+    return false;
+  }
+  return true;
+}
+
+bool WriteTrajectory(const std::string& path, const nmpc::ClosedLoopResult<TwoLinkArm>& r) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fprintf(f, "t,q1,q2,q1_ref,q2_ref,dq1,dq2,tau1,tau2,control_ms,status,iterations\n");
+  for (const auto& s : r.steps) {
+    std::fprintf(f, "%.2f,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.6f,%s,%d\n", s.t,
+                 s.x[0], s.x[1], s.ref.q[0], s.ref.q[1], s.x[2], s.x[3], s.tau[0], s.tau[1],
+                 s.control_ms, nmpc::StatusName(s.summary.status), s.summary.iterations);
+  }
+  return std::fclose(f) == 0;
+}
+
+bool WriteSummary(const std::string& path, const std::string& scenario,
+                  const std::vector<RunRow>& rows) {
+  std::FILE* f = std::fopen(path.c_str(), "w");
+  if (f == nullptr) return false;
+  std::fprintf(f,
+               "scenario,controller,mismatch,rmse_q1,rmse_q2,mean_ms,median_ms,p99_ms,max_ms,"
+               "max_abs_tau1,max_abs_tau2,iterations_mean,failures\n");
+  for (const RunRow& row : rows) {
+    const auto& r = row.result;
+    std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d\n",
+                 scenario.c_str(), row.controller.c_str(), FormatDelta(row.mismatch).c_str(),
+                 r.rmse[0], r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
+                 r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.iterations_mean,
+                 r.failures);
+  }
+  return std::fclose(f) == 0;
+}
+
+// Gnuplot input: one block per mismatch of "controller rmse_q1 rmse_q2", and
+// the script that draws rmse.png (like the paper's Fig. 4) and tracking.png.
+bool WritePlotScript(const std::string& out, const std::vector<std::string>& controllers,
+                     const std::vector<double>& mismatches, const std::vector<RunRow>& rows) {
+  {
+    std::ofstream dat(out + "/rmse.dat");
+    for (double m : mismatches) {
+      dat << "# mismatch " << FormatDelta(m) << "\n";
+      for (const RunRow& r : rows) {
+        if (r.mismatch == m) {
+          dat << r.controller << " " << r.result.rmse[0] << " " << r.result.rmse[1] << "\n";
+        }
+      }
+      dat << "\n\n";
+    }
+    if (!dat) return false;
+  }
+  std::ofstream gp(out + "/plots.gp");
+  gp << "# Drawn by nmpc_compare; run 'gnuplot plots.gp' in this folder to redraw.\n"
+     << "set terminal pngcairo size " << 420 * mismatches.size() << ",420 font 'sans,10'\n"
+     << "set termoption noenhanced\nset output 'rmse.png'\n"
+     << "set style data histograms\nset style histogram clustered gap 1\n"
+     << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset grid ytics\n"
+     << "set ylabel 'RMSE (rad)'\nset yrange [0:*]\nset xtics rotate by -30\n"
+     << "set multiplot layout 1," << mismatches.size() << "\n";
+  for (size_t i = 0; i < mismatches.size(); ++i) {
+    gp << "set title '" << static_cast<int>(mismatches[i] * 100 + 0.5)
+       << "% nominal model mismatch'\n"
+       << "plot 'rmse.dat' index " << i << " using 2:xtic(1) title 'q1', '' index " << i
+       << " using 3 title 'q2'\n";
+  }
+  gp << "unset multiplot\n";
+  const std::string m = FormatDelta(mismatches.back());
+  gp << "set terminal pngcairo size 1200,800 font 'sans,10'\nset termoption noenhanced\n"
+     << "set output 'tracking.png'\n"
+     << "set datafile separator ','\nset style data lines\nunset xtics\nset xtics\n"
+     << "set xlabel 't (s)'\nset yrange [*:*]\nset key outside right\n"
+     << "set multiplot layout 2,2 title 'Tracking at " << static_cast<int>(mismatches.back() * 100 + 0.5)
+     << "% mismatch'\n";
+  const char* panels[4][3] = {{"q1 (rad)", "2", "4"}, {"q2 (rad)", "3", "5"},
+                              {"tau1 (N m)", "8", ""}, {"tau2 (N m)", "9", ""}};
+  for (const auto& p : panels) {
+    gp << "set title '" << p[0] << "'\nset ylabel '" << p[0] << "'\nplot ";
+    if (p[2][0] != '\0') {
+      gp << "'trajectory_" << controllers.front() << "_" << m << ".csv' every ::1 using 1:"
+         << p[2] << " title 'reference' lw 2 dt 2 lc rgb 'black', ";
+    }
+    for (size_t c = 0; c < controllers.size(); ++c) {
+      gp << (c ? ", " : "") << "'trajectory_" << controllers[c] << "_" << m
+         << ".csv' every ::1 using 1:" << p[1] << " title '" << controllers[c] << "' lc "
+         << c + 1;
+    }
+    gp << "\n";
+  }
+  gp << "unset multiplot\n";
+  return static_cast<bool>(gp);
+}
+
+}  // namespace
+
+int main(int argc, char** argv) {
+  CLI::App app{"Runs the paper's controllers on the paper scenario and compares them.",
+               "nmpc_compare"};
+  std::vector<std::string> controllers = nmpc::ArmControllerNames();
+  std::vector<double> mismatches = {0.1, 0.2, 0.3};
+  std::string out = "results", scenario = "paper";
+  double duration = 10.0;
+  bool no_plots = false;
+  app.add_option("--controllers", controllers, "comma list of controllers")
+      ->delimiter(',')
+      ->check(CLI::IsMember(nmpc::ArmControllerNames()))
+      ->capture_default_str();
+  app.add_option("--mismatch", mismatches, "comma list of model mismatch delta (> -1)")
+      ->delimiter(',')
+      ->check(CLI::Range(-0.9, 10.0))
+      ->capture_default_str();
+  app.add_option("--out", out, "output folder")->capture_default_str();
+  app.add_option("--scenario", scenario, "scenario")
+      ->check(CLI::IsMember({"paper"}))
+      ->capture_default_str();
+  app.add_option("--duration", duration, "simulated seconds per run")
+      ->check(CLI::Range(0.01, 3600.0))
+      ->capture_default_str();
+  app.add_flag("--no-plots", no_plots, "write the CSVs only");
+  if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
+  std::string why;
+  if (out.empty() || !MakeDirectory(out, &why)) {
+    std::fprintf(stderr, "nmpc_compare: %s\n", out.empty() ? "--out is empty" : why.c_str());
+    return 2;
+  }
+
+  nmpc::ClosedLoopOptions<TwoLinkArm> loop_options = nmpc::PaperLoopOptions();
+  loop_options.steps = static_cast<int>(std::lround(duration / loop_options.dt));
+  if (loop_options.steps < 1) loop_options.steps = 1;
+  nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(), loop_options);
+
+  std::vector<RunRow> rows;
+  bool diverged = false;
+  const size_t total = controllers.size() * mismatches.size();
+  for (double m : mismatches) {
+    const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
+    for (const std::string& name : controllers) {
+      std::fprintf(stderr, "[%zu/%zu] %s at %g%% mismatch ...", rows.size() + 1, total,
+                   name.c_str(), m * 100);
+      auto controller = nmpc::MakeArmController(name, nominal);
+      RunRow row{name, m, loop.Run(controller.get())};
+      std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
+                   row.result.rmse[1], row.result.control_ms.median,
+                   row.result.plant_diverged ? ", PLANT DIVERGED" : "");
+      diverged = diverged || row.result.plant_diverged;
+      const std::string traj = out + "/trajectory_" + name + "_" + FormatDelta(m) + ".csv";
+      if (!WriteTrajectory(traj, row.result)) {
+        std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", traj.c_str());
+        return 2;
+      }
+      rows.push_back(std::move(row));
+    }
+  }
+  if (!WriteSummary(out + "/summary.csv", scenario, rows)) {
+    std::fprintf(stderr, "nmpc_compare: cannot write '%s/summary.csv'\n", out.c_str());
+    return 2;
+  }
+
+  std::printf("\nscenario %s, %d steps of %.3g s; control time per step in ms\n",
+              scenario.c_str(), loop_options.steps, loop_options.dt);
+  std::printf("%-10s %8s %11s %11s %9s %9s %9s %9s %7s %5s\n", "controller", "mismatch",
+              "rmse_q1", "rmse_q2", "mean", "median", "p99", "max", "iters", "fail");
+  for (const RunRow& row : rows) {
+    const auto& r = row.result;
+    std::printf("%-10s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d\n",
+                row.controller.c_str(), row.mismatch * 100, r.rmse[0], r.rmse[1],
+                r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
+                r.iterations_mean, r.failures);
+  }
+  std::printf("\nwrote %s/summary.csv and %zu trajectories\n", out.c_str(), rows.size());
+
+  if (!no_plots) {
+    if (!WritePlotScript(out, controllers, mismatches, rows)) {
+      std::fprintf(stderr, "nmpc_compare: cannot write the plot script in '%s'\n", out.c_str());
+      return 2;
+    }
+    if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+      std::fprintf(stderr,
+                   "nmpc_compare: gnuplot not found, plots skipped (install it with "
+                   "'apt-get install gnuplot-nox', then run 'gnuplot plots.gp' in %s)\n",
+                   out.c_str());
+    } else {
+      const std::string cmd = "cd '" + out + "' && gnuplot plots.gp";
+      if (std::system(cmd.c_str()) != 0) {
+        std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/plots.gp\n", out.c_str());
+      } else {
+        std::printf("wrote %s/rmse.png and %s/tracking.png\n", out.c_str(), out.c_str());
+      }
+    }
+  }
+  return diverged ? 1 : 0;
+}

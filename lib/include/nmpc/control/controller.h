@@ -1,0 +1,72 @@
+// The interface every controller of a manipulator model implements.
+//
+// Per control step k the caller gives the measured state x_k = (q, dq) and a
+// reference preview: preview[j] = (q_ref, dq_ref, ddq_ref) at t_k + j dt for
+// j = 0 .. horizon() (so horizon() + 1 samples; 1 for a controller without a
+// horizon). The controller returns the torque to hold over [t_k, t_k + dt)
+// and a StepSummary. Controllers keep their own integral state zeta (the sum
+// of the position errors e_0 .. e_{k-1}) and warm start; Reset() clears both.
+//
+//   std::vector<nmpc::ReferenceSample<TwoLinkArm>> preview(c.horizon() + 1);
+//   ... fill preview ...
+//   Eigen::Vector2d tau;
+//   const auto summary = c.Step(x, preview, &tau);   // never throws
+#ifndef NMPC_CONTROL_CONTROLLER_H_
+#define NMPC_CONTROL_CONTROLLER_H_
+
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "nmpc/common/status.h"
+#include "nmpc/model/manipulator.h"
+
+namespace nmpc {
+
+template <class Model>
+struct ReferenceSample {
+  JointVector<Model, double> q, dq, ddq;
+};
+
+template <class Model>
+using ReferencePreview = std::vector<ReferenceSample<Model>>;
+
+struct StepSummary {
+  Status status = Status::kSuccess;
+  int iterations = 0;            // linearizations (0 for direct controllers)
+  double cost = 0.0;             // predicted cost of the returned plan, if any
+  const char* message = "";      // static text, empty on success
+};
+
+template <class Model>
+class Controller {
+ public:
+  static constexpr int kNq = Model::kNq;
+  using State = Eigen::Matrix<double, Model::kNx, 1>;
+  using Joints = JointVector<Model, double>;
+
+  virtual ~Controller() = default;
+  virtual const char* name() const = 0;
+  // Intervals of reference preview needed after t_k.
+  virtual int horizon() const = 0;
+  virtual void Reset() = 0;
+  // `preview` must hold at least horizon() + 1 samples.
+  virtual StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                           Joints* tau) = 0;
+};
+
+// True when x and the first `samples` entries of the preview are finite.
+template <class Model>
+bool IsFiniteInput(const Eigen::Matrix<double, Model::kNx, 1>& x,
+                   const ReferencePreview<Model>& preview, int samples) {
+  if (!x.allFinite() || static_cast<int>(preview.size()) < samples) return false;
+  for (int j = 0; j < samples; ++j) {
+    const ReferenceSample<Model>& r = preview[j];
+    if (!r.q.allFinite() || !r.dq.allFinite() || !r.ddq.allFinite()) return false;
+  }
+  return true;
+}
+
+}  // namespace nmpc
+
+#endif  // NMPC_CONTROL_CONTROLLER_H_

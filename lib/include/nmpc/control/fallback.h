@@ -1,0 +1,31 @@
+// The safe torque a controller returns when its step fails.
+//
+// In order of preference:
+//   1. the previous command, if it exists and is finite,
+//   2. gravity compensation G(q) of the nominal model at the measured q, if
+//      q is finite and G(q) is finite,
+//   3. zero torque.
+// With torque limits (later), the result is clipped to them. Never non-finite.
+#ifndef NMPC_CONTROL_FALLBACK_H_
+#define NMPC_CONTROL_FALLBACK_H_
+
+#include "nmpc/model/manipulator.h"
+
+namespace nmpc {
+
+template <class Model>
+JointVector<Model, double> FallbackTorque(const Model& nominal,
+                                          const JointVector<Model, double>& q,
+                                          const JointVector<Model, double>* previous) {
+  using Joints = JointVector<Model, double>;
+  if (previous != nullptr && previous->allFinite()) return *previous;
+  if (q.allFinite()) {
+    const Joints g = nominal.Gravity(q);
+    if (g.allFinite()) return g;
+  }
+  return Joints::Zero();
+}
+
+}  // namespace nmpc
+
+#endif  // NMPC_CONTROL_FALLBACK_H_

@@ -1,0 +1,257 @@
+// Gauss-Newton NMPC over the torque sequence (paper section IV-A, eqs. 7-14).
+//
+// Decision variable U = (u_k .. u_{k+p-1}) (torques). From the measured x_k
+// and zeta_k the nominal RK4 map predicts x_{k+j+1} = Phi^(x_{k+j}, u_{k+j}),
+// zeta_{k+j+1} = zeta_{k+j} + e_{k+j}, and the cost is the squared norm of
+//   r(U) = ( sqrt(Q) z_{k+1}, ..., sqrt(Q) z_{k+p},  sqrt(R) u_k, ..., sqrt(R) u_{k+p-1} )
+// with z = (e, de, zeta) (error_state.h). Its Jacobian dr/dU (the condensed
+// sensitivity) chains the per-stage Jet Jacobians A_j = dPhi/dx, B_j = dPhi/du:
+//   S_{j+1} = dx_{j+1}/dU = A_j S_j + [0 .. B_j .. 0],
+//   dzeta_{j+1}/dU = dzeta_j/dU - S_j(q rows),
+// which is exactly the derivative of the whole prediction. Each iteration
+// solves the Gauss-Newton system (J'J) dU = -J'r by Cholesky (J'J >= R > 0),
+// then backtracks (Armijo) until the cost decreases, and stops when
+// |alpha dU|_inf <= step_tolerance (converged) or at max_iterations. The next
+// step warm-starts from the solution shifted by one interval, last entry
+// repeated; the very first from gravity compensation at the measured q.
+//
+//   nmpc::GaussNewtonNmpc<nmpc::TwoLinkArm> nmpc(nominal_arm, {});
+//   const nmpc::StepSummary s = nmpc.Step(x, preview, &tau);
+//
+// Set-up allocates every buffer; Step() does not allocate.
+#ifndef NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
+#define NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
+
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "nmpc/control/controller.h"
+#include "nmpc/control/error_state.h"
+#include "nmpc/control/fallback.h"
+#include "nmpc/model/autodiff_dynamics.h"
+
+namespace nmpc {
+
+struct GaussNewtonNmpcOptions {
+  int horizon = 10;               // p, intervals (paper: 10)
+  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+  // Paper tuning: Q = diag(5000, 5000, 20, 20, 0.5, 0.5), R = diag(0.1, 0.1) on tau.
+  StageWeights weights{Diagonal({5000, 5000, 20, 20, 0.5, 0.5}), Diagonal({0.1, 0.1})};
+  int max_iterations = 50;        // Gauss-Newton iterations per control step
+  double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
+  int max_line_search_steps = 30; // halvings of the step before giving up
+  double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
+
+  bool IsValid(int joints, std::string* why) const;
+};
+
+template <class Model>
+class GaussNewtonNmpc : public Controller<Model> {
+ public:
+  static constexpr int kNq = Model::kNq, kNx = Model::kNx, kNz = 3 * kNq;
+  using typename Controller<Model>::State;
+  using typename Controller<Model>::Joints;
+  using Dynamics = AutoDiffDynamics<Model>;
+
+  GaussNewtonNmpc(const Model& nominal, const GaussNewtonNmpcOptions& options)
+      : nominal_(nominal), options_(options), dyn_(nominal, options.discretization) {
+    std::string why;
+    if (!options.IsValid(kNq, &why)) {
+      throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
+    }
+    p_ = options.horizon;
+    const int nu = kNq * p_, nr = (kNz + kNq) * p_;
+    sqrt_q_ = options.weights.state.cwiseSqrt();
+    sqrt_r_ = options.weights.input.cwiseSqrt().replicate(p_, 1);
+    U_.setZero(nu);
+    plan_.setZero(nu);
+    dU_.setZero(nu);
+    trial_.setZero(nu);
+    g_.setZero(nu);
+    r_.setZero(nr);
+    r_trial_.setZero(nr);
+    J_.setZero(nr, nu);
+    H_.setZero(nu, nu);
+    llt_ = Eigen::LLT<Eigen::MatrixXd>(nu);
+    S_.setZero(kNx, nu);
+    S_tmp_.setZero(kNx, nu);
+    Sz_.setZero(kNq, nu);
+    Reset();
+  }
+
+  const char* name() const override { return "nmpc"; }
+  int horizon() const override { return p_; }
+  void Reset() override {
+    zeta_.setZero();
+    has_warm_start_ = false;
+    has_previous_ = false;
+  }
+
+  const GaussNewtonNmpcOptions& options() const { return options_; }
+  // The solved torque sequence of the last step (before shifting).
+  const Eigen::VectorXd& plan() const { return plan_; }
+  // What the next step starts from (the shifted plan), if it has one.
+  const Eigen::VectorXd& warm_start() const { return U_; }
+  bool has_warm_start() const { return has_warm_start_; }
+  // zeta_k that the next step uses (sum of the measured position errors).
+  const Joints& integral_state() const { return zeta_; }
+
+  // r(U) and, if J != nullptr, dr/dU, from the state x and integral state
+  // zeta. r and J must be sized (3 kNq + kNq) p and that times kNq p. False
+  // when the nominal model fails or is not finite.
+  bool Residual(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
+                const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
+    State xj = x, next;
+    Joints zj = zeta;
+    typename Dynamics::StateMatrix A;
+    typename Dynamics::InputMatrix B;
+    const auto sq_e = sqrt_q_.template segment<kNq>(0).asDiagonal();
+    const auto sq_de = sqrt_q_.template segment<kNq>(kNq).asDiagonal();
+    const auto sq_zeta = sqrt_q_.template segment<kNq>(2 * kNq).asDiagonal();
+    if (J != nullptr) {
+      S_.setZero();
+      Sz_.setZero();
+      J->setZero();
+      J->bottomRows(kNq * p_).diagonal() = sqrt_r_;  // d(sqrt(R) u)/dU
+    }
+    for (int j = 0; j < p_; ++j) {
+      const int c = j * kNq;  // columns of u_0 .. u_{j-1} are 0 .. c-1
+      const auto u = U.template segment<kNq>(c);
+      zj += preview[j].q - xj.template head<kNq>();
+      if (J == nullptr) {
+        if (!dyn_.Discrete(xj, u, &next)) return false;
+      } else {
+        if (!dyn_.Discrete(xj, u, &next, &A, &B)) return false;
+        Sz_.leftCols(c) -= S_.topRows(kNq).leftCols(c);
+        S_tmp_.leftCols(c).noalias() = A * S_.leftCols(c);
+        S_.leftCols(c) = S_tmp_.leftCols(c);
+        S_.middleCols(c, kNq) = B;
+        auto rows = J->middleRows(j * kNz, kNz);
+        rows.topRows(kNq).leftCols(c + kNq).noalias() =
+            -(sq_e * S_.topRows(kNq).leftCols(c + kNq));
+        rows.middleRows(kNq, kNq).leftCols(c + kNq).noalias() =
+            -(sq_de * S_.bottomRows(kNq).leftCols(c + kNq));
+        rows.bottomRows(kNq).leftCols(c + kNq).noalias() = sq_zeta * Sz_.leftCols(c + kNq);
+      }
+      xj = next;
+      Eigen::Matrix<double, kNz, 1> z;
+      ErrorState<Model>(xj, preview[j + 1], zj, z);
+      r->template segment<kNz>(j * kNz) = sqrt_q_.cwiseProduct(z);
+    }
+    r->tail(kNq * p_) = sqrt_r_.cwiseProduct(U);
+    return r->allFinite();
+  }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                   Joints* tau) override {
+    StepSummary s;
+    const Joints q = x.template head<kNq>();
+    if (!IsFiniteInput(x, preview, p_ + 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference, or preview too short";
+      return Fail(x, preview, tau, s);
+    }
+    if (!has_warm_start_) {
+      const Joints g = nominal_.Gravity(q);
+      for (int j = 0; j < p_; ++j) U_.template segment<kNq>(j * kNq) = g;
+    }
+    s.status = Status::kMaxIterations;
+    for (int it = 1; it <= options_.max_iterations; ++it) {
+      s.iterations = it;
+      if (!Residual(x, zeta_, preview, U_, &r_, &J_)) {
+        s.status = Status::kModelFailure;
+        s.message = "nominal prediction failed or is not finite";
+        return Fail(x, preview, tau, s);
+      }
+      const double cost = r_.squaredNorm();
+      s.cost = cost;
+      g_.noalias() = J_.transpose() * r_;
+      H_.noalias() = J_.transpose() * J_;
+      llt_.compute(H_);
+      if (llt_.info() != Eigen::Success) {
+        s.status = Status::kSolverFailure;
+        s.message = "Gauss-Newton matrix is not positive definite";
+        return Fail(x, preview, tau, s);
+      }
+      dU_ = -g_;
+      llt_.solveInPlace(dU_);
+      // d cost / d alpha at alpha = 0 is 2 g' dU < 0.
+      const double slope = 2.0 * g_.dot(dU_);
+      double alpha = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
+        trial_ = U_ + alpha * dU_;
+        if (Residual(x, zeta_, preview, trial_, &r_trial_, nullptr)) {
+          const double c = r_trial_.squaredNorm();
+          if (c <= cost + options_.armijo * alpha * slope) {
+            accepted = true;
+            s.cost = c;
+            break;
+          }
+        }
+      }
+      const double step = accepted ? alpha * dU_.template lpNorm<Eigen::Infinity>() : 0.0;
+      if (accepted) U_.swap(trial_);
+      if (!accepted) {
+        // No decrease along the Gauss-Newton direction: at the optimum to
+        // within rounding when that direction is tiny.
+        if (dU_.template lpNorm<Eigen::Infinity>() <= 1e3 * options_.step_tolerance) {
+          s.status = Status::kConverged;
+        } else {
+          s.message = "line search found no decrease";
+        }
+        break;
+      }
+      if (step <= options_.step_tolerance) {
+        s.status = Status::kConverged;
+        break;
+      }
+    }
+    *tau = U_.template head<kNq>();
+    if (!tau->allFinite()) {
+      s.status = Status::kSolverFailure;
+      s.message = "solution is not finite";
+      return Fail(x, preview, tau, s);
+    }
+    plan_ = U_;
+    zeta_ += preview[0].q - q;
+    for (int j = 0; j + 1 < p_; ++j) {  // shift; last entry repeated
+      U_.template segment<kNq>(j * kNq) = U_.template segment<kNq>((j + 1) * kNq);
+    }
+    has_warm_start_ = true;
+    previous_ = *tau;
+    has_previous_ = true;
+    return s;
+  }
+
+ private:
+  StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
+                   const StepSummary& s) {
+    const Joints q = x.template head<kNq>();
+    if (q.allFinite() && !preview.empty() && preview[0].q.allFinite()) {
+      zeta_ += preview[0].q - q;
+    }
+    has_warm_start_ = false;
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    return s;
+  }
+
+  Model nominal_;
+  GaussNewtonNmpcOptions options_;
+  Dynamics dyn_;
+  int p_ = 0;
+  Eigen::Matrix<double, kNz, 1> sqrt_q_;
+  Eigen::VectorXd sqrt_r_;
+  Eigen::VectorXd U_, plan_, dU_, trial_, g_, r_, r_trial_;
+  Eigen::MatrixXd J_, H_, S_, S_tmp_, Sz_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
+  bool has_warm_start_ = false, has_previous_ = false;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_

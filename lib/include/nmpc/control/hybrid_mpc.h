@@ -1,0 +1,191 @@
+// Hybrid MPC: linear optimisation over the feedback-linearized error state,
+// with predictions from the nominal nonlinear model (paper section IV-C,
+// Algorithm 1). The formulation implemented, derived in docs/controllers.md:
+//
+// Linear model. With tau = M^(q) v + C^ + G^ + F^ the nominal arm obeys
+// ddq = v. Holding v_j over [t_j, t_j + dt) gives, on z = (e, de, zeta),
+//   z_{j+1} = F z_j + G v_j + d_j,
+//   F = [I dt I 0; 0 I 0; I 0 I],  G = [-dt^2/2 I; -dt I; 0],
+// where d_j depends on the reference only. Stacking Z = (z_{k+1} .. z_{k+p})
+// and V = (v_k .. v_{k+p-1}): dZ/dV = M, block (i, j) = F^{i-j} G for j <= i.
+//
+// Nonlinear prediction. From the measured x_k and zeta_k, the warm start
+// V^ (the previous optimum shifted by one interval, its last entry repeated;
+// zero at the first step) is mapped to torques through the nominal inverse
+// dynamics and rolled out through the nominal RK4 map, giving Z^.
+//
+// Linear optimisation. Z(V^ + dV) ~= Z^ + M dV, so minimising
+// (Z^ + M dV)' Q (Z^ + M dV) + (V^ + dV)' R (V^ + dV) gives
+//   dV* = K (M' Q Z^ + R V^),   K = -(M' Q M + R)^{-1}     (paper eq. 27)
+// with K M' Q and K R precomputed at set-up. The applied torque is
+// tau_k = M^(q_k) v*_k + C^ + G^ + F^ with v*_k the first entry of V^ + dV*.
+// (The paper's L dz_k term moves its prediction to the new state; this
+// prediction starts from the measured state, so it needs no such term.)
+#ifndef NMPC_CONTROL_HYBRID_MPC_H_
+#define NMPC_CONTROL_HYBRID_MPC_H_
+
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "nmpc/control/controller.h"
+#include "nmpc/control/error_state.h"
+#include "nmpc/control/fallback.h"
+#include "nmpc/model/integrator.h"
+
+namespace nmpc {
+
+struct HybridMpcOptions {
+  int horizon = 10;               // p, intervals (paper: 10)
+  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+  // Paper tuning: Q = diag(1, 1, 4, 4, 3, 3) on (e, de, zeta), R = diag(0.002, 0.002) on v.
+  StageWeights weights{Diagonal({1, 1, 4, 4, 3, 3}), Diagonal({0.002, 0.002})};
+
+  bool IsValid(int joints, std::string* why) const;
+};
+
+template <class Model>
+class HybridMpc : public Controller<Model> {
+ public:
+  static constexpr int kNq = Model::kNq, kNz = 3 * kNq;
+  using typename Controller<Model>::State;
+  using typename Controller<Model>::Joints;
+
+  // Validates (std::invalid_argument) and precomputes the gains.
+  HybridMpc(const Model& nominal, const HybridMpcOptions& options)
+      : nominal_(nominal), options_(options) {
+    std::string why;
+    if (!options.IsValid(kNq, &why)) throw std::invalid_argument("HybridMpcOptions: " + why);
+    p_ = options.horizon;
+    BuildGains();
+    Z_.setZero(kNz * p_);
+    V_.setZero(kNq * p_);
+    dV_.setZero(kNq * p_);
+    Z_lin_.setZero(kNz * p_);
+    Reset();
+  }
+
+  const char* name() const override { return "mpc"; }
+  int horizon() const override { return p_; }
+  void Reset() override {
+    V_.setZero();
+    zeta_.setZero();
+    has_previous_ = false;
+  }
+
+  // zeta_k that the next step uses (sum of the measured position errors).
+  const Joints& integral_state() const { return zeta_; }
+  // The commanded accelerations the next step starts from (shifted optimum).
+  const Eigen::VectorXd& warm_start() const { return V_; }
+
+  // dZ/dV of the linear error model (kNz p x kNq p).
+  const Eigen::MatrixXd& prediction_matrix() const { return M_; }
+
+  // The nonlinear prediction Z (kNz p) of the error state for the commanded
+  // accelerations V (kNq p), from x and the integral state zeta. False when
+  // the nominal model fails or gives a non-finite value.
+  bool Predict(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
+               const Eigen::VectorXd& V, Eigen::VectorXd* Z) const {
+    State xj = x, next;
+    Joints zj = zeta, tau;
+    for (int j = 0; j < p_; ++j) {
+      const Joints q = xj.template head<kNq>(), dq = xj.template tail<kNq>();
+      tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq,
+                                                  V.template segment<kNq>(j * kNq));
+      if (!Discretize(nominal_, options_.discretization, xj.data(), tau.data(), next.data()) ||
+          !next.allFinite()) {
+        return false;
+      }
+      zj += preview[j].q - q;
+      xj = next;
+      ErrorState<Model>(xj, preview[j + 1], zj, Z->template segment<kNz>(j * kNz));
+    }
+    return true;
+  }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                   Joints* tau) override {
+    StepSummary s;
+    const Joints q = x.template head<kNq>(), dq = x.template tail<kNq>();
+    if (!IsFiniteInput(x, preview, p_ + 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference, or preview too short";
+    } else if (!Predict(x, zeta_, preview, V_, &Z_)) {
+      s.status = Status::kModelFailure;
+      s.message = "nominal prediction failed or is not finite";
+    } else {
+      dV_.noalias() = gain_z_ * Z_;
+      dV_.noalias() += gain_v_ * V_;
+      V_ += dV_;
+      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, V_.template head<kNq>());
+      if (tau->allFinite()) {
+        Z_lin_ = Z_;
+        Z_lin_.noalias() += M_ * dV_;
+        s.cost = Z_lin_.dot(q_diag_.cwiseProduct(Z_lin_)) + V_.dot(r_diag_.cwiseProduct(V_));
+        zeta_ += preview[0].q - q;
+        for (int j = 0; j + 1 < p_; ++j) {  // shift; last entry repeated
+          V_.template segment<kNq>(j * kNq) = V_.template segment<kNq>((j + 1) * kNq);
+        }
+        previous_ = *tau;
+        has_previous_ = true;
+        return s;
+      }
+      s.status = Status::kModelFailure;
+      s.message = "nominal inverse dynamics is not finite";
+    }
+    V_.setZero();
+    if (q.allFinite() && preview.size() > 0 && preview[0].q.allFinite()) {
+      zeta_ += preview[0].q - q;
+    }
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    return s;
+  }
+
+ private:
+  void BuildGains() {
+    const double dt = options_.discretization.dt;
+    using Mat = Eigen::Matrix<double, kNz, kNz>;
+    const auto I = Eigen::Matrix<double, kNq, kNq>::Identity();
+    Mat F = Mat::Zero();
+    F.template block<kNq, kNq>(0, 0) = I;
+    F.template block<kNq, kNq>(0, kNq) = dt * I;
+    F.template block<kNq, kNq>(kNq, kNq) = I;
+    F.template block<kNq, kNq>(2 * kNq, 0) = I;
+    F.template block<kNq, kNq>(2 * kNq, 2 * kNq) = I;
+    Eigen::Matrix<double, kNz, kNq> G = Eigen::Matrix<double, kNz, kNq>::Zero();
+    G.template block<kNq, kNq>(0, 0) = -0.5 * dt * dt * I;
+    G.template block<kNq, kNq>(kNq, 0) = -dt * I;
+
+    M_.setZero(kNz * p_, kNq * p_);
+    Eigen::Matrix<double, kNz, kNq> FiG = G;  // F^(i-j) G
+    for (int d = 0; d < p_; ++d) {
+      for (int j = 0; j + d < p_; ++j) {
+        M_.template block<kNz, kNq>((j + d) * kNz, j * kNq) = FiG;
+      }
+      FiG = F * FiG;
+    }
+    q_diag_ = options_.weights.state.replicate(p_, 1);
+    r_diag_ = options_.weights.input.replicate(p_, 1);
+    const Eigen::MatrixXd MtQ = M_.transpose() * q_diag_.asDiagonal();
+    Eigen::MatrixXd H = MtQ * M_;
+    H.diagonal() += r_diag_;
+    const Eigen::LLT<Eigen::MatrixXd> llt(H);  // H is positive definite: R > 0
+    gain_z_ = -llt.solve(MtQ);
+    gain_v_ = -llt.solve(Eigen::MatrixXd(r_diag_.asDiagonal()));
+  }
+
+  Model nominal_;
+  HybridMpcOptions options_;
+  int p_ = 0;
+  Eigen::MatrixXd M_, gain_z_, gain_v_;
+  Eigen::VectorXd q_diag_, r_diag_;
+  Eigen::VectorXd Z_, V_, dV_, Z_lin_;
+  Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
+  bool has_previous_ = false;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_CONTROL_HYBRID_MPC_H_

@@ -1,0 +1,87 @@
+// PD inverse-dynamics control (paper section III-B, eqs. 4-6):
+//
+//   v   = Kp e + Kd de + ddq_ref,   e = q_ref - q,  de = dq_ref - dq
+//   tau = M^(q) v + C^(q, dq) + G^(q) + F^(dq)     (nominal model)
+//
+// Kp = diag(wn^2), Kd = diag(2 zeta wn): with an exact model the error obeys
+// dde + Kd de + Kp e = 0 (critically damped at the defaults).
+//
+//   nmpc::PdId<nmpc::TwoLinkArm> pd(nominal_arm, {});   // wn = 3 rad/s, zeta = 1
+#ifndef NMPC_CONTROL_PD_ID_H_
+#define NMPC_CONTROL_PD_ID_H_
+
+#include <cmath>
+#include <stdexcept>
+#include <string>
+
+#include "nmpc/control/controller.h"
+#include "nmpc/control/fallback.h"
+
+namespace nmpc {
+
+struct PdIdOptions {
+  double natural_frequency = 3.0;  // wn, rad/s (paper: 3)
+  double damping_ratio = 1.0;      // zeta (paper: 1, critical damping)
+
+  bool IsValid(std::string* why) const;
+};
+
+template <class Model>
+class PdId : public Controller<Model> {
+ public:
+  using typename Controller<Model>::State;
+  using typename Controller<Model>::Joints;
+
+  // Throws std::invalid_argument when options are invalid.
+  PdId(const Model& nominal, const PdIdOptions& options)
+      : nominal_(nominal), options_(options) {
+    std::string why;
+    if (!options.IsValid(&why)) throw std::invalid_argument("PdIdOptions: " + why);
+    kp_ = options.natural_frequency * options.natural_frequency;
+    kd_ = 2.0 * options.damping_ratio * options.natural_frequency;
+  }
+
+  const char* name() const override { return "pd_id"; }
+  int horizon() const override { return 0; }
+  void Reset() override { has_previous_ = false; }
+
+  // The commanded acceleration v for state x and reference sample r.
+  Joints Acceleration(const State& x, const ReferenceSample<Model>& r) const {
+    const auto q = x.template head<Model::kNq>();
+    const auto dq = x.template tail<Model::kNq>();
+    return kp_ * (r.q - q) + kd_ * (r.dq - dq) + r.ddq;
+  }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                   Joints* tau) override {
+    StepSummary s;
+    const Joints q = x.template head<Model::kNq>(), dq = x.template tail<Model::kNq>();
+    if (!IsFiniteInput(x, preview, 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference";
+    } else {
+      const Joints v = Acceleration(x, preview[0]);
+      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, v);
+      if (tau->allFinite()) {
+        previous_ = *tau;
+        has_previous_ = true;
+        return s;
+      }
+      s.status = Status::kModelFailure;
+      s.message = "nominal inverse dynamics is not finite";
+    }
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    return s;
+  }
+
+ private:
+  Model nominal_;
+  PdIdOptions options_;
+  double kp_ = 0.0, kd_ = 0.0;
+  Joints previous_ = Joints::Zero();
+  bool has_previous_ = false;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_CONTROL_PD_ID_H_

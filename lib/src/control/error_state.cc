@@ -1,0 +1,29 @@
+#include "nmpc/control/error_state.h"
+
+#include "common/check.h"
+
+namespace nmpc {
+
+bool StageWeights::IsValid(int joints, std::string* why) const {
+  if (state.size() != 3 * joints) {
+    return internal::Fail(why, "state weights (Q diagonal) have " +
+                                   std::to_string(state.size()) + " entries, expected " +
+                                   std::to_string(3 * joints) + " (e, de, zeta per joint)");
+  }
+  if (input.size() != joints) {
+    return internal::Fail(why, "input weights (R diagonal) have " +
+                                   std::to_string(input.size()) + " entries, expected " +
+                                   std::to_string(joints));
+  }
+  for (int i = 0; i < state.size(); ++i) {
+    const std::string name = "Q(" + std::to_string(i) + ")";
+    if (!internal::CheckNonNegative(name.c_str(), state[i], why)) return false;
+  }
+  for (int i = 0; i < input.size(); ++i) {
+    const std::string name = "R(" + std::to_string(i) + ")";
+    if (!internal::CheckPositive(name.c_str(), input[i], why)) return false;
+  }
+  return true;
+}
+
+}  // namespace nmpc

@@ -1,0 +1,24 @@
+#include "nmpc/control/gauss_newton_nmpc.h"
+
+#include "common/check.h"
+
+namespace nmpc {
+
+bool GaussNewtonNmpcOptions::IsValid(int joints, std::string* why) const {
+  using internal::Fail;
+  if (horizon < 1) return Fail(why, "horizon = " + std::to_string(horizon) + " must be >= 1");
+  if (max_iterations < 1) {
+    return Fail(why, "max_iterations = " + std::to_string(max_iterations) + " must be >= 1");
+  }
+  if (max_line_search_steps < 0) {
+    return Fail(why, "max_line_search_steps = " + std::to_string(max_line_search_steps) +
+                         " must be >= 0");
+  }
+  if (!internal::CheckPositive("step_tolerance", step_tolerance, why)) return false;
+  if (!(armijo > 0.0 && armijo < 0.5)) {
+    return Fail(why, internal::Describe("armijo", armijo) + " must be in (0, 0.5)");
+  }
+  return discretization.IsValid(why) && weights.IsValid(joints, why);
+}
+
+}  // namespace nmpc
