@@ -7,6 +7,9 @@
 // relative error |ad - fd| / max(1, |fd|) (absolute floor 1, see
 // nmpc/check/jacobian_check.h) and the entry where it occurs. Exit status:
 // 0 all within --tol, 1 some function exceeds it, 2 bad command line or file.
+// Functions: f, Phi (RK4 and Euler) of the arm (true and 30 % mismatched
+// parameters) and the pendulum, split into d/dx and d/du; the Gauss-Newton
+// NMPC's condensed sensitivity dr/dU of its residual over the horizon.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -18,9 +21,11 @@
 #include "common/cli.h"
 
 #include "nmpc/check/jacobian_check.h"
+#include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/model/autodiff_dynamics.h"
 #include "nmpc/model/pendulum.h"
 #include "nmpc/model/two_link_arm.h"
+#include "nmpc/sim/paper_scenario.h"
 
 namespace {
 
@@ -93,6 +98,47 @@ void AddModelChecks(const std::string& prefix, const Model& model,
     c.blocks = {{"_x", nx}, {"_u", nu}};
     checks->push_back(c);
   }
+}
+
+// The Gauss-Newton NMPC's condensed sensitivity dr/dU (its residual's
+// Jacobian through the whole prediction), at random states, integral states,
+// reference times and torque sequences.
+void AddNmpcCheck(double delta, std::vector<Check>* checks) {
+  using Nmpc = nmpc::GaussNewtonNmpc<nmpc::TwoLinkArm>;
+  struct Context {
+    Nmpc nmpc;
+    Eigen::Vector4d x;
+    Eigen::Vector2d zeta;
+    nmpc::ReferencePreview<nmpc::TwoLinkArm> preview;
+  };
+  const nmpc::GaussNewtonNmpcOptions options;
+  const int p = options.horizon, nu = 2 * p, nr = 8 * p;
+  auto ctx = std::make_shared<Context>(Context{
+      Nmpc(nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(delta)), options),
+      Eigen::Vector4d::Zero(), Eigen::Vector2d::Zero(),
+      nmpc::ReferencePreview<nmpc::TwoLinkArm>(p + 1)});
+  Check c;
+  c.name = "nmpc_" + std::to_string(delta).substr(0, 3) + ".condensed_sensitivity";
+  c.input_size = nu;
+  c.output_size = nr;
+  c.sample = [ctx, nu, p](std::mt19937* rng, Eigen::VectorXd* U) {
+    std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-3, 3), torque(-20, 20),
+        zeta(-5, 5), time(0, 10);
+    ctx->x << angle(*rng), angle(*rng), rate(*rng), rate(*rng);
+    ctx->zeta << zeta(*rng), zeta(*rng);
+    const auto ref = nmpc::PaperReference();
+    const double t0 = time(*rng);
+    for (int j = 0; j <= p; ++j) ctx->preview[j] = ref.Sample(t0 + 0.01 * j);
+    U->resize(nu);
+    for (int i = 0; i < nu; ++i) (*U)[i] = torque(*rng);
+  };
+  c.eval = [ctx, nr, nu](const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
+    r->resize(nr);
+    if (J != nullptr) J->resize(nr, nu);
+    return ctx->nmpc.Residual(ctx->x, ctx->zeta, ctx->preview, U, r, J);
+  };
+  c.blocks = {{"_u", nu}};
+  checks->push_back(c);
 }
 
 std::vector<Row> RunChecks(const std::vector<Check>& checks, int samples,
@@ -180,13 +226,15 @@ int main(int argc, char** argv) {
   AddModelChecks("arm_nominal_0.3",
                  nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(0.3)), &checks);
   AddModelChecks("pendulum", nmpc::Pendulum(), &checks);
+  AddNmpcCheck(0.0, &checks);
+  AddNmpcCheck(0.3, &checks);
 
   const std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
-  std::printf("%-28s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
+  std::printf("%-34s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
               "worst", "result");
   bool all = true;
   for (const Row& r : rows) {
-    std::printf("%-28s %12.3e %12.3e  (%d,%d)  %s\n", r.function.c_str(), r.cmp.max_abs_err,
+    std::printf("%-34s %12.3e %12.3e  (%d,%d)  %s\n", r.function.c_str(), r.cmp.max_abs_err,
                 r.cmp.max_rel_err, r.cmp.worst_row, r.cmp.worst_col,
                 r.passed ? "ok" : "FAIL");
     all = all && r.passed;

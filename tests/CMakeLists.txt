@@ -22,6 +22,10 @@ add_executable(nmpc_tests
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
 gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST)
 
+add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)
+target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::nmpc GTest::gtest_main)
+gtest_discover_tests(nmpc_no_allocation_test DISCOVERY_MODE PRE_TEST)
+
 # The Jacobian checker, as a user runs it: passes at the default tolerance,
 # fails (non-zero) at an absurd one, and rejects a bad flag with status 2.
 if(NMPC_BUILD_APPS)
@@ -40,6 +44,18 @@ if(NMPC_BUILD_APPS)
                      "-DARGS=${bad}" -DSTATUS=2
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
   endforeach()
+  add_test(NAME app.compare.summary
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_out
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_summary.cmake)
+  foreach(bad "--controllers;lqr" "--mismatch;-1" "--mismatch;x" "--duration;0"
+              "--scenario;moon" "--out;/proc/nope/x" "--bogus")
+    string(REGEX REPLACE "[;/]" "_" name "${bad}")
+    add_test(NAME app.compare.bad_flag${name}
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     "-DARGS=${bad};--no-plots;--duration;0.05" -DSTATUS=2
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  endforeach()
 endif()
 
 # find_package(nmpc) from a consumer project, against an install into a
@@ -50,4 +66,12 @@ if(NOT NMPC_SANITIZE)
                    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_check.cmake)
+endif()
+
+if(NMPC_BUILD_BENCHMARKS)
+  find_package(Catch2 2 QUIET)
+  nmpc_require(Catch2_FOUND "Catch2 v2" catch2)
+  add_executable(nmpc_bench bench/controllers_bench.cc)
+  target_link_libraries(nmpc_bench PRIVATE nmpc::nmpc Catch2::Catch2)
+  set_target_properties(nmpc_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 endif()

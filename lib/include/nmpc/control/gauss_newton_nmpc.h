@@ -75,7 +75,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     r_trial_.setZero(nr);
     J_.setZero(nr, nu);
     H_.setZero(nu, nu);
-    llt_ = Eigen::LLT<Eigen::MatrixXd>(nu);
+    llt_.compute(Eigen::MatrixXd::Identity(nu, nu));  // sizes its storage once
     S_.setZero(kNx, nu);
     S_tmp_.setZero(kNx, nu);
     Sz_.setZero(kNq, nu);

@@ -1,0 +1,107 @@
+// Per-control-step latency of the paper's controllers on the paper scenario.
+//
+//   build/tests/bench/nmpc_bench            (scripts/bench.sh)
+//
+// Each benchmark replays the states of a recorded closed-loop run (20 %
+// mismatch), so warm starts see what they see in the loop. Catch2 reports the
+// mean over its samples; the "closed loop" section prints the median, p99 and
+// max of the per-step times of whole 1000-step runs, the figure the targets
+// are stated in.
+#define CATCH_CONFIG_MAIN
+#define CATCH_CONFIG_ENABLE_BENCHMARKING
+#include <catch2/catch.hpp>
+
+#include <algorithm>
+#include <cstdio>
+#include <fstream>
+#include <string>
+#include <thread>
+#include <vector>
+
+#include "nmpc/sim/paper_scenario.h"
+
+namespace {
+
+using nmpc::TwoLinkArm;
+
+struct Recording {
+  std::vector<Eigen::Vector4d> states;
+  std::vector<nmpc::ReferencePreview<TwoLinkArm>> previews;
+};
+
+const TwoLinkArm& Nominal() {
+  static const TwoLinkArm arm(nmpc::TwoLinkArmParameters().Scaled(0.2));
+  return arm;
+}
+
+Recording Record(const std::string& name) {
+  auto c = nmpc::MakeArmController(name, Nominal());
+  nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
+                                    nmpc::PaperLoopOptions());
+  const auto& run = loop.Run(c.get());
+  Recording r;
+  const auto ref = nmpc::PaperReference();
+  for (const auto& s : run.steps) {
+    r.states.push_back(s.x);
+    nmpc::ReferencePreview<TwoLinkArm> p(c->horizon() + 1);
+    for (size_t j = 0; j < p.size(); ++j) p[j] = ref.Sample(s.t + 0.01 * j);
+    r.previews.push_back(p);
+  }
+  return r;
+}
+
+std::string CpuName() {
+  std::ifstream f("/proc/cpuinfo");
+  std::string line;
+  while (std::getline(f, line)) {
+    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
+  }
+  return "unknown CPU";
+}
+
+}  // namespace
+
+TEST_CASE("control step", "[controllers]") {
+  for (const std::string& name : nmpc::ArmControllerNames()) {
+    const Recording rec = Record(name);
+    auto c = nmpc::MakeArmController(name, Nominal());
+    size_t k = 0;
+    Eigen::Vector2d tau;
+    BENCHMARK(name + " step") {
+      if (k == rec.states.size()) {
+        k = 0;
+        c->Reset();
+      }
+      const auto s = c->Step(rec.states[k], rec.previews[k], &tau);
+      ++k;
+      return s.iterations + tau[0];
+    };
+  }
+}
+
+TEST_CASE("closed loop", "[controllers]") {
+  std::printf("\nmachine: %s, %u hardware threads\n", CpuName().c_str(),
+              std::max(1u, std::thread::hardware_concurrency()));
+  std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
+  std::printf("%-8s %10s %10s %10s %10s %8s\n", "", "median", "mean", "p99", "max", "iters");
+  for (const std::string& name : nmpc::ArmControllerNames()) {
+    std::vector<double> medians;
+    nmpc::TimingStats worst;
+    double mean = 0.0, iters = 0.0;
+    auto c = nmpc::MakeArmController(name, Nominal());
+    nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
+                                      nmpc::PaperLoopOptions());
+    for (int rep = 0; rep < 5; ++rep) {
+      const auto& run = loop.Run(c.get());
+      medians.push_back(run.control_ms.median);
+      mean += run.control_ms.mean / 5;
+      iters = run.iterations_mean;
+      worst.p99 = std::max(worst.p99, run.control_ms.p99);
+      worst.max = std::max(worst.max, run.control_ms.max);
+    }
+    std::sort(medians.begin(), medians.end());
+    std::printf("%-8s %10.2f %10.2f %10.2f %10.2f %8.2f\n", name.c_str(), 1e3 * medians[2],
+                1e3 * mean, 1e3 * worst.p99, 1e3 * worst.max, iters);
+  }
+  CHECK(true);
+}

@@ -1,0 +1,135 @@
+// No heap allocation inside a control step, after set-up, for every
+// controller: counted by a replaced global operator new and (outside
+// AddressSanitizer, which owns malloc) a replaced malloc/calloc/realloc
+// that forward to glibc, plus Eigen's own run-time no-malloc check.
+#include <cstddef>
+
+namespace {
+bool g_counting = false;
+long g_allocations = 0;
+long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
+}  // namespace
+
+#define EIGEN_RUNTIME_NO_MALLOC
+#define eigen_assert(x) \
+  do {                  \
+    if (!(x)) ++g_eigen_violations; \
+  } while (false)
+
+#include <cstdlib>
+#include <new>
+
+#include <gtest/gtest.h>
+
+#include "nmpc/control/gauss_newton_nmpc.h"
+#include "nmpc/control/hybrid_mpc.h"
+#include "nmpc/control/pd_id.h"
+#include "nmpc/sim/paper_scenario.h"
+
+void* operator new(std::size_t n) {
+  if (g_counting) ++g_allocations;
+  if (void* p = std::malloc(n == 0 ? 1 : n)) return p;
+  throw std::bad_alloc();
+}
+void* operator new[](std::size_t n) { return operator new(n); }
+void operator delete(void* p) noexcept { std::free(p); }
+void operator delete[](void* p) noexcept { std::free(p); }
+void operator delete(void* p, std::size_t) noexcept { std::free(p); }
+void operator delete[](void* p, std::size_t) noexcept { std::free(p); }
+
+#if !defined(__SANITIZE_ADDRESS__)
+extern "C" {
+void* __libc_malloc(std::size_t);
+void* __libc_calloc(std::size_t, std::size_t);
+void* __libc_realloc(void*, std::size_t);
+void* malloc(std::size_t n) {
+  if (g_counting) ++g_allocations;
+  return __libc_malloc(n);
+}
+void* calloc(std::size_t n, std::size_t s) {
+  if (g_counting) ++g_allocations;
+  return __libc_calloc(n, s);
+}
+void* realloc(void* p, std::size_t n) {
+  if (g_counting) ++g_allocations;
+  return __libc_realloc(p, n);
+}
+}
+#endif
+
+namespace nmpc {
+namespace {
+
+// Runs `steps` control steps of the paper scenario with allocation counting
+// on around each Step() and plant update; returns the allocations seen.
+long CountAllocations(Controller<TwoLinkArm>* c, int steps) {
+  const SinusoidReference<TwoLinkArm> ref = PaperReference();
+  const TwoLinkArm plant;
+  const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
+  ReferencePreview<TwoLinkArm> preview(c->horizon() + 1);
+  Eigen::Vector4d x = PaperLoopOptions().x0, next;
+  Eigen::Vector2d tau;
+  long seen = 0;
+  for (int k = 0; k < steps; ++k) {
+    for (size_t j = 0; j < preview.size(); ++j) preview[j] = ref.Sample(0.01 * (k + j));
+    g_allocations = 0;
+    g_counting = true;
+    Eigen::internal::set_is_malloc_allowed(k < 2);  // the first steps may warm up
+    const StepSummary s = c->Step(x, preview, &tau);
+    Discretize(plant, plant_d, x.data(), tau.data(), next.data());
+    Eigen::internal::set_is_malloc_allowed(true);
+    g_counting = false;
+    EXPECT_FALSE(IsFailure(s.status)) << "step " << k;
+    if (k >= 2) seen += g_allocations;
+    x = next;
+  }
+  return seen;
+}
+
+TEST(NoAllocation, CountersSeeAnAllocation) {
+  g_allocations = 0;
+  g_counting = true;
+  auto* boxed = new int(3);
+  g_counting = false;
+  EXPECT_GE(g_allocations, 1);  // new, and malloc under it where counted
+  delete boxed;
+
+  g_eigen_violations = 0;
+  g_allocations = 0;
+  g_counting = true;
+  Eigen::internal::set_is_malloc_allowed(false);
+  Eigen::VectorXd v(100);
+  Eigen::internal::set_is_malloc_allowed(true);
+  g_counting = false;
+  EXPECT_EQ(g_eigen_violations, 1);
+#if !defined(__SANITIZE_ADDRESS__)
+  EXPECT_EQ(g_allocations, 1);  // Eigen allocates with malloc
+#endif
+  g_eigen_violations = 0;
+  v.setZero();
+}
+
+TEST(NoAllocation, PdId) {
+  PdId<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), PdIdOptions{});
+  g_eigen_violations = 0;
+  EXPECT_EQ(CountAllocations(&c, 500), 0);
+  EXPECT_EQ(g_eigen_violations, 0);
+}
+
+TEST(NoAllocation, HybridMpc) {
+  HybridMpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), HybridMpcOptions{});
+  g_eigen_violations = 0;
+  EXPECT_EQ(CountAllocations(&c, 500), 0);
+  EXPECT_EQ(g_eigen_violations, 0);
+}
+
+TEST(NoAllocation, GaussNewtonNmpc) {
+  GaussNewtonNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)),
+                                GaussNewtonNmpcOptions{});
+  g_eigen_violations = 0;
+  EXPECT_EQ(CountAllocations(&c, 500), 0);
+  EXPECT_EQ(g_eigen_violations, 0);
+}
+
+}  // namespace
+}  // namespace nmpc
