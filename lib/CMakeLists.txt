@@ -6,6 +6,8 @@ add_library(nmpc
   src/control/gauss_newton_nmpc.cc
   src/control/hybrid_mpc.cc
   src/control/pd_id.cc
+  src/gp/gaussian_process.cc
+  src/gp/gp_file.cc
   src/model/integrator.cc
   src/model/pendulum.cc
   src/model/two_link_arm.cc

@@ -1,0 +1,343 @@
+#include "nmpc/gp/gaussian_process.h"
+
+#include <algorithm>
+#include <cmath>
+#include <numeric>
+#include <sstream>
+#include <stdexcept>
+#include <vector>
+
+#include <ceres/gradient_problem.h>
+#include <ceres/gradient_problem_solver.h>
+
+namespace nmpc {
+namespace {
+
+constexpr int kMaxInputDim = 32;
+
+std::string RowCol(int row, int col) {
+  return "row " + std::to_string(row) + ", column " + std::to_string(col);
+}
+
+// Throws std::invalid_argument naming what makes (X, y) unusable.
+void ValidateData(const Eigen::MatrixXd& X, const Eigen::VectorXd& y) {
+  if (X.rows() != y.size()) {
+    throw std::invalid_argument("GP data: " + std::to_string(X.rows()) + " inputs but " +
+                                std::to_string(y.size()) + " targets");
+  }
+  if (X.rows() < 3) {
+    throw std::invalid_argument("GP data: " + std::to_string(X.rows()) +
+                                " points, at least 3 are needed");
+  }
+  if (X.cols() < 1 || X.cols() > kMaxInputDim) {
+    throw std::invalid_argument("GP data: input dimension " + std::to_string(X.cols()) +
+                                " outside 1 .. " + std::to_string(kMaxInputDim));
+  }
+  for (int i = 0; i < X.rows(); ++i) {
+    for (int j = 0; j < X.cols(); ++j) {
+      if (!std::isfinite(X(i, j))) {
+        throw std::invalid_argument("GP data: non-finite input at " + RowCol(i, j));
+      }
+    }
+    if (!std::isfinite(y[i])) {
+      throw std::invalid_argument("GP data: non-finite target at row " + std::to_string(i));
+    }
+  }
+  std::vector<int> order(X.rows());
+  std::iota(order.begin(), order.end(), 0);
+  auto less = [&X](int a, int b) {
+    for (int j = 0; j < X.cols(); ++j) {
+      if (X(a, j) != X(b, j)) return X(a, j) < X(b, j);
+    }
+    return false;
+  };
+  std::sort(order.begin(), order.end(), less);
+  for (size_t k = 1; k < order.size(); ++k) {
+    if (!less(order[k - 1], order[k]) && !less(order[k], order[k - 1])) {
+      const int a = std::min(order[k - 1], order[k]), b = std::max(order[k - 1], order[k]);
+      throw std::invalid_argument("GP data: rows " + std::to_string(a) + " and " +
+                                  std::to_string(b) + " have identical inputs");
+    }
+  }
+}
+
+// Kernel matrix sf^2 exp(-1/2 |a - b|^2) of the columns of `xs` (already
+// divided by the length scales).
+Eigen::MatrixXd KernelMatrix(const Eigen::MatrixXd& xs, double sf2) {
+  const int n = static_cast<int>(xs.cols());
+  Eigen::MatrixXd K(n, n);
+  for (int j = 0; j < n; ++j) {
+    K(j, j) = sf2;
+    for (int i = j + 1; i < n; ++i) {
+      K(i, j) = K(j, i) = sf2 * std::exp(-0.5 * (xs.col(i) - xs.col(j)).squaredNorm());
+    }
+  }
+  return K;
+}
+
+// -LML with the noise floor sn^2 = exp(2 t) + floor^2, for L-BFGS.
+class NegativeLml : public ceres::FirstOrderFunction {
+ public:
+  NegativeLml(Eigen::MatrixXd xs, Eigen::VectorXd ys, int params, double noise_floor)
+      : xs_(std::move(xs)), ys_(std::move(ys)), params_(params), floor2_(noise_floor * noise_floor) {}
+
+  bool Evaluate(const double* p, double* cost, double* gradient) const override {
+    Eigen::VectorXd theta = Eigen::Map<const Eigen::VectorXd>(p, params_);
+    for (int i = 0; i < params_; ++i) {
+      if (!std::isfinite(theta[i]) || std::abs(theta[i]) > 20.0) return false;
+    }
+    const double e2 = std::exp(2.0 * theta[params_ - 1]);
+    theta[params_ - 1] = 0.5 * std::log(e2 + floor2_);
+    double lml = 0.0;
+    Eigen::VectorXd g;
+    if (!GaussianProcess::LogMarginalLikelihood(xs_, ys_, theta, &lml,
+                                                gradient ? &g : nullptr)) {
+      return false;
+    }
+    *cost = -lml;
+    if (gradient != nullptr) {
+      g[params_ - 1] *= e2 / (e2 + floor2_);
+      Eigen::Map<Eigen::VectorXd>(gradient, params_) = -g;
+    }
+    return std::isfinite(*cost);
+  }
+  int NumParameters() const override { return params_; }
+
+ private:
+  Eigen::MatrixXd xs_;
+  Eigen::VectorXd ys_;
+  int params_;
+  double floor2_;
+};
+
+double LogNoiseFromParameter(double t, double floor) {
+  return 0.5 * std::log(std::exp(2.0 * t) + floor * floor);
+}
+
+}  // namespace
+
+bool GaussianProcess::LogMarginalLikelihood(const Eigen::MatrixXd& xs, const Eigen::VectorXd& ys,
+                                            const Eigen::VectorXd& theta, double* lml,
+                                            Eigen::VectorXd* gradient) {
+  const int n = static_cast<int>(xs.rows()), d = static_cast<int>(xs.cols());
+  const int L = static_cast<int>(theta.size()) - 2;
+  if (L != 1 && L != d) return false;
+  const double sf2 = std::exp(2.0 * theta[0]), sn2 = std::exp(2.0 * theta[L + 1]);
+  Eigen::VectorXd inv_l(d);
+  for (int j = 0; j < d; ++j) inv_l[j] = std::exp(-theta[1 + (L == 1 ? 0 : j)]);
+  const Eigen::MatrixXd scaled = (xs * inv_l.asDiagonal()).transpose();  // d x n
+  const Eigen::MatrixXd Kf = KernelMatrix(scaled, sf2);
+  Eigen::MatrixXd Ky = Kf;
+  Ky.diagonal().array() += sn2;
+  const Eigen::LLT<Eigen::MatrixXd> llt(Ky);
+  if (llt.info() != Eigen::Success) return false;
+  const Eigen::VectorXd alpha = llt.solve(ys);
+  const double log_det = 2.0 * llt.matrixLLT().diagonal().array().log().sum();
+  *lml = -0.5 * ys.dot(alpha) - 0.5 * log_det - 0.5 * n * std::log(2.0 * M_PI);
+  if (!std::isfinite(*lml)) return false;
+  if (gradient == nullptr) return true;
+  // W = alpha alpha' - Ky^{-1};  dLML/dtheta = 1/2 sum_ij W_ij dK_ij/dtheta.
+  Eigen::MatrixXd W = -llt.solve(Eigen::MatrixXd::Identity(n, n));
+  W.noalias() += alpha * alpha.transpose();
+  gradient->setZero(L + 2);
+  (*gradient)[0] = (W.array() * Kf.array()).sum();  // dK/dlog sf = 2 Kf
+  (*gradient)[L + 1] = sn2 * W.trace();             // dK/dlog sn = 2 sn^2 I
+  Eigen::VectorXd gl = Eigen::VectorXd::Zero(d);
+  for (int j = 0; j < n; ++j) {
+    for (int i = j + 1; i < n; ++i) {
+      const double wk = W(i, j) * Kf(i, j);  // counted twice: i < j and j < i
+      gl.array() += wk * (scaled.col(i) - scaled.col(j)).array().square();
+    }
+  }
+  // dK/dlog l_d = Kf (x_d - x'_d)^2 / l_d^2; the 1/2 and the pair symmetry cancel.
+  if (L == 1) {
+    (*gradient)[1] = gl.sum();
+  } else {
+    gradient->segment(1, d) = gl;
+  }
+  return gradient->allFinite();
+}
+
+GaussianProcess GaussianProcess::Fit(const Eigen::MatrixXd& X, const Eigen::VectorXd& y,
+                                     const GpOptions& options, GpTrainingSummary* summary) {
+  ValidateData(X, y);
+  if (!(options.min_noise_std > 0.0) || !(options.max_jitter >= 0.0) ||
+      options.max_iterations < 0 || options.hyperparameter_points < 0) {
+    throw std::invalid_argument(
+        "GpOptions: min_noise_std must be > 0, max_jitter >= 0, max_iterations and "
+        "hyperparameter_points >= 0");
+  }
+  const int n = static_cast<int>(X.rows()), d = static_cast<int>(X.cols());
+  GaussianProcess gp;
+  gp.input_mean_ = X.colwise().mean().transpose();
+  gp.input_std_.resize(d);
+  for (int j = 0; j < d; ++j) {
+    const double s = std::sqrt((X.col(j).array() - gp.input_mean_[j]).square().sum() / n);
+    gp.input_std_[j] = s > 0.0 ? s : 1.0;  // a constant input carries no information
+  }
+  gp.output_mean_ = y.mean();
+  const double ystd = std::sqrt((y.array() - gp.output_mean_).square().sum() / n);
+  gp.output_std_ = ystd > 0.0 ? ystd : 1.0;
+
+  const int L = options.ard ? d : 1;
+  GpHyperparameters h = options.initial;
+  if (h.length_scales.size() == 0) h.length_scales = Eigen::VectorXd::Ones(L);
+  if (h.length_scales.size() != L || !(h.signal_std > 0) || !(h.noise_std > 0) ||
+      !(h.length_scales.array() > 0).all()) {
+    throw std::invalid_argument("GpOptions::initial: signal_std, noise_std and " +
+                                std::to_string(L) + " length scales must be > 0");
+  }
+
+  GpTrainingSummary local;
+  GpTrainingSummary* sum = summary ? summary : &local;
+  if (options.optimize) {
+    const int m = options.hyperparameter_points == 0 ? n : std::min(n, options.hyperparameter_points);
+    Eigen::MatrixXd xs(m, d);
+    Eigen::VectorXd ys(m);
+    for (int k = 0; k < m; ++k) {
+      const int row = static_cast<int>((static_cast<long>(k) * n) / m);
+      xs.row(k) = (X.row(row).transpose() - gp.input_mean_).cwiseQuotient(gp.input_std_).transpose();
+      ys[k] = (y[row] - gp.output_mean_) / gp.output_std_;
+    }
+    Eigen::VectorXd p(L + 2);
+    p[0] = std::log(h.signal_std);
+    p.segment(1, L) = h.length_scales.array().log().matrix();
+    const double floor = options.min_noise_std;
+    p[L + 1] = 0.5 * std::log(std::max(h.noise_std * h.noise_std - floor * floor, 1e-300));
+    auto* fn = new NegativeLml(xs, ys, L + 2, floor);
+    double c0 = 0.0;
+    if (!fn->Evaluate(p.data(), &c0, nullptr)) {
+      delete fn;
+      throw std::invalid_argument("GP data: kernel matrix not positive definite at the "
+                                  "initial hyperparameters");
+    }
+    sum->initial_log_likelihood = -c0;
+    ceres::GradientProblem problem(fn);  // takes ownership
+    ceres::GradientProblemSolver::Options so;
+    so.line_search_direction_type = ceres::LBFGS;
+    so.max_num_iterations = options.max_iterations;
+    so.logging_type = ceres::SILENT;
+    so.function_tolerance = 1e-10;
+    so.gradient_tolerance = 1e-8;
+    ceres::GradientProblemSolver::Summary s;
+    ceres::Solve(so, problem, p.data(), &s);
+    double c1 = 0.0;
+    if (problem.Evaluate(p.data(), &c1, nullptr) && -c1 >= sum->initial_log_likelihood) {
+      sum->final_log_likelihood = -c1;
+      h.signal_std = std::exp(p[0]);
+      h.length_scales = p.segment(1, L).array().exp().matrix();
+      h.noise_std = std::exp(LogNoiseFromParameter(p[L + 1], floor));
+    } else {
+      sum->final_log_likelihood = sum->initial_log_likelihood;  // keep the start
+    }
+    sum->iterations = static_cast<int>(s.iterations.size());
+    sum->report = s.BriefReport();
+  }
+  gp.hyper_ = h;
+  gp.Condition(X, y, options.max_jitter);
+  sum->jitter = gp.jitter_;
+  return gp;
+}
+
+void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::VectorXd& y_raw,
+                                double max_jitter) {
+  ValidateData(X_raw, y_raw);
+  const int n = static_cast<int>(X_raw.rows()), d = static_cast<int>(X_raw.cols());
+  x_raw_ = X_raw;
+  y_raw_ = y_raw;
+  max_jitter_ = max_jitter;
+  const Eigen::VectorXd& l = hyper_.length_scales;
+  in_scale_.resize(d);
+  for (int j = 0; j < d; ++j) in_scale_[j] = 1.0 / (input_std_[j] * l[l.size() == 1 ? 0 : j]);
+  xs_ = ((X_raw.rowwise() - input_mean_.transpose()) * in_scale_.asDiagonal()).transpose();
+  xs_sqnorm_ = xs_.colwise().squaredNorm().transpose();
+  const double sf2 = hyper_.signal_std * hyper_.signal_std;
+  const double sn2 = hyper_.noise_std * hyper_.noise_std;
+  const Eigen::MatrixXd Kf = KernelMatrix(xs_, sf2);
+  const Eigen::VectorXd ys = (y_raw.array() - output_mean_) / output_std_;
+  jitter_ = 0.0;
+  for (double rel = 0.0;; rel = rel == 0.0 ? 1e-10 : rel * 10.0) {
+    if (rel > max_jitter * (1.0 + 1e-9)) {
+      throw std::invalid_argument("GP: kernel matrix of " + std::to_string(n) +
+                                  " points is not positive definite even with jitter " +
+                                  std::to_string(max_jitter) + " sf^2");
+    }
+    Eigen::MatrixXd K = Kf;
+    K.diagonal().array() += sn2 + rel * sf2;
+    llt_.compute(K);
+    if (llt_.info() == Eigen::Success) {
+      jitter_ = rel * sf2;
+      break;
+    }
+  }
+  weights_ = (output_std_ * sf2) * llt_.solve(ys);
+  k_.resize(n);
+  wk_.resize(n);
+  xq_.resize(d);
+}
+
+GaussianProcess GaussianProcess::Subset(const std::vector<int>& rows) const {
+  Eigen::MatrixXd X(rows.size(), input_dim());
+  Eigen::VectorXd y(rows.size());
+  for (size_t k = 0; k < rows.size(); ++k) {
+    if (rows[k] < 0 || rows[k] >= size()) throw std::invalid_argument("GP subset: bad row");
+    X.row(k) = x_raw_.row(rows[k]);
+    y[k] = y_raw_[rows[k]];
+  }
+  GaussianProcess gp = *this;
+  gp.Condition(X, y, max_jitter_);
+  return gp;
+}
+
+std::vector<int> GaussianProcess::FarthestPointRows(int m) const {
+  const int n = size();
+  m = std::max(0, std::min(m, n));
+  std::vector<int> rows;
+  if (m == 0) return rows;
+  Eigen::VectorXd dist = Eigen::VectorXd::Constant(n, INFINITY);
+  int next = 0;
+  for (int k = 0; k < m; ++k) {
+    rows.push_back(next);
+    dist = dist.cwiseMin((xs_.colwise() - xs_.col(next)).colwise().squaredNorm().transpose());
+    dist.maxCoeff(&next);
+  }
+  return rows;
+}
+
+double GaussianProcess::Mean(const Eigen::Ref<const Eigen::VectorXd>& x) const {
+  double m = 0.0;
+  MeanAndGradient(x.data(), &m, nullptr);
+  return m;
+}
+
+void GaussianProcess::MeanAndGradient(const double* x, double* mean, double* gradient) const {
+  const int d = input_dim();
+  xq_ = (Eigen::Map<const Eigen::VectorXd>(x, d) - input_mean_).cwiseProduct(in_scale_);
+  k_.noalias() = xs_.transpose() * xq_;
+  const double xq2 = xq_.squaredNorm();
+  // |xq - xs_i|^2 = |xq|^2 + |xs_i|^2 - 2 xq.xs_i, clamped against rounding.
+  k_ = ((xs_sqnorm_.array() - 2.0 * k_.array() + xq2).cwiseMax(0.0) * -0.5).exp().matrix();
+  if (gradient == nullptr) {
+    *mean = output_mean_ + weights_.dot(k_);
+    return;
+  }
+  wk_ = weights_.cwiseProduct(k_);
+  const double sum = wk_.sum();
+  *mean = output_mean_ + sum;
+  // d/dxq sum_i w_i k_i = sum_i w_i k_i (xs_i - xq), then chain through the scaling.
+  Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxInputDim, 1> g(d);
+  g.noalias() = xs_ * wk_;
+  g -= sum * xq_;
+  Eigen::Map<Eigen::VectorXd>(gradient, d) = g.cwiseProduct(in_scale_);
+}
+
+double GaussianProcess::Variance(const Eigen::Ref<const Eigen::VectorXd>& x) const {
+  const double sf2 = hyper_.signal_std * hyper_.signal_std;
+  const Eigen::VectorXd xq = (x - input_mean_).cwiseProduct(in_scale_);
+  const Eigen::VectorXd k =
+      sf2 * ((xs_.colwise() - xq).colwise().squaredNorm().array() * -0.5).exp().matrix().transpose();
+  const double v = sf2 - k.dot(llt_.solve(k));
+  return output_std_ * output_std_ * std::max(v, 0.0);
+}
+
+}  // namespace nmpc
