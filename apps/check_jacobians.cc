@@ -9,7 +9,12 @@
 // 0 all within --tol, 1 some function exceeds it, 2 bad command line or file.
 // Functions: f, Phi (RK4 and Euler) of the arm (true and 30 % mismatched
 // parameters) and the pendulum, split into d/dx and d/du; the Gauss-Newton
-// NMPC's condensed sensitivity dr/dU of its residual over the horizon.
+// NMPC's condensed sensitivity dr/dU of its residual over the horizon; a
+// trained GP's mean gradient by Jets and by the analytic path (and the two
+// against each other); the GP-NMPC's condensed sensitivity. The GP mean
+// carries rounding noise (about 1e-9 relative) that small steps amplify, so
+// GP rows use larger central-difference steps: 1e-4 for the mean gradient,
+// 1e-3 for the GP-NMPC sensitivity (torques of tens of N m).
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -37,6 +42,10 @@ struct Check {
   std::function<void(std::mt19937*, Eigen::VectorXd*)> sample;
   std::function<bool(const Eigen::VectorXd&, Eigen::VectorXd*, Eigen::MatrixXd*)> eval;
   std::vector<std::pair<std::string, int>> blocks;  // suffix, column count
+  double fd_step = 1e-6;  // relative central-difference step
+  // When set, the exact Jacobian is compared with this one instead of with
+  // finite differences (e.g. the GP's analytic gradient against its Jet path).
+  std::function<bool(const Eigen::VectorXd&, Eigen::MatrixXd*)> reference;
 };
 
 struct Row {
@@ -100,10 +109,62 @@ void AddModelChecks(const std::string& prefix, const Model& model,
   }
 }
 
+// A GP trained on 300 points of the paper scenario's excitation run at 30 %
+// mismatch (the forward residual of joint 1, ARD), and its mean gradient:
+// the Jet path and the analytic path against finite differences, and against
+// each other.
+void AddGpChecks(const nmpc::ArmGpModels& gps, std::vector<Check>* checks) {
+  auto gp = std::make_shared<nmpc::GaussianProcess>(gps.forward[0]);
+  const int d = gp->input_dim();
+  auto sample = [gp, d](std::mt19937* rng, Eigen::VectorXd* p) {
+    std::normal_distribution<double> n(0.0, 1.0);
+    p->resize(d);
+    for (int j = 0; j < d; ++j) (*p)[j] = gp->input_mean()[j] + gp->input_std()[j] * n(*rng);
+  };
+  auto jet = [gp, d](const Eigen::VectorXd& p, Eigen::VectorXd* y, Eigen::MatrixXd* J) {
+    using Jet = ceres::Jet<double, 6>;
+    Jet x[6];
+    for (int j = 0; j < d; ++j) x[j] = Jet(p[j], j);
+    const Jet m = gp->Mean(x);
+    *y = Eigen::VectorXd::Constant(1, m.a);
+    if (J != nullptr) *J = m.v.transpose().head(d);
+    return std::isfinite(m.a);
+  };
+  auto analytic = [gp, d](const Eigen::VectorXd& p, Eigen::VectorXd* y, Eigen::MatrixXd* J) {
+    double m = 0.0;
+    Eigen::VectorXd g(d);
+    gp->MeanAndGradient(p.data(), &m, g.data());
+    *y = Eigen::VectorXd::Constant(1, m);
+    if (J != nullptr) *J = g.transpose();
+    return std::isfinite(m);
+  };
+  for (int variant = 0; variant < 3; ++variant) {
+    Check c;
+    c.name = std::string("gp_fd_q1.mean_gradient_") +
+             (variant == 0 ? "jet" : variant == 1 ? "analytic" : "analytic_vs_jet");
+    c.input_size = d;
+    c.output_size = 1;
+    c.sample = sample;
+    c.eval = variant == 0 ? std::function<bool(const Eigen::VectorXd&, Eigen::VectorXd*,
+                                               Eigen::MatrixXd*)>(jet)
+                          : analytic;
+    c.fd_step = 1e-4;  // the GP mean's rounding noise makes smaller steps noisier
+    if (variant == 2) {
+      c.reference = [jet](const Eigen::VectorXd& p, Eigen::MatrixXd* J) {
+        Eigen::VectorXd y;
+        return jet(p, &y, J);
+      };
+    }
+    c.blocks = {{"", d}};
+    checks->push_back(c);
+  }
+}
+
 // The Gauss-Newton NMPC's condensed sensitivity dr/dU (its residual's
 // Jacobian through the whole prediction), at random states, integral states,
-// reference times and torque sequences.
-void AddNmpcCheck(double delta, std::vector<Check>* checks) {
+// reference times and torque sequences; with the GP forward correction when
+// `gps` is given.
+void AddNmpcCheck(double delta, const nmpc::ArmGpModels* gps, std::vector<Check>* checks) {
   using Nmpc = nmpc::GaussNewtonNmpc<nmpc::TwoLinkArm>;
   struct Context {
     Nmpc nmpc;
@@ -114,11 +175,14 @@ void AddNmpcCheck(double delta, std::vector<Check>* checks) {
   const nmpc::GaussNewtonNmpcOptions options;
   const int p = options.horizon, nu = 2 * p, nr = 8 * p;
   auto ctx = std::make_shared<Context>(Context{
-      Nmpc(nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(delta)), options),
+      Nmpc(nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(delta)), options,
+           gps ? gps->ForwardCorrection() : nullptr),
       Eigen::Vector4d::Zero(), Eigen::Vector2d::Zero(),
       nmpc::ReferencePreview<nmpc::TwoLinkArm>(p + 1)});
   Check c;
-  c.name = "nmpc_" + std::to_string(delta).substr(0, 3) + ".condensed_sensitivity";
+  c.name = std::string(gps ? "gp_nmpc_" : "nmpc_") + std::to_string(delta).substr(0, 3) +
+           ".condensed_sensitivity";
+  if (gps != nullptr) c.fd_step = 1e-3;
   c.input_size = nu;
   c.output_size = nr;
   c.sample = [ctx, nu, p](std::mt19937* rng, Eigen::VectorXd* U) {
@@ -155,7 +219,10 @@ std::vector<Row> RunChecks(const std::vector<Check>& checks, int samples,
       const nmpc::VectorFunction f = [&c](const Eigen::VectorXd& q, Eigen::VectorXd* out) {
         return c.eval(q, out, nullptr);
       };
-      if (!c.eval(p, &y, &exact) || !nmpc::CentralDifference(f, p, c.output_size, &approx)) {
+      const bool ok = c.reference ? c.reference(p, &approx)
+                                  : nmpc::CentralDifference(f, p, c.output_size, &approx,
+                                                            c.fd_step);
+      if (!c.eval(p, &y, &exact) || !ok) {
         failed_eval = true;
         continue;
       }
@@ -226,8 +293,15 @@ int main(int argc, char** argv) {
   AddModelChecks("arm_nominal_0.3",
                  nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(0.3)), &checks);
   AddModelChecks("pendulum", nmpc::Pendulum(), &checks);
-  AddNmpcCheck(0.0, &checks);
-  AddNmpcCheck(0.3, &checks);
+  AddNmpcCheck(0.0, nullptr, &checks);
+  AddNmpcCheck(0.3, nullptr, &checks);
+  nmpc::ExcitationOptions ex;
+  ex.steps = 300;
+  const nmpc::TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(0.3));
+  const nmpc::ArmGpModels gps = nmpc::TrainArmGps(
+      nmpc::CollectArmTrainingData(nmpc::TwoLinkArm(), nominal, ex), nmpc::PaperGpOptions());
+  AddGpChecks(gps, &checks);
+  AddNmpcCheck(0.3, &gps, &checks);
 
   const std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
   std::printf("%-34s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",

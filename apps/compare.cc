@@ -1,7 +1,12 @@
 // nmpc_compare: the solver comparison on the paper scenario (SCENARIO.md).
 //
-//   nmpc_compare [--controllers pd_id,mpc,nmpc] [--mismatch 0.1,0.2,0.3]
+//   nmpc_compare [--controllers pd_id,mpc,nmpc,gp_id,...] [--mismatch 0.1,0.2,0.3]
 //                [--out results] [--scenario paper] [--duration 10] [--no-plots]
+//                [--gp-dir DIR] [--gp-seed 1] [--sparse-points 150] [--retrain]
+//
+// The gp_* controllers need the four GPs of each mismatch: they are loaded
+// from --gp-dir (default <out>/gp_models) when saved there under the key
+// paper_delta<delta>_seed<seed>, else collected, trained and saved there.
 //
 // Runs each controller at each model mismatch, prints a table like the
 // paper's Table II / Fig. 4, and writes to --out:
@@ -62,11 +67,12 @@ bool MakeDirectory(const std::string& path, std::string* why) {
 bool WriteTrajectory(const std::string& path, const nmpc::ClosedLoopResult<TwoLinkArm>& r) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
-  std::fprintf(f, "t,q1,q2,q1_ref,q2_ref,dq1,dq2,tau1,tau2,control_ms,status,iterations\n");
+  std::fprintf(f, "t,q1,q2,q1_ref,q2_ref,dq1,dq2,tau1,tau2,control_ms,status,iterations,evaluations\n");
   for (const auto& s : r.steps) {
-    std::fprintf(f, "%.2f,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.6f,%s,%d\n", s.t,
+    std::fprintf(f, "%.2f,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.6f,%s,%d,%d\n", s.t,
                  s.x[0], s.x[1], s.ref.q[0], s.ref.q[1], s.x[2], s.x[3], s.tau[0], s.tau[1],
-                 s.control_ms, nmpc::StatusName(s.summary.status), s.summary.iterations);
+                 s.control_ms, nmpc::StatusName(s.summary.status), s.summary.iterations,
+                 s.summary.evaluations);
   }
   return std::fclose(f) == 0;
 }
@@ -173,10 +179,34 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
   app.add_flag("--no-plots", no_plots, "write the CSVs only");
+  std::string gp_dir;
+  unsigned gp_seed = 1;
+  int sparse_points = 150;
+  bool retrain = false;
+  app.add_option("--gp-dir", gp_dir, "folder of saved GP models (default <out>/gp_models)");
+  app.add_option("--gp-seed", gp_seed, "seed of the GP excitation run")->capture_default_str();
+  app.add_option("--sparse-points", sparse_points, "points of the *_sparse GPs")
+      ->check(CLI::Range(3, 1000))
+      ->capture_default_str();
+  app.add_flag("--retrain", retrain, "train the GPs even when saved ones exist");
+  nmpc::GpOptions gp_options = nmpc::PaperGpOptions();
+  app.add_flag("--ard,!--isotropic", gp_options.ard,
+               "one length scale per GP input (default) or one for all (the paper's)");
   if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
   std::string why;
   if (out.empty() || !MakeDirectory(out, &why)) {
     std::fprintf(stderr, "nmpc_compare: %s\n", out.empty() ? "--out is empty" : why.c_str());
+    return 2;
+  }
+
+  if (gp_dir.empty()) gp_dir = out + "/gp_models";
+  bool need_gps = false, need_sparse = false;
+  for (const std::string& c : controllers) {
+    need_gps = need_gps || nmpc::NeedsGps(c);
+    need_sparse = need_sparse || nmpc::IsSparse(c);
+  }
+  if (need_gps && !MakeDirectory(gp_dir, &why)) {
+    std::fprintf(stderr, "nmpc_compare: %s\n", why.c_str());
     return 2;
   }
 
@@ -190,10 +220,37 @@ int main(int argc, char** argv) {
   const size_t total = controllers.size() * mismatches.size();
   for (double m : mismatches) {
     const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
+    nmpc::ArmGpModels gps, sparse;
+    if (need_gps) {
+      const std::string key =
+          scenario + "_delta" + FormatDelta(m) + "_seed" + std::to_string(gp_seed);
+      try {
+        if (!retrain && nmpc::ArmGpFilesExist(gp_dir, key)) {
+          gps = nmpc::LoadArmGps(gp_dir, key);
+          std::fprintf(stderr, "loaded the 4 GPs for %g%% mismatch from %s/%s_*.gp\n", m * 100,
+                       gp_dir.c_str(), key.c_str());
+        } else {
+          nmpc::ExcitationOptions ex;
+          ex.seed = gp_seed;
+          gps = nmpc::TrainArmGps(nmpc::CollectArmTrainingData(TwoLinkArm(), nominal, ex),
+                                  gp_options);
+          nmpc::SaveArmGps(gps, gp_dir, key);
+          std::fprintf(stderr,
+                       "trained the 4 GPs (1000 points each) for %g%% mismatch in %.2f s, "
+                       "saved as %s/%s_*.gp\n",
+                       m * 100, gps.training_seconds, gp_dir.c_str(), key.c_str());
+        }
+        if (need_sparse) sparse = gps.Sparse(sparse_points);
+      } catch (const std::exception& e) {
+        std::fprintf(stderr, "nmpc_compare: %s\n", e.what());
+        return 2;
+      }
+    }
     for (const std::string& name : controllers) {
       std::fprintf(stderr, "[%zu/%zu] %s at %g%% mismatch ...", rows.size() + 1, total,
                    name.c_str(), m * 100);
-      auto controller = nmpc::MakeArmController(name, nominal);
+      auto controller = nmpc::MakeArmController(name, nominal,
+                                                nmpc::IsSparse(name) ? &sparse : &gps);
       RunRow row{name, m, loop.Run(controller.get())};
       std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
                    row.result.rmse[1], row.result.control_ms.median,
@@ -214,11 +271,11 @@ int main(int argc, char** argv) {
 
   std::printf("\nscenario %s, %d steps of %.3g s; control time per step in ms\n",
               scenario.c_str(), loop_options.steps, loop_options.dt);
-  std::printf("%-10s %8s %11s %11s %9s %9s %9s %9s %7s %5s\n", "controller", "mismatch",
+  std::printf("%-15s %8s %11s %11s %9s %9s %9s %9s %7s %5s\n", "controller", "mismatch",
               "rmse_q1", "rmse_q2", "mean", "median", "p99", "max", "iters", "fail");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
-    std::printf("%-10s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d\n",
+    std::printf("%-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d\n",
                 row.controller.c_str(), row.mismatch * 100, r.rmse[0], r.rmse[1],
                 r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
                 r.iterations_mean, r.failures);

@@ -11,6 +11,7 @@ add_library(nmpc
   src/model/integrator.cc
   src/model/pendulum.cc
   src/model/two_link_arm.cc
+  src/sim/gp_training.cc
   src/sim/metrics.cc
   src/sim/paper_scenario.cc
 )

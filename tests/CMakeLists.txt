@@ -17,6 +17,7 @@ add_executable(nmpc_tests
   model/pendulum_test.cc
   model/two_link_arm_test.cc
   sim/closed_loop_test.cc
+  sim/gp_training_test.cc
   sim/metrics_test.cc
   sim/paper_scenario_test.cc
 )
@@ -49,6 +50,10 @@ if(NMPC_BUILD_APPS)
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_out
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_summary.cmake)
+  add_test(NAME app.compare.gp_models
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_gp_out
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_gp.cmake)
   foreach(bad "--controllers;lqr" "--mismatch;-1" "--mismatch;x" "--duration;0"
               "--scenario;moon" "--out;/proc/nope/x" "--bogus")
     string(REGEX REPLACE "[;/]" "_" name "${bad}")

@@ -2,6 +2,7 @@
 # the documented columns and one row per run, a trajectory per run.
 file(REMOVE_RECURSE ${OUT})
 execute_process(COMMAND ${EXE} --duration 0.5 --mismatch 0.1,0.3 --out ${OUT} --no-plots
+                        --controllers pd_id,mpc,nmpc
                 RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
 if(NOT rc EQUAL 0)
   message(FATAL_ERROR "nmpc_compare exited ${rc}\n${out}\n${err}")

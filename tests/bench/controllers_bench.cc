@@ -34,8 +34,26 @@ const TwoLinkArm& Nominal() {
   return arm;
 }
 
+// The paper scenario's four GPs (1000 points each) at 20 % mismatch, and
+// their 150-point subsets for the *_sparse controllers.
+const nmpc::ArmGpModels& Gps(bool sparse) {
+  static const nmpc::ArmGpModels full = [] {
+    auto m = nmpc::TrainArmGps(
+        nmpc::CollectArmTrainingData(TwoLinkArm(), Nominal(), nmpc::ExcitationOptions{}),
+        nmpc::PaperGpOptions());
+    std::printf("trained the four GPs (1000 points each) in %.2f s\n", m.training_seconds);
+    return m;
+  }();
+  static const nmpc::ArmGpModels subset = full.Sparse(150);
+  return sparse ? subset : full;
+}
+
+std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name) {
+  return nmpc::MakeArmController(name, Nominal(), &Gps(nmpc::IsSparse(name)));
+}
+
 Recording Record(const std::string& name) {
-  auto c = nmpc::MakeArmController(name, Nominal());
+  auto c = Make(name);
   nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
                                     nmpc::PaperLoopOptions());
   const auto& run = loop.Run(c.get());
@@ -64,7 +82,7 @@ std::string CpuName() {
 TEST_CASE("control step", "[controllers]") {
   for (const std::string& name : nmpc::ArmControllerNames()) {
     const Recording rec = Record(name);
-    auto c = nmpc::MakeArmController(name, Nominal());
+    auto c = Make(name);
     size_t k = 0;
     Eigen::Vector2d tau;
     BENCHMARK(name + " step") {
@@ -83,12 +101,12 @@ TEST_CASE("closed loop", "[controllers]") {
   std::printf("\nmachine: %s, %u hardware threads\n", CpuName().c_str(),
               std::max(1u, std::thread::hardware_concurrency()));
   std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
-  std::printf("%-8s %10s %10s %10s %10s %8s\n", "", "median", "mean", "p99", "max", "iters");
+  std::printf("%-15s %10s %10s %10s %10s %8s\n", "", "median", "mean", "p99", "max", "iters");
   for (const std::string& name : nmpc::ArmControllerNames()) {
     std::vector<double> medians;
     nmpc::TimingStats worst;
     double mean = 0.0, iters = 0.0;
-    auto c = nmpc::MakeArmController(name, Nominal());
+    auto c = Make(name);
     nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
                                       nmpc::PaperLoopOptions());
     for (int rep = 0; rep < 5; ++rep) {
@@ -100,7 +118,7 @@ TEST_CASE("closed loop", "[controllers]") {
       worst.max = std::max(worst.max, run.control_ms.max);
     }
     std::sort(medians.begin(), medians.end());
-    std::printf("%-8s %10.2f %10.2f %10.2f %10.2f %8.2f\n", name.c_str(), 1e3 * medians[2],
+    std::printf("%-15s %10.2f %10.2f %10.2f %10.2f %8.2f\n", name.c_str(), 1e3 * medians[2],
                 1e3 * mean, 1e3 * worst.p99, 1e3 * worst.max, iters);
   }
   CHECK(true);

@@ -24,6 +24,7 @@ long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/control/hybrid_mpc.h"
 #include "nmpc/control/pd_id.h"
+#include "nmpc/sim/gp_training.h"
 #include "nmpc/sim/paper_scenario.h"
 
 void* operator new(std::size_t n) {
@@ -129,6 +130,29 @@ TEST(NoAllocation, GaussNewtonNmpc) {
   g_eigen_violations = 0;
   EXPECT_EQ(CountAllocations(&c, 500), 0);
   EXPECT_EQ(g_eigen_violations, 0);
+}
+
+// The GP controllers, with GPs of 300 points (the step's work is the same
+// code at any size).
+const ArmGpModels& SmallGps() {
+  static const ArmGpModels m = [] {
+    ExcitationOptions o;
+    o.steps = 300;
+    return TrainArmGps(CollectArmTrainingData(TwoLinkArm(),
+                                              TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), o),
+                       PaperGpOptions());
+  }();
+  return m;
+}
+
+TEST(NoAllocation, GpControllers) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  for (const char* name : {"gp_id", "gp_mpc", "gp_nmpc"}) {
+    auto c = MakeArmController(name, nominal, &SmallGps());
+    g_eigen_violations = 0;
+    EXPECT_EQ(CountAllocations(c.get(), 200), 0) << name;
+    EXPECT_EQ(g_eigen_violations, 0) << name;
+  }
 }
 
 }  // namespace

@@ -14,7 +14,7 @@ namespace {
 // A controller that records what it was given and returns a constant torque.
 class Recorder : public Controller<TwoLinkArm> {
  public:
-  const char* name() const override { return "recorder"; }
+  Recorder() { set_name("recorder"); }
   int horizon() const override { return 3; }
   void Reset() override { ++resets; }
   StepSummary Step(const State& x, const ReferencePreview<TwoLinkArm>& preview,

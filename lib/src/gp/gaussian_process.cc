@@ -61,8 +61,8 @@ void ValidateData(const Eigen::MatrixXd& X, const Eigen::VectorXd& y) {
   }
 }
 
-// Kernel matrix sf^2 exp(-1/2 |a - b|^2) of the columns of `xs` (already
-// divided by the length scales).
+// Kernel matrix sf^2 exp(-1/2 |a - b|^2) of the columns of `xs` (d x n,
+// already divided by the length scales).
 Eigen::MatrixXd KernelMatrix(const Eigen::MatrixXd& xs, double sf2) {
   const int n = static_cast<int>(xs.cols());
   Eigen::MatrixXd K(n, n);
@@ -75,29 +75,62 @@ Eigen::MatrixXd KernelMatrix(const Eigen::MatrixXd& xs, double sf2) {
   return K;
 }
 
-// -LML with the noise floor sn^2 = exp(2 t) + floor^2, for L-BFGS.
+// The unconstrained parameters p of L-BFGS and the bounded hyperparameters:
+//   sf = sf_max s(p_0),  l_j = l_max s(p_j)   (s the logistic function)
+//   sn^2 = exp(2 p_last) + floor^2
+// so that d log sf / d p_0 = 1 - s(p_0), likewise for l, and
+// d log sn / d p_last = exp(2 p_last) / sn^2.
+struct Bounds {
+  double sf_max, l_max, floor;
+
+  static double Logistic(double p) { return 1.0 / (1.0 + std::exp(-p)); }
+  static double Logit(double r) { return std::log(r / (1.0 - r)); }
+
+  // theta = (log sf, log l.., log sn) and d theta / d p (diagonal).
+  void ToTheta(const Eigen::VectorXd& p, Eigen::VectorXd* theta, Eigen::VectorXd* dtheta) const {
+    const int m = static_cast<int>(p.size());
+    theta->resize(m);
+    dtheta->resize(m);
+    for (int i = 0; i + 1 < m; ++i) {
+      const double s = Logistic(p[i]);
+      (*theta)[i] = std::log(i == 0 ? sf_max : l_max) + std::log(s);
+      (*dtheta)[i] = 1.0 - s;
+    }
+    const double e2 = std::exp(2.0 * p[m - 1]);
+    (*theta)[m - 1] = 0.5 * std::log(e2 + floor * floor);
+    (*dtheta)[m - 1] = e2 / (e2 + floor * floor);
+  }
+
+  Eigen::VectorXd FromHyper(const GpHyperparameters& h) const {
+    const int L = static_cast<int>(h.length_scales.size());
+    Eigen::VectorXd p(L + 2);
+    auto inside = [](double r) { return std::min(std::max(r, 1e-6), 1.0 - 1e-6); };
+    p[0] = Logit(inside(h.signal_std / sf_max));
+    for (int j = 0; j < L; ++j) p[1 + j] = Logit(inside(h.length_scales[j] / l_max));
+    p[L + 1] = 0.5 * std::log(std::max(h.noise_std * h.noise_std - floor * floor, 1e-300));
+    return p;
+  }
+};
+
+// -LML over the unconstrained parameters, for L-BFGS.
 class NegativeLml : public ceres::FirstOrderFunction {
  public:
-  NegativeLml(Eigen::MatrixXd xs, Eigen::VectorXd ys, int params, double noise_floor)
-      : xs_(std::move(xs)), ys_(std::move(ys)), params_(params), floor2_(noise_floor * noise_floor) {}
+  NegativeLml(Eigen::MatrixXd xs, Eigen::VectorXd ys, int params, const Bounds& bounds)
+      : xs_(std::move(xs)), ys_(std::move(ys)), params_(params), bounds_(bounds) {}
 
   bool Evaluate(const double* p, double* cost, double* gradient) const override {
-    Eigen::VectorXd theta = Eigen::Map<const Eigen::VectorXd>(p, params_);
-    for (int i = 0; i < params_; ++i) {
-      if (!std::isfinite(theta[i]) || std::abs(theta[i]) > 20.0) return false;
-    }
-    const double e2 = std::exp(2.0 * theta[params_ - 1]);
-    theta[params_ - 1] = 0.5 * std::log(e2 + floor2_);
+    const Eigen::VectorXd pv = Eigen::Map<const Eigen::VectorXd>(p, params_);
+    if (!pv.allFinite() || pv.cwiseAbs().maxCoeff() > 40.0) return false;
+    Eigen::VectorXd theta, dtheta, g;
+    bounds_.ToTheta(pv, &theta, &dtheta);
     double lml = 0.0;
-    Eigen::VectorXd g;
     if (!GaussianProcess::LogMarginalLikelihood(xs_, ys_, theta, &lml,
                                                 gradient ? &g : nullptr)) {
       return false;
     }
     *cost = -lml;
     if (gradient != nullptr) {
-      g[params_ - 1] *= e2 / (e2 + floor2_);
-      Eigen::Map<Eigen::VectorXd>(gradient, params_) = -g;
+      Eigen::Map<Eigen::VectorXd>(gradient, params_) = -g.cwiseProduct(dtheta);
     }
     return std::isfinite(*cost);
   }
@@ -107,12 +140,8 @@ class NegativeLml : public ceres::FirstOrderFunction {
   Eigen::MatrixXd xs_;
   Eigen::VectorXd ys_;
   int params_;
-  double floor2_;
+  Bounds bounds_;
 };
-
-double LogNoiseFromParameter(double t, double floor) {
-  return 0.5 * std::log(std::exp(2.0 * t) + floor * floor);
-}
 
 }  // namespace
 
@@ -162,6 +191,7 @@ GaussianProcess GaussianProcess::Fit(const Eigen::MatrixXd& X, const Eigen::Vect
                                      const GpOptions& options, GpTrainingSummary* summary) {
   ValidateData(X, y);
   if (!(options.min_noise_std > 0.0) || !(options.max_jitter >= 0.0) ||
+      !(options.max_signal_std > 0.0) || !(options.max_length_scale > 0.0) ||
       options.max_iterations < 0 || options.hyperparameter_points < 0) {
     throw std::invalid_argument(
         "GpOptions: min_noise_std must be > 0, max_jitter >= 0, max_iterations and "
@@ -199,12 +229,9 @@ GaussianProcess GaussianProcess::Fit(const Eigen::MatrixXd& X, const Eigen::Vect
       xs.row(k) = (X.row(row).transpose() - gp.input_mean_).cwiseQuotient(gp.input_std_).transpose();
       ys[k] = (y[row] - gp.output_mean_) / gp.output_std_;
     }
-    Eigen::VectorXd p(L + 2);
-    p[0] = std::log(h.signal_std);
-    p.segment(1, L) = h.length_scales.array().log().matrix();
-    const double floor = options.min_noise_std;
-    p[L + 1] = 0.5 * std::log(std::max(h.noise_std * h.noise_std - floor * floor, 1e-300));
-    auto* fn = new NegativeLml(xs, ys, L + 2, floor);
+    const Bounds bounds{options.max_signal_std, options.max_length_scale, options.min_noise_std};
+    Eigen::VectorXd p = bounds.FromHyper(h);
+    auto* fn = new NegativeLml(xs, ys, L + 2, bounds);
     double c0 = 0.0;
     if (!fn->Evaluate(p.data(), &c0, nullptr)) {
       delete fn;
@@ -224,9 +251,11 @@ GaussianProcess GaussianProcess::Fit(const Eigen::MatrixXd& X, const Eigen::Vect
     double c1 = 0.0;
     if (problem.Evaluate(p.data(), &c1, nullptr) && -c1 >= sum->initial_log_likelihood) {
       sum->final_log_likelihood = -c1;
-      h.signal_std = std::exp(p[0]);
-      h.length_scales = p.segment(1, L).array().exp().matrix();
-      h.noise_std = std::exp(LogNoiseFromParameter(p[L + 1], floor));
+      Eigen::VectorXd theta, dtheta;
+      bounds.ToTheta(p, &theta, &dtheta);
+      h.signal_std = std::exp(theta[0]);
+      h.length_scales = theta.segment(1, L).array().exp().matrix();
+      h.noise_std = std::exp(theta[L + 1]);
     } else {
       sum->final_log_likelihood = sum->initial_log_likelihood;  // keep the start
     }
@@ -249,11 +278,11 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
   const Eigen::VectorXd& l = hyper_.length_scales;
   in_scale_.resize(d);
   for (int j = 0; j < d; ++j) in_scale_[j] = 1.0 / (input_std_[j] * l[l.size() == 1 ? 0 : j]);
-  xs_ = ((X_raw.rowwise() - input_mean_.transpose()) * in_scale_.asDiagonal()).transpose();
-  xs_sqnorm_ = xs_.colwise().squaredNorm().transpose();
+  xs_ = (X_raw.rowwise() - input_mean_.transpose()) * in_scale_.asDiagonal();
+  xs_sqnorm_ = xs_.rowwise().squaredNorm();
   const double sf2 = hyper_.signal_std * hyper_.signal_std;
   const double sn2 = hyper_.noise_std * hyper_.noise_std;
-  const Eigen::MatrixXd Kf = KernelMatrix(xs_, sf2);
+  const Eigen::MatrixXd Kf = KernelMatrix(xs_.transpose(), sf2);
   const Eigen::VectorXd ys = (y_raw.array() - output_mean_) / output_std_;
   jitter_ = 0.0;
   for (double rel = 0.0;; rel = rel == 0.0 ? 1e-10 : rel * 10.0) {
@@ -298,7 +327,7 @@ std::vector<int> GaussianProcess::FarthestPointRows(int m) const {
   int next = 0;
   for (int k = 0; k < m; ++k) {
     rows.push_back(next);
-    dist = dist.cwiseMin((xs_.colwise() - xs_.col(next)).colwise().squaredNorm().transpose());
+    dist = dist.cwiseMin((xs_.rowwise() - xs_.row(next)).rowwise().squaredNorm());
     dist.maxCoeff(&next);
   }
   return rows;
@@ -313,7 +342,7 @@ double GaussianProcess::Mean(const Eigen::Ref<const Eigen::VectorXd>& x) const {
 void GaussianProcess::MeanAndGradient(const double* x, double* mean, double* gradient) const {
   const int d = input_dim();
   xq_ = (Eigen::Map<const Eigen::VectorXd>(x, d) - input_mean_).cwiseProduct(in_scale_);
-  k_.noalias() = xs_.transpose() * xq_;
+  k_.noalias() = xs_ * xq_;
   const double xq2 = xq_.squaredNorm();
   // |xq - xs_i|^2 = |xq|^2 + |xs_i|^2 - 2 xq.xs_i, clamped against rounding.
   k_ = ((xs_sqnorm_.array() - 2.0 * k_.array() + xq2).cwiseMax(0.0) * -0.5).exp().matrix();
@@ -326,7 +355,7 @@ void GaussianProcess::MeanAndGradient(const double* x, double* mean, double* gra
   *mean = output_mean_ + sum;
   // d/dxq sum_i w_i k_i = sum_i w_i k_i (xs_i - xq), then chain through the scaling.
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxInputDim, 1> g(d);
-  g.noalias() = xs_ * wk_;
+  g.noalias() = xs_.transpose() * wk_;
   g -= sum * xq_;
   Eigen::Map<Eigen::VectorXd>(gradient, d) = g.cwiseProduct(in_scale_);
 }
@@ -335,7 +364,7 @@ double GaussianProcess::Variance(const Eigen::Ref<const Eigen::VectorXd>& x) con
   const double sf2 = hyper_.signal_std * hyper_.signal_std;
   const Eigen::VectorXd xq = (x - input_mean_).cwiseProduct(in_scale_);
   const Eigen::VectorXd k =
-      sf2 * ((xs_.colwise() - xq).colwise().squaredNorm().array() * -0.5).exp().matrix().transpose();
+      sf2 * ((xs_.rowwise() - xq.transpose()).rowwise().squaredNorm().array() * -0.5).exp().matrix();
   const double v = sf2 - k.dot(llt_.solve(k));
   return output_std_ * output_std_ * std::max(v, 0.0);
 }

@@ -27,18 +27,47 @@ ClosedLoopOptions<TwoLinkArm> PaperLoopOptions() {
 }
 
 const std::vector<std::string>& ArmControllerNames() {
-  static const std::vector<std::string> names = {"pd_id", "mpc", "nmpc"};
+  static const std::vector<std::string> names = {
+      "pd_id",  "mpc",          "nmpc",          "gp_id",         "gp_mpc",
+      "gp_nmpc", "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse"};
   return names;
 }
 
+bool NeedsGps(const std::string& name) { return name.rfind("gp_", 0) == 0; }
+bool IsSparse(const std::string& name) {
+  const std::string suffix = "_sparse";
+  return name.size() > suffix.size() &&
+         name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
+}
+
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
-                                                          const TwoLinkArm& nominal) {
-  if (name == "pd_id") return std::make_unique<PdId<TwoLinkArm>>(nominal, PdIdOptions{});
-  if (name == "mpc") {
-    return std::make_unique<HybridMpc<TwoLinkArm>>(nominal, HybridMpcOptions{});
+                                                          const TwoLinkArm& nominal,
+                                                          const ArmGpModels* gps) {
+  const std::string base = IsSparse(name) ? name.substr(0, name.size() - 7) : name;
+  if (NeedsGps(base) && gps == nullptr) {
+    throw std::invalid_argument("controller '" + name + "' needs GP models");
   }
-  if (name == "nmpc") {
-    return std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, GaussNewtonNmpcOptions{});
+  std::unique_ptr<Controller<TwoLinkArm>> c;
+  if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, PdIdOptions{});
+  if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, HybridMpcOptions{});
+  if (base == "nmpc") {
+    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, GaussNewtonNmpcOptions{});
+  }
+  if (base == "gp_id") {
+    c = std::make_unique<PdId<TwoLinkArm>>(nominal, PdIdOptions{}, gps->InverseCorrection());
+  }
+  if (base == "gp_mpc") {
+    c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, HybridMpcOptions{},
+                                                gps->ForwardCorrection(),
+                                                gps->InverseCorrection());
+  }
+  if (base == "gp_nmpc") {
+    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, GaussNewtonNmpcOptions{},
+                                                      gps->ForwardCorrection());
+  }
+  if (c && (base == name || NeedsGps(base))) {
+    c->set_name(name);
+    return c;
   }
   std::string known;
   for (const std::string& n : ArmControllerNames()) known += (known.empty() ? "" : ", ") + n;

@@ -14,6 +14,7 @@
 #ifndef NMPC_CONTROL_CONTROLLER_H_
 #define NMPC_CONTROL_CONTROLLER_H_
 
+#include <string>
 #include <vector>
 
 #include <Eigen/Core>
@@ -34,6 +35,7 @@ using ReferencePreview = std::vector<ReferenceSample<Model>>;
 struct StepSummary {
   Status status = Status::kSuccess;
   int iterations = 0;            // linearizations (0 for direct controllers)
+  int evaluations = 0;           // predictions over the horizon, with or without Jacobians
   double cost = 0.0;             // predicted cost of the returned plan, if any
   const char* message = "";      // static text, empty on success
 };
@@ -46,13 +48,18 @@ class Controller {
   using Joints = JointVector<Model, double>;
 
   virtual ~Controller() = default;
-  virtual const char* name() const = 0;
+  // "pd_id", "gp_nmpc", ...: set by the controller, changeable (e.g. a suffix).
+  const std::string& name() const { return name_; }
+  void set_name(std::string name) { name_ = std::move(name); }
   // Intervals of reference preview needed after t_k.
   virtual int horizon() const = 0;
   virtual void Reset() = 0;
   // `preview` must hold at least horizon() + 1 samples.
   virtual StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
                            Joints* tau) = 0;
+
+ private:
+  std::string name_;
 };
 
 // True when x and the first `samples` entries of the preview are finite.

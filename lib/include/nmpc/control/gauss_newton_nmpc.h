@@ -18,10 +18,15 @@
 //   nmpc::GaussNewtonNmpc<nmpc::TwoLinkArm> nmpc(nominal_arm, {});
 //   const nmpc::StepSummary s = nmpc.Step(x, preview, &tau);
 //
+// GP-NMPC (paper V-B): a learned forward correction eta_FD is added to each
+// predicted step (eq. 36) and its Jacobian to A_j, B_j (eqs. 37-38).
+//
 // Set-up allocates every buffer; Step() does not allocate.
 #ifndef NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
 #define NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
 
+#include <memory>
+#include <limits>
 #include <stdexcept>
 #include <string>
 
@@ -31,6 +36,7 @@
 #include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
+#include "nmpc/control/learned_correction.h"
 #include "nmpc/model/autodiff_dynamics.h"
 
 namespace nmpc {
@@ -42,7 +48,7 @@ struct GaussNewtonNmpcOptions {
   StageWeights weights{Diagonal({5000, 5000, 20, 20, 0.5, 0.5}), Diagonal({0.1, 0.1})};
   int max_iterations = 50;        // Gauss-Newton iterations per control step
   double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
-  int max_line_search_steps = 30; // halvings of the step before giving up
+  int max_line_search_steps = 10; // halvings of the step before giving up
   double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
 
   bool IsValid(int joints, std::string* why) const;
@@ -56,8 +62,13 @@ class GaussNewtonNmpc : public Controller<Model> {
   using typename Controller<Model>::Joints;
   using Dynamics = AutoDiffDynamics<Model>;
 
-  GaussNewtonNmpc(const Model& nominal, const GaussNewtonNmpcOptions& options)
-      : nominal_(nominal), options_(options), dyn_(nominal, options.discretization) {
+  GaussNewtonNmpc(const Model& nominal, const GaussNewtonNmpcOptions& options,
+                  std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
+      : nominal_(nominal),
+        options_(options),
+        dyn_(nominal, options.discretization),
+        forward_(std::move(forward)) {
+    this->set_name(forward_ ? "gp_nmpc" : "nmpc");
     std::string why;
     if (!options.IsValid(kNq, &why)) {
       throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
@@ -82,7 +93,6 @@ class GaussNewtonNmpc : public Controller<Model> {
     Reset();
   }
 
-  const char* name() const override { return "nmpc"; }
   int horizon() const override { return p_; }
   void Reset() override {
     zeta_.setZero();
@@ -123,8 +133,21 @@ class GaussNewtonNmpc : public Controller<Model> {
       zj += preview[j].q - xj.template head<kNq>();
       if (J == nullptr) {
         if (!dyn_.Discrete(xj, u, &next)) return false;
+        if (forward_) {
+          Joints eta;
+          if (!forward_->Evaluate(xj, u, &eta, nullptr)) return false;
+          next.template tail<kNq>() += eta;
+        }
       } else {
         if (!dyn_.Discrete(xj, u, &next, &A, &B)) return false;
+        if (forward_) {
+          Joints eta;
+          typename VelocityCorrection<Model>::Jacobian dj;
+          if (!forward_->Evaluate(xj, u, &eta, &dj)) return false;
+          next.template tail<kNq>() += eta;
+          A.template bottomRows<kNq>() += dj.template leftCols<kNx>();
+          B.template bottomRows<kNq>() += dj.template rightCols<kNq>();
+        }
         Sz_.leftCols(c) -= S_.topRows(kNq).leftCols(c);
         S_tmp_.leftCols(c).noalias() = A * S_.leftCols(c);
         S_.leftCols(c) = S_tmp_.leftCols(c);
@@ -161,6 +184,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     s.status = Status::kMaxIterations;
     for (int it = 1; it <= options_.max_iterations; ++it) {
       s.iterations = it;
+      ++s.evaluations;
       if (!Residual(x, zeta_, preview, U_, &r_, &J_)) {
         s.status = Status::kModelFailure;
         s.message = "nominal prediction failed or is not finite";
@@ -178,34 +202,38 @@ class GaussNewtonNmpc : public Controller<Model> {
       }
       dU_ = -g_;
       llt_.solveInPlace(dU_);
-      // d cost / d alpha at alpha = 0 is 2 g' dU < 0.
+      const double step = dU_.template lpNorm<Eigen::Infinity>();
+      if (step <= options_.step_tolerance) {
+        // Below the tolerance the step changes the cost by less than its
+        // rounding: take it without a line search and stop.
+        U_ += dU_;
+        s.status = Status::kConverged;
+        break;
+      }
+      // d cost / d alpha at alpha = 0 is 2 g' dU < 0; a few ulps of slack so
+      // that rounding alone never rejects a step.
       const double slope = 2.0 * g_.dot(dU_);
+      const double slack = 8.0 * std::numeric_limits<double>::epsilon() * cost;
       double alpha = 1.0;
       bool accepted = false;
       for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
         trial_ = U_ + alpha * dU_;
+        ++s.evaluations;
         if (Residual(x, zeta_, preview, trial_, &r_trial_, nullptr)) {
           const double c = r_trial_.squaredNorm();
-          if (c <= cost + options_.armijo * alpha * slope) {
+          if (c <= cost + options_.armijo * alpha * slope + slack) {
             accepted = true;
             s.cost = c;
             break;
           }
         }
       }
-      const double step = accepted ? alpha * dU_.template lpNorm<Eigen::Infinity>() : 0.0;
-      if (accepted) U_.swap(trial_);
       if (!accepted) {
-        // No decrease along the Gauss-Newton direction: at the optimum to
-        // within rounding when that direction is tiny.
-        if (dU_.template lpNorm<Eigen::Infinity>() <= 1e3 * options_.step_tolerance) {
-          s.status = Status::kConverged;
-        } else {
-          s.message = "line search found no decrease";
-        }
+        s.message = "line search found no decrease";
         break;
       }
-      if (step <= options_.step_tolerance) {
+      U_.swap(trial_);
+      if (alpha * step <= options_.step_tolerance) {
         s.status = Status::kConverged;
         break;
       }
@@ -242,6 +270,7 @@ class GaussNewtonNmpc : public Controller<Model> {
   Model nominal_;
   GaussNewtonNmpcOptions options_;
   Dynamics dyn_;
+  std::shared_ptr<const VelocityCorrection<Model>> forward_;
   int p_ = 0;
   Eigen::Matrix<double, kNz, 1> sqrt_q_;
   Eigen::VectorXd sqrt_r_;

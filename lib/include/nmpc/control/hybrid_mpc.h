@@ -21,9 +21,14 @@
 // tau_k = M^(q_k) v*_k + C^ + G^ + F^ with v*_k the first entry of V^ + dV*.
 // (The paper's L dz_k term moves its prediction to the new state; this
 // prediction starts from the measured state, so it needs no such term.)
+//
+// GP-MPC (paper V-C): a learned forward correction is added to every
+// predicted step (eq. 36), and the applied torque uses a learned inverse
+// correction, a = v*_k - eta_ID(x_k, v*_k) (eq. 34). Either may be absent.
 #ifndef NMPC_CONTROL_HYBRID_MPC_H_
 #define NMPC_CONTROL_HYBRID_MPC_H_
 
+#include <memory>
 #include <stdexcept>
 #include <string>
 
@@ -33,6 +38,7 @@
 #include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
+#include "nmpc/control/learned_correction.h"
 #include "nmpc/model/integrator.h"
 
 namespace nmpc {
@@ -42,6 +48,10 @@ struct HybridMpcOptions {
   Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
   // Paper tuning: Q = diag(1, 1, 4, 4, 3, 3) on (e, de, zeta), R = diag(0.002, 0.002) on v.
   StageWeights weights{Diagonal({1, 1, 4, 4, 3, 3}), Diagonal({0.002, 0.002})};
+  // With a learned inverse correction: also use it to turn the predicted
+  // accelerations into torques, as the applied torque is (true), or predict
+  // with the nominal conversion as the paper's Algorithm 1 writes (false).
+  bool inverse_in_prediction = true;
 
   bool IsValid(int joints, std::string* why) const;
 };
@@ -54,8 +64,14 @@ class HybridMpc : public Controller<Model> {
   using typename Controller<Model>::Joints;
 
   // Validates (std::invalid_argument) and precomputes the gains.
-  HybridMpc(const Model& nominal, const HybridMpcOptions& options)
-      : nominal_(nominal), options_(options) {
+  HybridMpc(const Model& nominal, const HybridMpcOptions& options,
+            std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr,
+            std::shared_ptr<const AccelerationCorrection<Model>> inverse = nullptr)
+      : nominal_(nominal),
+        options_(options),
+        forward_(std::move(forward)),
+        inverse_(std::move(inverse)) {
+    this->set_name(forward_ || inverse_ ? "gp_mpc" : "mpc");
     std::string why;
     if (!options.IsValid(kNq, &why)) throw std::invalid_argument("HybridMpcOptions: " + why);
     p_ = options.horizon;
@@ -67,7 +83,6 @@ class HybridMpc : public Controller<Model> {
     Reset();
   }
 
-  const char* name() const override { return "mpc"; }
   int horizon() const override { return p_; }
   void Reset() override {
     V_.setZero();
@@ -92,11 +107,21 @@ class HybridMpc : public Controller<Model> {
     Joints zj = zeta, tau;
     for (int j = 0; j < p_; ++j) {
       const Joints q = xj.template head<kNq>(), dq = xj.template tail<kNq>();
-      tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq,
-                                                  V.template segment<kNq>(j * kNq));
+      Joints a = V.template segment<kNq>(j * kNq);
+      if (inverse_ && options_.inverse_in_prediction) {
+        Joints eta;
+        if (!inverse_->Evaluate(xj, a, &eta)) return false;
+        a -= eta;
+      }
+      tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, a);
       if (!Discretize(nominal_, options_.discretization, xj.data(), tau.data(), next.data()) ||
           !next.allFinite()) {
         return false;
+      }
+      if (forward_) {
+        Joints eta;
+        if (!forward_->Evaluate(xj, tau, &eta, nullptr)) return false;
+        next.template tail<kNq>() += eta;
       }
       zj += preview[j].q - q;
       xj = next;
@@ -119,7 +144,10 @@ class HybridMpc : public Controller<Model> {
       dV_.noalias() = gain_z_ * Z_;
       dV_.noalias() += gain_v_ * V_;
       V_ += dV_;
-      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, V_.template head<kNq>());
+      Joints a = V_.template head<kNq>(), eta = Joints::Zero();
+      if (inverse_ && !inverse_->Evaluate(x, a, &eta)) eta.setConstant(NAN);
+      a -= eta;
+      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, a);
       if (tau->allFinite()) {
         Z_lin_ = Z_;
         Z_lin_.noalias() += M_ * dV_;
@@ -178,6 +206,8 @@ class HybridMpc : public Controller<Model> {
 
   Model nominal_;
   HybridMpcOptions options_;
+  std::shared_ptr<const VelocityCorrection<Model>> forward_;
+  std::shared_ptr<const AccelerationCorrection<Model>> inverse_;
   int p_ = 0;
   Eigen::MatrixXd M_, gain_z_, gain_v_;
   Eigen::VectorXd q_diag_, r_diag_;

@@ -4,18 +4,21 @@
 //   tau = M^(q) v + C^(q, dq) + G^(q) + F^(dq)     (nominal model)
 //
 // Kp = diag(wn^2), Kd = diag(2 zeta wn): with an exact model the error obeys
-// dde + Kd de + Kp e = 0 (critically damped at the defaults).
+// dde + Kd de + Kp e = 0 (critically damped at the defaults). GP-ID (paper
+// eq. 34) passes a learned inverse correction: tau uses a = v - eta_ID(x, v).
 //
 //   nmpc::PdId<nmpc::TwoLinkArm> pd(nominal_arm, {});   // wn = 3 rad/s, zeta = 1
 #ifndef NMPC_CONTROL_PD_ID_H_
 #define NMPC_CONTROL_PD_ID_H_
 
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <string>
 
 #include "nmpc/control/controller.h"
 #include "nmpc/control/fallback.h"
+#include "nmpc/control/learned_correction.h"
 
 namespace nmpc {
 
@@ -33,15 +36,16 @@ class PdId : public Controller<Model> {
   using typename Controller<Model>::Joints;
 
   // Throws std::invalid_argument when options are invalid.
-  PdId(const Model& nominal, const PdIdOptions& options)
-      : nominal_(nominal), options_(options) {
+  PdId(const Model& nominal, const PdIdOptions& options,
+       std::shared_ptr<const AccelerationCorrection<Model>> inverse = nullptr)
+      : nominal_(nominal), options_(options), inverse_(std::move(inverse)) {
+    this->set_name(inverse_ ? "gp_id" : "pd_id");
     std::string why;
     if (!options.IsValid(&why)) throw std::invalid_argument("PdIdOptions: " + why);
     kp_ = options.natural_frequency * options.natural_frequency;
     kd_ = 2.0 * options.damping_ratio * options.natural_frequency;
   }
 
-  const char* name() const override { return "pd_id"; }
   int horizon() const override { return 0; }
   void Reset() override { has_previous_ = false; }
 
@@ -60,7 +64,14 @@ class PdId : public Controller<Model> {
       s.status = Status::kInvalidInput;
       s.message = "non-finite state or reference";
     } else {
-      const Joints v = Acceleration(x, preview[0]);
+      Joints v = Acceleration(x, preview[0]), eta;
+      if (inverse_ && !inverse_->Evaluate(x, v, &eta)) {
+        s.status = Status::kModelFailure;
+        s.message = "learned inverse correction failed or is not finite";
+        *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+        return s;
+      }
+      if (inverse_) v -= eta;
       *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, v);
       if (tau->allFinite()) {
         previous_ = *tau;
@@ -77,6 +88,7 @@ class PdId : public Controller<Model> {
  private:
   Model nominal_;
   PdIdOptions options_;
+  std::shared_ptr<const AccelerationCorrection<Model>> inverse_;
   double kp_ = 0.0, kd_ = 0.0;
   Joints previous_ = Joints::Zero();
   bool has_previous_ = false;

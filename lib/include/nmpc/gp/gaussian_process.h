@@ -48,7 +48,14 @@ struct GpOptions {
   // costs O(n^3) per evaluation: 400 points keep training the four paper GPs
   // of 1000 points well under 10 s. The paper (section VI) suggests the same.
   int hyperparameter_points = 400;
-  double min_noise_std = 1e-4;  // sn floor, keeps K + sn^2 I well conditioned
+  double min_noise_std = 1e-4;  // sn floor, keeps K + sn^2 I positive definite
+  // Upper bounds of sf and l (standardised units) during training. Smooth,
+  // noiseless residuals otherwise drive the LML towards huge sf and l (seen:
+  // sf 455, l 1400), where the weights alpha grow so large that their
+  // cancellation makes the mean noisy at the 1e-9 level, enough to stall a
+  // Gauss-Newton line search. 30 keeps the paper GPs' accuracy (docs/gp.md).
+  double max_signal_std = 30.0;
+  double max_length_scale = 30.0;
   // Jitter added to the diagonal when the Cholesky factorisation fails:
   // tried 1e-10, 1e-9, ... up to this, relative to sf^2.
   double max_jitter = 1e-4;
@@ -83,8 +90,8 @@ class GaussianProcess {
   std::vector<int> FarthestPointRows(int m) const;
 
   int input_dim() const { return static_cast<int>(input_mean_.size()); }
-  int size() const { return static_cast<int>(xs_.cols()); }
-  bool empty() const { return xs_.cols() == 0; }
+  int size() const { return static_cast<int>(xs_.rows()); }
+  bool empty() const { return xs_.rows() == 0; }
   const GpHyperparameters& hyperparameters() const { return hyper_; }
 
   double Mean(const Eigen::Ref<const Eigen::VectorXd>& x) const;
@@ -106,7 +113,7 @@ class GaussianProcess {
     for (int i = 0; i < size(); ++i) {
       T s = T(0.0);
       for (int j = 0; j < d; ++j) {
-        const T diff = xs[j] - T(xs_(j, i));
+        const T diff = xs[j] - T(xs_(i, j));
         s += diff * diff;
       }
       acc += T(weights_[i]) * exp(T(-0.5) * s);
@@ -145,7 +152,9 @@ class GaussianProcess {
   Eigen::MatrixXd x_raw_;        // n x d, as given (for Save and Subset)
   Eigen::VectorXd y_raw_;
   Eigen::VectorXd in_scale_;     // 1 / (sigma_x l), per input
-  Eigen::MatrixXd xs_;           // d x n standardised, length-scaled inputs
+  // n x d standardised, length-scaled inputs: column-major, so the kernel's
+  // n distances come from d vectorised column operations.
+  Eigen::MatrixXd xs_;
   Eigen::VectorXd xs_sqnorm_;    // |xs_i|^2
   Eigen::VectorXd weights_;      // sigma_y sf^2 alpha
   Eigen::LLT<Eigen::MatrixXd> llt_;  // of K + sn^2 I (standardised)

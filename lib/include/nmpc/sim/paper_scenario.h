@@ -18,6 +18,7 @@
 #include "nmpc/control/controller.h"
 #include "nmpc/model/two_link_arm.h"
 #include "nmpc/sim/closed_loop.h"
+#include "nmpc/sim/gp_training.h"
 #include "nmpc/sim/reference.h"
 
 namespace nmpc {
@@ -25,13 +26,20 @@ namespace nmpc {
 SinusoidReference<TwoLinkArm> PaperReference();
 ClosedLoopOptions<TwoLinkArm> PaperLoopOptions();
 
-// "pd_id", "mpc", "nmpc", in the paper's order.
+// "pd_id", "mpc", "nmpc", "gp_id", "gp_mpc", "gp_nmpc" (the paper's six),
+// then "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse".
 const std::vector<std::string>& ArmControllerNames();
+// True for names that need GP models.
+bool NeedsGps(const std::string& name);
+bool IsSparse(const std::string& name);
 
-// A controller with the paper's tuning for the given nominal model. Throws
-// std::invalid_argument naming the controller when the name is unknown.
+// A controller with the paper's tuning for the given nominal model. The gp_*
+// controllers use `gps` (pass the sparse models for *_sparse names). Throws
+// std::invalid_argument naming the controller when the name is unknown or
+// its GPs are missing.
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
-                                                          const TwoLinkArm& nominal);
+                                                          const TwoLinkArm& nominal,
+                                                          const ArmGpModels* gps = nullptr);
 
 }  // namespace nmpc
 

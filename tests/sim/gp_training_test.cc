@@ -1,0 +1,123 @@
+#include "nmpc/sim/gp_training.h"
+
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "nmpc/sim/paper_scenario.h"
+
+namespace nmpc {
+namespace {
+
+constexpr double kDelta = 0.3;
+
+const TwoLinkArm& Nominal() {
+  static const TwoLinkArm arm(TwoLinkArmParameters().Scaled(kDelta));
+  return arm;
+}
+
+// The paper's four GPs at 30 % mismatch, trained once for the whole file.
+const ArmGpModels& Models() {
+  static const ArmGpModels m =
+      TrainArmGps(CollectArmTrainingData(TwoLinkArm(), Nominal(), ExcitationOptions{}),
+                  PaperGpOptions());
+  return m;
+}
+
+ClosedLoopResult<TwoLinkArm> RunLoop(const std::string& name, const TwoLinkArm& nominal,
+                                 const ArmGpModels* gps) {
+  auto c = MakeArmController(name, nominal, gps);
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), PaperLoopOptions());
+  ClosedLoopResult<TwoLinkArm> r = loop.Run(c.get());
+  EXPECT_EQ(r.failures, 0) << name;
+  EXPECT_FALSE(r.plant_diverged) << name;
+  return r;
+}
+
+TEST(GpTraining, DataSetsHaveTheDocumentedShapeAndAreSeeded) {
+  ExcitationOptions o;
+  o.steps = 200;
+  const ArmTrainingData a = CollectArmTrainingData(TwoLinkArm(), Nominal(), o);
+  EXPECT_EQ(a.forward_inputs.rows(), 200);
+  EXPECT_EQ(a.forward_inputs.cols(), 6);
+  EXPECT_EQ(a.inverse_targets.cols(), 2);
+  EXPECT_EQ(CollectArmTrainingData(TwoLinkArm(), Nominal(), o).forward_targets,
+            a.forward_targets);
+  o.seed = 2;
+  EXPECT_NE(CollectArmTrainingData(TwoLinkArm(), Nominal(), o).forward_targets,
+            a.forward_targets);
+  // With a perfect model the forward residual is the plant's RK4 (10
+  // substeps) against the model's RK4 (1 step): tiny, not zero.
+  const ArmTrainingData exact = CollectArmTrainingData(TwoLinkArm(), TwoLinkArm(), o);
+  EXPECT_LT(exact.forward_targets.cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_GT(a.forward_targets.cwiseAbs().maxCoeff(), 1e-2);
+}
+
+TEST(GpTraining, ModelsAreTrainedQuicklyAndPredictTheResiduals) {
+  const ArmGpModels& m = Models();
+  ASSERT_EQ(m.forward.size(), 2u);
+  ASSERT_EQ(m.inverse.size(), 2u);
+  // On a fresh excitation run (another seed) the GPs explain most of the
+  // residual's variance.
+  ExcitationOptions o;
+  o.seed = 7;
+  o.steps = 300;
+  const ArmTrainingData test = CollectArmTrainingData(TwoLinkArm(), Nominal(), o);
+  for (int j = 0; j < 2; ++j) {
+    double err = 0.0, var = 0.0;
+    const Eigen::VectorXd y = test.forward_targets.col(j);
+    for (int k = 0; k < y.size(); ++k) {
+      const Eigen::VectorXd in = test.forward_inputs.row(k).transpose();
+      err += std::pow(m.forward[j].Mean(in) - y[k], 2);
+      var += std::pow(y[k] - y.mean(), 2);
+    }
+    EXPECT_LT(err, 0.1 * var) << "forward GP of joint " << j;
+  }
+}
+
+TEST(GpTraining, SaveAndLoadRoundTrip) {
+  const std::string dir = ::testing::TempDir();
+  SaveArmGps(Models(), dir, "gp_training_test");
+  ASSERT_TRUE(ArmGpFilesExist(dir, "gp_training_test"));
+  const ArmGpModels back = LoadArmGps(dir, "gp_training_test");
+  const Eigen::VectorXd x = Models().forward[0].input_mean();
+  EXPECT_EQ(back.forward[1].Mean(x), Models().forward[1].Mean(x));
+  EXPECT_EQ(back.inverse[0].Mean(x), Models().inverse[0].Mean(x));
+  EXPECT_FALSE(ArmGpFilesExist(dir, "no_such_key"));
+  EXPECT_THROW(LoadArmGps(dir, "no_such_key"), std::runtime_error);
+}
+
+TEST(GpControllers, GpIdAndGpNmpcTrackBetterThanTheirParentsAt30Percent) {
+  const double pd = RunLoop("pd_id", Nominal(), nullptr).rmse.mean();
+  const double gp_id = RunLoop("gp_id", Nominal(), &Models()).rmse.mean();
+  EXPECT_LT(gp_id, 0.5 * pd);
+  const double nmpc = RunLoop("nmpc", Nominal(), nullptr).rmse.mean();
+  const double gp_nmpc = RunLoop("gp_nmpc", Nominal(), &Models()).rmse.mean();
+  EXPECT_LT(gp_nmpc, 0.8 * nmpc);
+}
+
+TEST(GpControllers, GpMpcRemovesTheMismatch) {
+  // The hybrid MPC's full-run RMSE at 30 % mismatch is *lower* than with a
+  // perfect model (the heavier nominal model makes its first second more
+  // aggressive; see docs/gp.md), so "better than its parent" is not the
+  // property here: GP-MPC brings the closed loop back to the perfect-model
+  // MPC's, and tracks q2 better than the mismatched MPC.
+  const auto perfect = RunLoop("mpc", TwoLinkArm(), nullptr).rmse;
+  const auto mismatched = RunLoop("mpc", Nominal(), nullptr).rmse;
+  const auto gp = RunLoop("gp_mpc", Nominal(), &Models()).rmse;
+  EXPECT_LT((gp - perfect).norm(), 0.5 * (mismatched - perfect).norm());
+  EXPECT_LT(gp[1], mismatched[1]);
+}
+
+TEST(GpControllers, SparseVariantsUseTheSubset) {
+  const ArmGpModels sparse = Models().Sparse(100);
+  EXPECT_EQ(sparse.forward[0].size(), 100);
+  EXPECT_EQ(sparse.inverse[1].size(), 100);
+  const auto r = RunLoop("gp_nmpc_sparse", Nominal(), &sparse).rmse.mean();
+  const double nmpc = RunLoop("nmpc", Nominal(), nullptr).rmse.mean();
+  EXPECT_LT(r, nmpc);
+  EXPECT_THROW(MakeArmController("gp_mpc", Nominal(), nullptr), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace nmpc
