@@ -22,7 +22,18 @@ add_executable(nmpc_tests
   sim/paper_scenario_test.cc
 )
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
-gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST)
+# A cache of trained GPs shared by the test processes of one ctest run.
+set(NMPC_TEST_CACHE_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_cache)
+target_compile_definitions(nmpc_tests PRIVATE NMPC_TEST_CACHE_DIR="${NMPC_TEST_CACHE_DIR}")
+add_test(NAME test_cache.clear
+         COMMAND ${CMAKE_COMMAND} -E rm -rf ${NMPC_TEST_CACHE_DIR})
+add_test(NAME test_cache.create
+         COMMAND ${CMAKE_COMMAND} -E make_directory ${NMPC_TEST_CACHE_DIR})
+set_tests_properties(test_cache.clear PROPERTIES FIXTURES_SETUP test_cache_clear)
+set_tests_properties(test_cache.create PROPERTIES FIXTURES_SETUP test_cache
+                     FIXTURES_REQUIRED test_cache_clear)
+gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
+                     PROPERTIES FIXTURES_REQUIRED test_cache)
 
 add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)
 target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::nmpc GTest::gtest_main)

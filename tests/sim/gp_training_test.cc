@@ -1,5 +1,8 @@
 #include "nmpc/sim/gp_training.h"
 
+#include <unistd.h>
+
+#include <cstdio>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -16,11 +19,32 @@ const TwoLinkArm& Nominal() {
   return arm;
 }
 
-// The paper's four GPs at 30 % mismatch, trained once for the whole file.
+// The paper's four GPs at 30 % mismatch. ctest runs each test in its own
+// process, so the first one trains and saves them in NMPC_TEST_CACHE_DIR
+// (emptied by a ctest fixture at the start of every run; saved under a
+// private key, then renamed into place, so that parallel tests never read
+// half a file) and the others load them.
 const ArmGpModels& Models() {
-  static const ArmGpModels m =
-      TrainArmGps(CollectArmTrainingData(TwoLinkArm(), Nominal(), ExcitationOptions{}),
-                  PaperGpOptions());
+  static const ArmGpModels m = [] {
+    const std::string dir = NMPC_TEST_CACHE_DIR, key = "gp_training_test_models";
+    if (ArmGpFilesExist(dir, key)) {
+      try {
+        return LoadArmGps(dir, key);
+      } catch (const std::exception&) {
+        // fall through and train
+      }
+    }
+    ArmGpModels trained =
+        TrainArmGps(CollectArmTrainingData(TwoLinkArm(), Nominal(), ExcitationOptions{}),
+                    PaperGpOptions());
+    const std::string mine = key + "_" + std::to_string(::getpid());
+    SaveArmGps(trained, dir, mine);
+    for (const char* f : {"fd_q1", "fd_q2", "id_q1", "id_q2"}) {
+      std::rename((dir + "/" + mine + "_" + f + ".gp").c_str(),
+                  (dir + "/" + key + "_" + f + ".gp").c_str());
+    }
+    return trained;
+  }();
   return m;
 }
 
