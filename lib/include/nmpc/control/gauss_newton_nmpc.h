@@ -1,14 +1,9 @@
 // Gauss-Newton NMPC over the torque sequence (paper section IV-A, eqs. 7-14).
 //
-// Decision variable U = (u_k .. u_{k+p-1}) (torques). From the measured x_k
-// and zeta_k the nominal RK4 map predicts x_{k+j+1} = Phi^(x_{k+j}, u_{k+j}),
-// zeta_{k+j+1} = zeta_{k+j} + e_{k+j}, and the cost is the squared norm of
-//   r(U) = ( sqrt(Q) z_{k+1}, ..., sqrt(Q) z_{k+p},  sqrt(R) u_k, ..., sqrt(R) u_{k+p-1} )
-// with z = (e, de, zeta) (error_state.h). Its Jacobian dr/dU (the condensed
-// sensitivity) chains the per-stage Jet Jacobians A_j = dPhi/dx, B_j = dPhi/du:
-//   S_{j+1} = dx_{j+1}/dU = A_j S_j + [0 .. B_j .. 0],
-//   dzeta_{j+1}/dU = dzeta_j/dU - S_j(q rows),
-// which is exactly the derivative of the whole prediction. Each iteration
+// Decision variable U = (u_k .. u_{k+p-1}) (torques); the cost is |r(U)|^2
+// with r the tracking residual of tracking_residual.h (SCENARIO.md's cost,
+// predictions by the nominal RK4 map) and J = dr/dU its condensed
+// sensitivity through the whole prediction, from ceres::Jet. Each iteration
 // solves the Gauss-Newton system (J'J) dU = -J'r by Cholesky (J'J >= R > 0),
 // then backtracks (Armijo) until the cost decreases, and stops when
 // |alpha dU|_inf <= step_tolerance (converged) or at max_iterations. The next
@@ -36,8 +31,7 @@
 #include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
-#include "nmpc/control/learned_correction.h"
-#include "nmpc/model/autodiff_dynamics.h"
+#include "nmpc/control/tracking_residual.h"
 
 namespace nmpc {
 
@@ -60,23 +54,15 @@ class GaussNewtonNmpc : public Controller<Model> {
   static constexpr int kNq = Model::kNq, kNx = Model::kNx, kNz = 3 * kNq;
   using typename Controller<Model>::State;
   using typename Controller<Model>::Joints;
-  using Dynamics = AutoDiffDynamics<Model>;
 
   GaussNewtonNmpc(const Model& nominal, const GaussNewtonNmpcOptions& options,
                   std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
       : nominal_(nominal),
-        options_(options),
-        dyn_(nominal, options.discretization),
-        forward_(std::move(forward)) {
-    this->set_name(forward_ ? "gp_nmpc" : "nmpc");
-    std::string why;
-    if (!options.IsValid(kNq, &why)) {
-      throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
-    }
+        options_(Validated(options)),
+        residual_(nominal, options.horizon, options.discretization, options.weights, forward) {
+    this->set_name(forward ? "gp_nmpc" : "nmpc");
     p_ = options.horizon;
     const int nu = kNq * p_, nr = (kNz + kNq) * p_;
-    sqrt_q_ = options.weights.state.cwiseSqrt();
-    sqrt_r_ = options.weights.input.cwiseSqrt().replicate(p_, 1);
     U_.setZero(nu);
     plan_.setZero(nu);
     dU_.setZero(nu);
@@ -87,9 +73,6 @@ class GaussNewtonNmpc : public Controller<Model> {
     J_.setZero(nr, nu);
     H_.setZero(nu, nu);
     llt_.compute(Eigen::MatrixXd::Identity(nu, nu));  // sizes its storage once
-    S_.setZero(kNx, nu);
-    S_tmp_.setZero(kNx, nu);
-    Sz_.setZero(kNq, nu);
     Reset();
   }
 
@@ -109,63 +92,10 @@ class GaussNewtonNmpc : public Controller<Model> {
   // zeta_k that the next step uses (sum of the measured position errors).
   const Joints& integral_state() const { return zeta_; }
 
-  // r(U) and, if J != nullptr, dr/dU, from the state x and integral state
-  // zeta. r and J must be sized (3 kNq + kNq) p and that times kNq p. False
-  // when the nominal model fails or is not finite.
+  // r(U) and, if J != nullptr, dr/dU (tracking_residual.h).
   bool Residual(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
                 const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
-    State xj = x, next;
-    Joints zj = zeta;
-    typename Dynamics::StateMatrix A;
-    typename Dynamics::InputMatrix B;
-    const auto sq_e = sqrt_q_.template segment<kNq>(0).asDiagonal();
-    const auto sq_de = sqrt_q_.template segment<kNq>(kNq).asDiagonal();
-    const auto sq_zeta = sqrt_q_.template segment<kNq>(2 * kNq).asDiagonal();
-    if (J != nullptr) {
-      S_.setZero();
-      Sz_.setZero();
-      J->setZero();
-      J->bottomRows(kNq * p_).diagonal() = sqrt_r_;  // d(sqrt(R) u)/dU
-    }
-    for (int j = 0; j < p_; ++j) {
-      const int c = j * kNq;  // columns of u_0 .. u_{j-1} are 0 .. c-1
-      const auto u = U.template segment<kNq>(c);
-      zj += preview[j].q - xj.template head<kNq>();
-      if (J == nullptr) {
-        if (!dyn_.Discrete(xj, u, &next)) return false;
-        if (forward_) {
-          Joints eta;
-          if (!forward_->Evaluate(xj, u, &eta, nullptr)) return false;
-          next.template tail<kNq>() += eta;
-        }
-      } else {
-        if (!dyn_.Discrete(xj, u, &next, &A, &B)) return false;
-        if (forward_) {
-          Joints eta;
-          typename VelocityCorrection<Model>::Jacobian dj;
-          if (!forward_->Evaluate(xj, u, &eta, &dj)) return false;
-          next.template tail<kNq>() += eta;
-          A.template bottomRows<kNq>() += dj.template leftCols<kNx>();
-          B.template bottomRows<kNq>() += dj.template rightCols<kNq>();
-        }
-        Sz_.leftCols(c) -= S_.topRows(kNq).leftCols(c);
-        S_tmp_.leftCols(c).noalias() = A * S_.leftCols(c);
-        S_.leftCols(c) = S_tmp_.leftCols(c);
-        S_.middleCols(c, kNq) = B;
-        auto rows = J->middleRows(j * kNz, kNz);
-        rows.topRows(kNq).leftCols(c + kNq).noalias() =
-            -(sq_e * S_.topRows(kNq).leftCols(c + kNq));
-        rows.middleRows(kNq, kNq).leftCols(c + kNq).noalias() =
-            -(sq_de * S_.bottomRows(kNq).leftCols(c + kNq));
-        rows.bottomRows(kNq).leftCols(c + kNq).noalias() = sq_zeta * Sz_.leftCols(c + kNq);
-      }
-      xj = next;
-      Eigen::Matrix<double, kNz, 1> z;
-      ErrorState<Model>(xj, preview[j + 1], zj, z);
-      r->template segment<kNz>(j * kNz) = sqrt_q_.cwiseProduct(z);
-    }
-    r->tail(kNq * p_) = sqrt_r_.cwiseProduct(U);
-    return r->allFinite();
+    return residual_.Evaluate(x, zeta, preview, U, r, J);
   }
 
   StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
@@ -256,6 +186,12 @@ class GaussNewtonNmpc : public Controller<Model> {
   }
 
  private:
+  static const GaussNewtonNmpcOptions& Validated(const GaussNewtonNmpcOptions& o) {
+    std::string why;
+    if (!o.IsValid(kNq, &why)) throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
+    return o;
+  }
+
   StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                    const StepSummary& s) {
     const Joints q = x.template head<kNq>();
@@ -269,13 +205,10 @@ class GaussNewtonNmpc : public Controller<Model> {
 
   Model nominal_;
   GaussNewtonNmpcOptions options_;
-  Dynamics dyn_;
-  std::shared_ptr<const VelocityCorrection<Model>> forward_;
+  TrackingResidual<Model> residual_;
   int p_ = 0;
-  Eigen::Matrix<double, kNz, 1> sqrt_q_;
-  Eigen::VectorXd sqrt_r_;
   Eigen::VectorXd U_, plan_, dU_, trial_, g_, r_, r_trial_;
-  Eigen::MatrixXd J_, H_, S_, S_tmp_, Sz_;
+  Eigen::MatrixXd J_, H_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
   bool has_warm_start_ = false, has_previous_ = false;
