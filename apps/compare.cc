@@ -19,6 +19,7 @@
 #include <cstdlib>
 #include <cstring>
 #include <fstream>
+#include <memory>
 #include <sstream>
 #include <string>
 #include <sys/stat.h>
@@ -26,10 +27,35 @@
 
 #include "common/cli.h"
 #include "nmpc/sim/paper_scenario.h"
+#ifdef NMPC_HAVE_IPOPT
+#include "nmpc/ipopt/ipopt_nmpc.h"
+#endif
 
 namespace {
 
 using nmpc::TwoLinkArm;
+
+// The library's controllers, and with Ipopt also ipopt_nmpc and gp_ipopt_nmpc.
+std::vector<std::string> ControllerNames() {
+  std::vector<std::string> names = nmpc::ArmControllerNames();
+#ifdef NMPC_HAVE_IPOPT
+  names.push_back("ipopt_nmpc");
+  names.push_back("gp_ipopt_nmpc");
+#endif
+  return names;
+}
+
+std::unique_ptr<nmpc::Controller<TwoLinkArm>> MakeController(const std::string& name,
+                                                             const TwoLinkArm& nominal,
+                                                             const nmpc::ArmGpModels* gps) {
+#ifdef NMPC_HAVE_IPOPT
+  if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
+    return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(
+        nominal, nmpc::IpoptNmpcOptions{}, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
+  }
+#endif
+  return nmpc::MakeArmController(name, nominal, gps);
+}
 
 struct RunRow {
   std::string controller;
@@ -158,14 +184,14 @@ bool WritePlotScript(const std::string& out, const std::vector<std::string>& con
 int main(int argc, char** argv) {
   CLI::App app{"Runs the paper's controllers on the paper scenario and compares them.",
                "nmpc_compare"};
-  std::vector<std::string> controllers = nmpc::ArmControllerNames();
+  std::vector<std::string> controllers = ControllerNames();
   std::vector<double> mismatches = {0.1, 0.2, 0.3};
   std::string out = "results", scenario = "paper";
   double duration = 10.0;
   bool no_plots = false;
   app.add_option("--controllers", controllers, "comma list of controllers")
       ->delimiter(',')
-      ->check(CLI::IsMember(nmpc::ArmControllerNames()))
+      ->check(CLI::IsMember(ControllerNames()))
       ->capture_default_str();
   app.add_option("--mismatch", mismatches, "comma list of model mismatch delta (> -1)")
       ->delimiter(',')
@@ -249,8 +275,7 @@ int main(int argc, char** argv) {
     for (const std::string& name : controllers) {
       std::fprintf(stderr, "[%zu/%zu] %s at %g%% mismatch ...", rows.size() + 1, total,
                    name.c_str(), m * 100);
-      auto controller = nmpc::MakeArmController(name, nominal,
-                                                nmpc::IsSparse(name) ? &sparse : &gps);
+      auto controller = MakeController(name, nominal, nmpc::IsSparse(name) ? &sparse : &gps);
       RunRow row{name, m, loop.Run(controller.get())};
       std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
                    row.result.rmse[1], row.result.control_ms.median,

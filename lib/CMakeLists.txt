@@ -24,8 +24,22 @@ target_include_directories(nmpc
 target_link_libraries(nmpc PUBLIC Eigen3::Eigen Ceres::ceres)
 set_target_properties(nmpc PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME nmpc)
 
+# The Ipopt-based parts: their own target, so that the core needs only Eigen
+# and Ceres. Ipopt's headers are private to it (lib/src/ipopt/).
+if(NMPC_WITH_IPOPT)
+  add_library(nmpc_ipopt src/ipopt/ipopt_nmpc.cc src/ipopt/ipopt_solver.cc)
+  add_library(nmpc::ipopt ALIAS nmpc_ipopt)
+  target_include_directories(nmpc_ipopt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
+  target_link_libraries(nmpc_ipopt PUBLIC nmpc PRIVATE PkgConfig::IPOPT)
+  set_target_properties(nmpc_ipopt PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ipopt)
+  set(_nmpc_targets nmpc nmpc_ipopt)
+else()
+  set(_nmpc_targets nmpc)
+endif()
+set(NMPC_CONFIG_WITH_IPOPT ${NMPC_WITH_IPOPT})
+
 include(CMakePackageConfigHelpers)
-install(TARGETS nmpc EXPORT nmpcTargets
+install(TARGETS ${_nmpc_targets} EXPORT nmpcTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
   LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
 install(DIRECTORY include/nmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})

@@ -35,6 +35,12 @@ set_tests_properties(test_cache.create PROPERTIES FIXTURES_SETUP test_cache
 gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
                      PROPERTIES FIXTURES_REQUIRED test_cache)
 
+if(NMPC_WITH_IPOPT)
+  add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc)
+  target_link_libraries(nmpc_ipopt_tests PRIVATE nmpc::ipopt GTest::gtest_main)
+  gtest_discover_tests(nmpc_ipopt_tests DISCOVERY_MODE PRE_TEST)
+endif()
+
 add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)
 target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::nmpc GTest::gtest_main)
 gtest_discover_tests(nmpc_no_allocation_test DISCOVERY_MODE PRE_TEST)
@@ -82,6 +88,7 @@ if(NOT NMPC_SANITIZE)
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
                    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
+                   -DEXPECT_IPOPT=${NMPC_WITH_IPOPT}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_check.cmake)
 endif()
 
@@ -90,5 +97,9 @@ if(NMPC_BUILD_BENCHMARKS)
   nmpc_require(Catch2_FOUND "Catch2 v2" catch2)
   add_executable(nmpc_bench bench/controllers_bench.cc)
   target_link_libraries(nmpc_bench PRIVATE nmpc::nmpc Catch2::Catch2)
+  if(NMPC_WITH_IPOPT)
+    target_link_libraries(nmpc_bench PRIVATE nmpc::ipopt)
+    target_compile_definitions(nmpc_bench PRIVATE NMPC_HAVE_IPOPT)
+  endif()
   set_target_properties(nmpc_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 endif()

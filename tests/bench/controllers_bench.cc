@@ -19,6 +19,9 @@
 #include <vector>
 
 #include "nmpc/sim/paper_scenario.h"
+#ifdef NMPC_HAVE_IPOPT
+#include "nmpc/ipopt/ipopt_nmpc.h"
+#endif
 
 namespace {
 
@@ -49,7 +52,20 @@ const nmpc::ArmGpModels& Gps(bool sparse) {
 }
 
 std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name) {
+#ifdef NMPC_HAVE_IPOPT
+  if (name == "ipopt_nmpc") {
+    return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), nmpc::IpoptNmpcOptions{});
+  }
+#endif
   return nmpc::MakeArmController(name, Nominal(), &Gps(nmpc::IsSparse(name)));
+}
+
+std::vector<std::string> Names() {
+  std::vector<std::string> names = nmpc::ArmControllerNames();
+#ifdef NMPC_HAVE_IPOPT
+  names.push_back("ipopt_nmpc");
+#endif
+  return names;
 }
 
 Recording Record(const std::string& name) {
@@ -80,7 +96,7 @@ std::string CpuName() {
 }  // namespace
 
 TEST_CASE("control step", "[controllers]") {
-  for (const std::string& name : nmpc::ArmControllerNames()) {
+  for (const std::string& name : Names()) {
     const Recording rec = Record(name);
     auto c = Make(name);
     size_t k = 0;
@@ -102,7 +118,7 @@ TEST_CASE("closed loop", "[controllers]") {
               std::max(1u, std::thread::hardware_concurrency()));
   std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
   std::printf("%-15s %10s %10s %10s %10s %8s\n", "", "median", "mean", "p99", "max", "iters");
-  for (const std::string& name : nmpc::ArmControllerNames()) {
+  for (const std::string& name : Names()) {
     std::vector<double> medians;
     nmpc::TimingStats worst;
     double mean = 0.0, iters = 0.0;

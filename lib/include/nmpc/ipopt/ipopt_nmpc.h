@@ -1,0 +1,185 @@
+// NMPC through Ipopt: the same cost and prediction as GaussNewtonNmpc (the
+// tracking residual of control/tracking_residual.h, |r(U)|^2), with torque
+// limits as bounds on U, solved by Ipopt's interior-point method.
+//
+// Single shooting: the decision variables are the p kNq torques only. The
+// horizon is short and the prediction is the one the Gauss-Newton NMPC uses,
+// so the problem is small and dense (20 variables for the arm), shares its
+// code and derivatives with `nmpc`, and reaches the same optimum; multiple
+// shooting would add 4 p state variables and p equality constraints to buy
+// sparsity that a 20 x 20 dense Hessian does not need.
+//
+// Gradient 2 J'r and Gauss-Newton Hessian 2 J'J from ceres::Jet (through the
+// residual's condensed sensitivity), or Ipopt's limited-memory quasi-Newton
+// (IpoptOptions::hessian). Warm start from the shifted previous solution and
+// the previous bound multipliers. On a failed solve the torque is the
+// fallback: the shifted previous solution's first torque clipped to the
+// limits, else gravity compensation clipped to the limits.
+//
+// Ipopt allocates inside every solve: this controller, unlike the others,
+// makes no no-allocation promise.
+#ifndef NMPC_IPOPT_IPOPT_NMPC_H_
+#define NMPC_IPOPT_IPOPT_NMPC_H_
+
+#include <memory>
+#include <stdexcept>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "nmpc/control/controller.h"
+#include "nmpc/control/fallback.h"
+#include "nmpc/control/gauss_newton_nmpc.h"
+#include "nmpc/control/tracking_residual.h"
+#include "nmpc/ipopt/ipopt_solver.h"
+
+namespace nmpc {
+
+struct IpoptNmpcOptions {
+  int horizon = 10;               // p, intervals (paper: 10)
+  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+  StageWeights weights = GaussNewtonNmpcOptions{}.weights;  // the paper's NMPC tuning
+  IpoptOptions ipopt;
+  // |tau_i| <= torque_limit[i], N m; empty: no limits.
+  Eigen::VectorXd torque_limit;
+
+  bool IsValid(int joints, std::string* why) const;
+};
+
+template <class Model>
+class IpoptNmpc : public Controller<Model> {
+ public:
+  static constexpr int kNq = Model::kNq;
+  using typename Controller<Model>::State;
+  using typename Controller<Model>::Joints;
+
+  IpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
+            std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
+      : nominal_(nominal),
+        options_(Validated(options)),
+        problem_(nominal, options.horizon, options.discretization, options.weights, forward),
+        solver_(kNq * options.horizon, options.ipopt) {
+    this->set_name(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc");
+    p_ = options.horizon;
+    const int nu = kNq * p_;
+    limit_ = options.torque_limit.size() == 0 ? Joints::Constant(INFINITY)
+                                               : Joints(options.torque_limit);
+    upper_ = limit_.replicate(p_, 1);
+    lower_ = -upper_;
+    U_.setZero(nu);
+    Reset();
+  }
+
+  int horizon() const override { return p_; }
+  void Reset() override {
+    zeta_.setZero();
+    has_warm_start_ = false;
+    solver_.ResetWarmStart();
+  }
+  const Eigen::VectorXd& plan() const { return U_; }
+  const Joints& integral_state() const { return zeta_; }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                   Joints* tau) override {
+    StepSummary s;
+    const Joints q = x.template head<kNq>();
+    if (!IsFiniteInput(x, preview, p_ + 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference, or preview too short";
+      return Fail(x, preview, tau, s);
+    }
+    if (!has_warm_start_) {
+      const Joints g = nominal_.Gravity(q);
+      for (int j = 0; j < p_; ++j) U_.template segment<kNq>(j * kNq) = g;
+    }
+    problem_.Bind(&x, &zeta_, &preview);
+    const IpoptSolver::Result r = solver_.Solve(&problem_, lower_, upper_, &U_);
+    s.status = r.status;
+    s.iterations = r.iterations;
+    s.evaluations = problem_.evaluations();
+    s.cost = r.cost;
+    s.message = r.message;
+    if (IsFailure(r.status)) return Fail(x, preview, tau, s);
+    *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
+    zeta_ += preview[0].q - q;
+    for (int j = 0; j + 1 < p_; ++j) {
+      U_.template segment<kNq>(j * kNq) = U_.template segment<kNq>((j + 1) * kNq);
+    }
+    has_warm_start_ = true;
+    return s;
+  }
+
+ private:
+  // |r(U)|^2 with gradient 2 J'r and Gauss-Newton Hessian 2 J'J.
+  class Problem : public BoxConstrainedProblem {
+   public:
+    Problem(const Model& nominal, int horizon, const Discretization& d, const StageWeights& w,
+            std::shared_ptr<const VelocityCorrection<Model>> forward)
+        : residual_(nominal, horizon, d, w, std::move(forward)) {
+      r_.setZero(residual_.residual_size());
+      J_.setZero(residual_.residual_size(), residual_.input_size());
+    }
+    void Bind(const State* x, const Joints* zeta, const ReferencePreview<Model>* preview) {
+      x_ = x;
+      zeta_ = zeta;
+      preview_ = preview;
+      evaluations_ = 0;
+    }
+    int evaluations() const { return evaluations_; }
+    bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
+                  Eigen::MatrixXd* H) override {
+      ++evaluations_;
+      if (!residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, g ? &J_ : nullptr)) return false;
+      *f = r_.squaredNorm();
+      if (g == nullptr) return true;
+      g->noalias() = 2.0 * J_.transpose() * r_;
+      if (H != nullptr) H->noalias() = 2.0 * J_.transpose() * J_;
+      return true;
+    }
+
+   private:
+    TrackingResidual<Model> residual_;
+    const State* x_ = nullptr;
+    const Joints* zeta_ = nullptr;
+    const ReferencePreview<Model>* preview_ = nullptr;
+    Eigen::VectorXd r_;
+    Eigen::MatrixXd J_;
+    int evaluations_ = 0;
+  };
+
+  static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
+    std::string why;
+    if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
+    return o;
+  }
+
+  StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
+                   const StepSummary& s) {
+    const Joints q = x.template head<kNq>();
+    if (q.allFinite() && !preview.empty() && preview[0].q.allFinite()) {
+      zeta_ += preview[0].q - q;
+    }
+    // The shifted previous solution, if there is one, else gravity compensation.
+    const Joints previous = U_.template segment<kNq>(0);
+    *tau = FallbackTorque(nominal_, q, has_warm_start_ ? &previous : nullptr)
+               .cwiseMax(-limit_)
+               .cwiseMin(limit_);
+    has_warm_start_ = false;
+    solver_.ResetWarmStart();
+    return s;
+  }
+
+  Model nominal_;
+  IpoptNmpcOptions options_;
+  Problem problem_;
+  IpoptSolver solver_;
+  int p_ = 0;
+  Joints limit_;
+  Eigen::VectorXd lower_, upper_, U_;
+  Joints zeta_ = Joints::Zero();
+  bool has_warm_start_ = false;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_IPOPT_IPOPT_NMPC_H_

@@ -1,0 +1,82 @@
+// A small wall around Ipopt: minimise a smooth function of n variables with
+// box bounds, lo <= U <= hi, by Ipopt's interior-point method, with the
+// gradient and a Hessian (or Ipopt's limited-memory quasi-Newton) supplied
+// by the problem. No Ipopt header is included here: the TNLP adapter lives
+// in lib/src/ipopt/ and this header is all the toolkit's other code sees.
+//
+//   nmpc::IpoptSolver solver(n, options);        // set-up: Ipopt initialised once
+//   nmpc::IpoptSolver::Result r = solver.Solve(&problem, lo, hi, &U);  // U: start in, solution out
+#ifndef NMPC_IPOPT_IPOPT_SOLVER_H_
+#define NMPC_IPOPT_IPOPT_SOLVER_H_
+
+#include <memory>
+#include <string>
+
+#include <Eigen/Core>
+
+#include "nmpc/common/status.h"
+
+namespace nmpc {
+
+struct IpoptOptions {
+  double tolerance = 1e-8;          // Ipopt "tol": scaled NLP error
+  int max_iterations = 100;         // "max_iter"
+  double max_cpu_time = 1.0;        // s per solve, "max_cpu_time"
+  int print_level = 0;              // "print_level" 0 (silent) .. 12
+  std::string linear_solver = "mumps";  // "linear_solver" (Debian's Ipopt has MUMPS)
+  // "gauss-newton": the problem's Hessian (for NMPC: 2 J'J); "limited-memory":
+  // Ipopt's L-BFGS ("hessian_approximation limited-memory").
+  std::string hessian = "gauss-newton";
+  // Start from the given U and the previous solve's bound multipliers
+  // ("warm_start_init_point yes"); false: Ipopt's default start from U.
+  bool warm_start = true;
+
+  bool IsValid(std::string* why) const;
+};
+
+// The problem Ipopt solves: f(U), its gradient and (if asked) its Hessian.
+class BoxConstrainedProblem {
+ public:
+  virtual ~BoxConstrainedProblem() = default;
+  // False when f cannot be evaluated at U. `gradient` and `hessian` may be
+  // null (the value alone, e.g. at line-search trial points).
+  virtual bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* gradient,
+                        Eigen::MatrixXd* hessian) = 0;
+};
+
+class IpoptSolver {
+ public:
+  struct Result {
+    Status status = Status::kSolverFailure;
+    int iterations = 0;
+    double cost = 0.0;
+    int ipopt_status = 0;        // Ipopt's ApplicationReturnStatus, for logs
+    const char* message = "";    // static text naming Ipopt's status
+  };
+
+  // Throws std::invalid_argument for bad options or n < 1, std::runtime_error
+  // when Ipopt cannot be initialised (e.g. an unknown linear solver).
+  IpoptSolver(int n, const IpoptOptions& options);
+  ~IpoptSolver();
+  IpoptSolver(const IpoptSolver&) = delete;
+  IpoptSolver& operator=(const IpoptSolver&) = delete;
+
+  // Solves from *U, writing the solution (or Ipopt's last iterate) to *U.
+  // Never throws. Status: kConverged (Ipopt solved, also to its acceptable
+  // level), kMaxIterations (iteration or CPU-time cap; *U is Ipopt's last
+  // iterate, within the bounds), kModelFailure (Ipopt met an invalid number
+  // or the problem failed to evaluate), kSolverFailure (anything else).
+  Result Solve(BoxConstrainedProblem* problem, const Eigen::VectorXd& lower,
+               const Eigen::VectorXd& upper, Eigen::VectorXd* U);
+
+  // Forget the stored multipliers (the next solve starts cold).
+  void ResetWarmStart();
+
+ private:
+  class Impl;
+  std::unique_ptr<Impl> impl_;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_IPOPT_IPOPT_SOLVER_H_

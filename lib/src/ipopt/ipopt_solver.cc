@@ -1,0 +1,287 @@
+// The Ipopt TNLP behind IpoptSolver. Ipopt headers stay in this file.
+#include "nmpc/ipopt/ipopt_solver.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
+
+namespace nmpc {
+namespace {
+
+using Ipopt::Index;
+using Ipopt::Number;
+
+// Ipopt's own "infinite" bound.
+constexpr double kInfinity = 1e19;
+
+class BoxTnlp : public Ipopt::TNLP {
+ public:
+  BoxTnlp(int n, bool exact_hessian) : n_(n), exact_hessian_(exact_hessian) {
+    U_.setZero(n);
+    gradient_.setZero(n);
+    hessian_.setZero(n, n);
+    z_lower_.setZero(n);
+    z_upper_.setZero(n);
+  }
+
+  // Set before each solve.
+  BoxConstrainedProblem* problem = nullptr;
+  const Eigen::VectorXd* lower = nullptr;
+  const Eigen::VectorXd* upper = nullptr;
+  Eigen::VectorXd start, solution;
+  double solution_cost = 0.0;
+  bool evaluation_failed = false;
+  bool use_multipliers = false;
+  bool have_multipliers = false;
+  int iterations = 0;
+
+  bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
+                    IndexStyleEnum& index_style) override {
+    n = n_;
+    m = 0;
+    nnz_jac_g = 0;
+    nnz_h_lag = exact_hessian_ ? n_ * (n_ + 1) / 2 : 0;
+    index_style = C_STYLE;
+    return true;
+  }
+
+  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index, Number*, Number*) override {
+    for (Index i = 0; i < n; ++i) {
+      x_l[i] = std::isfinite((*lower)[i]) ? (*lower)[i] : -kInfinity;
+      x_u[i] = std::isfinite((*upper)[i]) ? (*upper)[i] : kInfinity;
+    }
+    return true;
+  }
+
+  bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L,
+                          Number* z_U, Index, bool init_lambda, Number*) override {
+    if (init_x) {
+      for (Index i = 0; i < n; ++i) x[i] = start[i];
+    }
+    if (init_z) {
+      if (!have_multipliers) return false;  // Ipopt then asked for what we lack
+      for (Index i = 0; i < n; ++i) {
+        z_L[i] = z_lower_[i];
+        z_U[i] = z_upper_[i];
+      }
+    }
+    (void)init_lambda;  // m = 0: there are no constraint multipliers
+    return true;
+  }
+
+  bool eval_f(Index n, const Number* x, bool new_x, Number& obj_value) override {
+    if (!Evaluate(n, x, new_x, false)) return false;
+    obj_value = cost_;
+    return true;
+  }
+  bool eval_grad_f(Index n, const Number* x, bool new_x, Number* grad_f) override {
+    if (!Evaluate(n, x, new_x, true)) return false;
+    for (Index i = 0; i < n; ++i) grad_f[i] = gradient_[i];
+    return true;
+  }
+  bool eval_g(Index, const Number*, bool, Index, Number*) override { return true; }
+  bool eval_jac_g(Index, const Number*, bool, Index, Index, Index*, Index*, Number*) override {
+    return true;
+  }
+  bool eval_h(Index n, const Number* x, bool new_x, Number obj_factor, Index, const Number*,
+              bool, Index, Index* iRow, Index* jCol, Number* values) override {
+    if (values == nullptr) {  // structure: dense lower triangle, row by row
+      Index k = 0;
+      for (Index i = 0; i < n; ++i) {
+        for (Index j = 0; j <= i; ++j, ++k) {
+          iRow[k] = i;
+          jCol[k] = j;
+        }
+      }
+      return true;
+    }
+    if (!Evaluate(n, x, new_x, true)) return false;
+    Index k = 0;
+    for (Index i = 0; i < n; ++i) {
+      for (Index j = 0; j <= i; ++j, ++k) values[k] = obj_factor * hessian_(i, j);
+    }
+    return true;
+  }
+
+  void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
+                         const Number* z_U, Index, const Number*, const Number*, Number obj_value,
+                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+    solution = Eigen::Map<const Eigen::VectorXd>(x, n);
+    solution_cost = obj_value;
+    z_lower_ = Eigen::Map<const Eigen::VectorXd>(z_L, n);
+    z_upper_ = Eigen::Map<const Eigen::VectorXd>(z_U, n);
+    have_multipliers = z_lower_.allFinite() && z_upper_.allFinite();
+  }
+
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
+                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
+                             Ipopt::IpoptCalculatedQuantities*) override {
+    iterations = iter;
+    return true;
+  }
+
+  void ForgetMultipliers() { have_multipliers = false; }
+
+ private:
+  // The value alone at trial points of the line search; value, gradient and
+  // Hessian together once Ipopt asks for a derivative at that x.
+  bool Evaluate(Index n, const Number* x, bool new_x, bool derivatives) {
+    if (new_x) have_value_ = have_derivatives_ = false;
+    if (have_derivatives_ || (have_value_ && !derivatives)) return true;
+    U_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    bool ok = derivatives ? problem->Evaluate(U_, &cost_, &gradient_,
+                                              exact_hessian_ ? &hessian_ : nullptr)
+                          : problem->Evaluate(U_, &cost_, nullptr, nullptr);
+    ok = ok && std::isfinite(cost_) &&
+         (!derivatives || (gradient_.allFinite() && (!exact_hessian_ || hessian_.allFinite())));
+    if (!ok) {
+      evaluation_failed = true;
+      return false;
+    }
+    have_value_ = true;
+    have_derivatives_ = derivatives;
+    return true;
+  }
+
+  int n_;
+  bool exact_hessian_;
+  bool have_value_ = false, have_derivatives_ = false;
+  double cost_ = 0.0;
+  Eigen::VectorXd U_, gradient_, z_lower_, z_upper_;
+  Eigen::MatrixXd hessian_;
+};
+
+}  // namespace
+
+bool IpoptOptions::IsValid(std::string* why) const {
+  auto fail = [why](const std::string& w) {
+    if (why) *why = w;
+    return false;
+  };
+  if (!(tolerance > 0.0) || !std::isfinite(tolerance)) return fail("tolerance must be > 0");
+  if (max_iterations < 0) return fail("max_iterations must be >= 0");
+  if (!(max_cpu_time > 0.0)) return fail("max_cpu_time must be > 0");
+  if (print_level < 0 || print_level > 12) return fail("print_level must be in 0 .. 12");
+  if (hessian != "gauss-newton" && hessian != "limited-memory") {
+    return fail("hessian = '" + hessian + "' must be 'gauss-newton' or 'limited-memory'");
+  }
+  return true;
+}
+
+class IpoptSolver::Impl {
+ public:
+  Impl(int n, const IpoptOptions& o)
+      : options(o), app(IpoptApplicationFactory()),
+        tnlp(new BoxTnlp(n, o.hessian == "gauss-newton")) {
+    auto& opt = *app->Options();
+    opt.SetNumericValue("tol", o.tolerance);
+    opt.SetIntegerValue("max_iter", o.max_iterations);
+    opt.SetNumericValue("max_cpu_time", o.max_cpu_time);
+    opt.SetIntegerValue("print_level", o.print_level);
+    opt.SetStringValue("sb", "yes");  // no banner
+    opt.SetStringValue("linear_solver", o.linear_solver);
+    opt.SetStringValue("hessian_approximation",
+                       o.hessian == "gauss-newton" ? "exact" : "limited-memory");
+    if (app->Initialize() != Ipopt::Solve_Succeeded) {
+      throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
+                               o.linear_solver + "'?)");
+    }
+  }
+
+  IpoptOptions options;
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app;
+  Ipopt::SmartPtr<BoxTnlp> tnlp;
+};
+
+IpoptSolver::IpoptSolver(int n, const IpoptOptions& options) {
+  std::string why;
+  if (n < 1) throw std::invalid_argument("IpoptSolver: n must be >= 1");
+  if (!options.IsValid(&why)) throw std::invalid_argument("IpoptOptions: " + why);
+  impl_ = std::make_unique<Impl>(n, options);
+}
+
+IpoptSolver::~IpoptSolver() = default;
+
+void IpoptSolver::ResetWarmStart() { impl_->tnlp->ForgetMultipliers(); }
+
+IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
+                                       const Eigen::VectorXd& lower,
+                                       const Eigen::VectorXd& upper, Eigen::VectorXd* U) {
+  Result r;
+  BoxTnlp& t = *impl_->tnlp;
+  t.problem = problem;
+  t.lower = &lower;
+  t.upper = &upper;
+  t.start = U->cwiseMax(lower).cwiseMin(upper);
+  t.evaluation_failed = false;
+  t.iterations = 0;
+  t.solution.resize(0);
+  const bool warm = impl_->options.warm_start && t.have_multipliers;
+  impl_->app->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
+  Ipopt::ApplicationReturnStatus s = Ipopt::Internal_Error;
+  try {
+    s = impl_->app->OptimizeTNLP(impl_->tnlp);
+  } catch (...) {
+    s = Ipopt::NonIpopt_Exception_Thrown;
+  }
+  r.ipopt_status = static_cast<int>(s);
+  r.iterations = t.iterations;
+  switch (s) {
+    case Ipopt::Solve_Succeeded:
+    case Ipopt::Solved_To_Acceptable_Level:
+      r.status = Status::kConverged;
+      r.message = s == Ipopt::Solve_Succeeded ? "" : "solved to acceptable level";
+      break;
+    case Ipopt::Maximum_Iterations_Exceeded:
+      r.status = Status::kMaxIterations;
+      r.message = "Ipopt: maximum iterations";
+      break;
+    case Ipopt::Maximum_CpuTime_Exceeded:
+      r.status = Status::kMaxIterations;
+      r.message = "Ipopt: maximum CPU time";
+      break;
+    case Ipopt::Invalid_Number_Detected:
+      r.status = Status::kModelFailure;
+      r.message = "Ipopt: invalid number in the problem's values";
+      break;
+    case Ipopt::Infeasible_Problem_Detected:
+      r.message = "Ipopt: infeasible problem";
+      break;
+    case Ipopt::Search_Direction_Becomes_Too_Small:
+      // No progress possible from a point that is already optimal to
+      // rounding (typical from an exact warm start).
+      r.status = Status::kConverged;
+      r.message = "Ipopt: search direction too small";
+      break;
+    case Ipopt::Diverging_Iterates:
+      r.message = "Ipopt: diverging iterates";
+      break;
+    case Ipopt::Restoration_Failed:
+      r.message = "Ipopt: restoration failed";
+      break;
+    case Ipopt::Error_In_Step_Computation:
+      r.message = "Ipopt: error in step computation";
+      break;
+    default:
+      r.message = "Ipopt: solver error";
+      break;
+  }
+  if (t.evaluation_failed && r.status != Status::kConverged) {
+    r.status = Status::kModelFailure;
+    r.message = "the problem could not be evaluated";
+  }
+  const bool have = t.solution.size() == U->size() && t.solution.allFinite();
+  if (have && (r.status == Status::kConverged || r.status == Status::kMaxIterations)) {
+    *U = t.solution;
+    r.cost = t.solution_cost;
+  } else if (r.status == Status::kConverged || r.status == Status::kMaxIterations) {
+    r.status = Status::kSolverFailure;
+    r.message = "Ipopt returned no finite solution";
+  }
+  if (IsFailure(r.status)) t.ForgetMultipliers();
+  return r;
+}
+
+}  // namespace nmpc

@@ -1,0 +1,213 @@
+#include "nmpc/ipopt/ipopt_nmpc.h"
+
+#include <cmath>
+#include <stdexcept>
+
+#include <gtest/gtest.h>
+
+#include "nmpc/control/gauss_newton_nmpc.h"
+#include "nmpc/sim/paper_scenario.h"
+
+namespace nmpc {
+namespace {
+
+const TwoLinkArm kNominal(TwoLinkArmParameters().Scaled(0.2));
+
+ReferencePreview<TwoLinkArm> Preview(double t) {
+  ReferencePreview<TwoLinkArm> preview(11);
+  for (int j = 0; j <= 10; ++j) preview[j] = PaperReference().Sample(t + 0.01 * j);
+  return preview;
+}
+
+TEST(IpoptNmpc, ReachesTheGaussNewtonSolutionWithoutLimits) {
+  for (double limit : {double(INFINITY), 1000.0}) {  // no limits; limits never active
+    IpoptNmpcOptions o;
+    if (std::isfinite(limit)) o.torque_limit = Eigen::Vector2d(limit, limit);
+    IpoptNmpc<TwoLinkArm> ipopt(kNominal, o);
+    GaussNewtonNmpc<TwoLinkArm> gn(kNominal, GaussNewtonNmpcOptions{});
+    const Eigen::Vector4d x(0.6, -0.1, 0.4, 0.2);
+    const auto preview = Preview(1.5);
+    Eigen::Vector2d a, b;
+    const StepSummary s = ipopt.Step(x, preview, &a);
+    ASSERT_EQ(s.status, Status::kConverged) << s.message;
+    const StepSummary sg = gn.Step(x, preview, &b);
+    ASSERT_EQ(sg.status, Status::kConverged);
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-5) << a.transpose() << " vs " << b.transpose();
+    EXPECT_NEAR(s.cost, sg.cost, 1e-8 * sg.cost);
+  }
+}
+
+TEST(IpoptNmpc, ClosedLoopMatchesTheGaussNewtonNmpc) {
+  ClosedLoopOptions<TwoLinkArm> lo = PaperLoopOptions();
+  lo.steps = 300;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), lo);
+  IpoptNmpc<TwoLinkArm> ipopt(kNominal, IpoptNmpcOptions{});
+  GaussNewtonNmpc<TwoLinkArm> gn(kNominal, GaussNewtonNmpcOptions{});
+  const Eigen::Vector2d a = loop.Run(&gn).rmse;
+  const auto& run = loop.Run(&ipopt);
+  EXPECT_EQ(run.failures, 0);
+  EXPECT_LT((run.rmse - a).cwiseAbs().maxCoeff(), 1e-6);
+}
+
+TEST(IpoptNmpc, TorqueLimitsHoldAndTheSolutionSatisfiesKkt) {
+  IpoptNmpcOptions o;
+  o.torque_limit = Eigen::Vector2d(25.0, 7.0);
+  IpoptNmpc<TwoLinkArm> ipopt(kNominal, o);
+  ClosedLoopOptions<TwoLinkArm> lo = PaperLoopOptions();
+  lo.steps = 100;  // the initial transient, where the limits are active
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), lo);
+  const auto& run = loop.Run(&ipopt);
+  EXPECT_EQ(run.failures, 0);
+  EXPECT_LE(run.max_abs_tau[0], 25.0);
+  EXPECT_LE(run.max_abs_tau[1], 7.0);
+  EXPECT_GE(run.max_abs_tau[1], 7.0 - 1e-6);  // the limit is reached
+  // KKT on a recorded problem, the first state (limits active): the
+  // controller's first torque, and the bound-constrained first-order
+  // conditions of the same problem solved with the solver directly.
+  IpoptNmpc<TwoLinkArm> fresh(kNominal, o);
+  const Eigen::Vector4d x = lo.x0;
+  const auto preview = Preview(0.0);
+  Eigen::Vector2d tau;
+  ASSERT_EQ(fresh.Step(x, preview, &tau).status, Status::kConverged);
+  TrackingResidual<TwoLinkArm> res(kNominal, 10, o.discretization, o.weights);
+  class Problem : public BoxConstrainedProblem {
+   public:
+    Problem(TrackingResidual<TwoLinkArm>* r, const Eigen::Vector4d& x,
+            const ReferencePreview<TwoLinkArm>& p)
+        : r_(r), x_(x), p_(p) {}
+    bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
+                  Eigen::MatrixXd* H) override {
+      Eigen::VectorXd r(80);
+      Eigen::MatrixXd J(80, 20);
+      if (!r_->Evaluate(x_, Eigen::Vector2d::Zero(), p_, U, &r, &J)) return false;
+      *f = r.squaredNorm();
+      if (g) *g = 2 * J.transpose() * r;
+      if (H) *H = 2 * J.transpose() * J;
+      return true;
+    }
+    TrackingResidual<TwoLinkArm>* r_;
+    Eigen::Vector4d x_;
+    ReferencePreview<TwoLinkArm> p_;
+  } problem(&res, x, preview);
+  IpoptSolver solver(20, o.ipopt);
+  const Eigen::VectorXd hi = o.torque_limit.replicate(10, 1), lo_b = -hi;
+  Eigen::VectorXd U = Eigen::VectorXd::Zero(20);
+  ASSERT_EQ(solver.Solve(&problem, lo_b, hi, &U).status, Status::kConverged);
+  EXPECT_LT((U.head<2>() - tau).cwiseAbs().maxCoeff(), 1e-5);
+  double f;
+  Eigen::VectorXd g(20);
+  ASSERT_TRUE(problem.Evaluate(U, &f, &g, nullptr));
+  int active = 0;
+  const double scale = std::max(1.0, g.cwiseAbs().maxCoeff());
+  for (int i = 0; i < 20; ++i) {
+    const double tol = 1e-4;
+    if (U[i] >= hi[i] - 1e-6) {
+      EXPECT_LE(g[i], tol * scale) << i;  // at the upper bound the cost must want more
+      ++active;
+    } else if (U[i] <= lo_b[i] + 1e-6) {
+      EXPECT_GE(g[i], -tol * scale) << i;
+      ++active;
+    } else {
+      EXPECT_LT(std::abs(g[i]), 1e-3) << "interior " << i << " U " << U[i];
+    }
+  }
+  EXPECT_GT(active, 0);
+}
+
+// The arm with a switch that makes its dynamics fail (an injected model fault).
+struct FaultyArm : TwoLinkArm {
+  bool* fail;
+  explicit FaultyArm(bool* f) : TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), fail(f) {}
+  template <typename T>
+  bool operator()(const T* x, const T* u, T* xdot) const {
+    return !*fail && TwoLinkArm::operator()(x, u, xdot);
+  }
+};
+
+TEST(IpoptNmpc, FailuresGiveTheDocumentedStatusAndAFallbackWithinLimits) {
+  bool fail = false;
+  IpoptNmpcOptions o;
+  o.torque_limit = Eigen::Vector2d(25.0, 7.0);
+  IpoptNmpc<FaultyArm> c(FaultyArm(&fail), o);
+  const Eigen::Vector4d x(0.3, 0.1, 0.0, 0.0);
+  ReferencePreview<FaultyArm> preview(11);
+  for (int j = 0; j <= 10; ++j) {
+    const auto r = PaperReference().Sample(0.01 * j);
+    preview[j].q = r.q;
+    preview[j].dq = r.dq;
+    preview[j].ddq = r.ddq;
+  }
+  Eigen::Vector2d tau;
+  ASSERT_FALSE(IsFailure(c.Step(x, preview, &tau).status));
+  const Eigen::Vector2d expected = c.plan().head<2>();  // the shifted plan's first torque
+  fail = true;
+  const StepSummary s = c.Step(x, preview, &tau);
+  EXPECT_EQ(s.status, Status::kModelFailure) << s.message;
+  EXPECT_EQ(tau, expected.cwiseMax(-o.torque_limit).cwiseMin(o.torque_limit));
+  // Without a previous plan: gravity compensation, clipped.
+  const StepSummary s2 = c.Step(x, preview, &tau);
+  EXPECT_TRUE(IsFailure(s2.status));
+  const Eigen::Vector2d g = FaultyArm(&fail).Gravity(Eigen::Vector2d(x.head<2>()));
+  EXPECT_EQ(tau, g.cwiseMax(-o.torque_limit).cwiseMin(o.torque_limit));
+  // A non-finite state.
+  fail = false;
+  Eigen::Vector4d bad = x;
+  bad[1] = NAN;
+  EXPECT_EQ(c.Step(bad, preview, &tau).status, Status::kInvalidInput);
+  EXPECT_TRUE(tau.allFinite());
+}
+
+TEST(IpoptNmpc, IterationCapGivesMaxIterationsAndAUsableTorque) {
+  IpoptNmpcOptions o;
+  o.ipopt.max_iterations = 1;
+  o.torque_limit = Eigen::Vector2d(25.0, 7.0);
+  IpoptNmpc<TwoLinkArm> c(kNominal, o);
+  Eigen::Vector2d tau;
+  const StepSummary s = c.Step(PaperLoopOptions().x0, Preview(0.0), &tau);
+  EXPECT_EQ(s.status, Status::kMaxIterations) << s.message;
+  EXPECT_TRUE(tau.allFinite());
+  EXPECT_LE(tau.cwiseAbs().maxCoeff(), 25.0);
+  EXPECT_LE(std::abs(tau[1]), 7.0);
+}
+
+TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
+  IpoptNmpcOptions o;
+  o.ipopt.hessian = "limited-memory";
+  o.ipopt.max_iterations = 500;
+  IpoptNmpc<TwoLinkArm> c(kNominal, o);
+  GaussNewtonNmpc<TwoLinkArm> gn(kNominal, GaussNewtonNmpcOptions{});
+  Eigen::Vector2d a, b;
+  const Eigen::Vector4d x(0.6, -0.1, 0.4, 0.2);
+  const StepSummary s = c.Step(x, Preview(1.5), &a);
+  ASSERT_EQ(s.status, Status::kConverged) << s.message;
+  gn.Step(x, Preview(1.5), &b);
+  EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
+  auto message = [](const IpoptNmpcOptions& o) {
+    std::string why;
+    return o.IsValid(2, &why) ? std::string("valid") : why;
+  };
+  IpoptNmpcOptions o;
+  o.torque_limit = Eigen::Vector2d(25.0, -1.0);
+  EXPECT_NE(message(o).find("torque_limit(1)"), std::string::npos);
+  o = IpoptNmpcOptions{};
+  o.ipopt.hessian = "exact";
+  EXPECT_NE(message(o).find("hessian"), std::string::npos);
+  o = IpoptNmpcOptions{};
+  o.ipopt.tolerance = 0;
+  EXPECT_NE(message(o).find("tolerance"), std::string::npos);
+  o = IpoptNmpcOptions{};
+  o.ipopt.linear_solver = "ma27";  // HSL: not in Debian's Ipopt
+  // Ipopt checks the linear solver when it solves: a solver failure, a
+  // finite fallback torque.
+  IpoptNmpc<TwoLinkArm> c(kNominal, o);
+  Eigen::Vector2d tau;
+  const StepSummary s = c.Step(Eigen::Vector4d(0.5, 0.0, 0.0, 0.0), Preview(0.0), &tau);
+  EXPECT_EQ(s.status, Status::kSolverFailure) << s.message;
+  EXPECT_TRUE(tau.allFinite());
+}
+
+}  // namespace
+}  // namespace nmpc
