@@ -74,6 +74,25 @@ bool IsFiniteInput(const Eigen::Matrix<double, Model::kNx, 1>& x,
   return true;
 }
 
+// Shifts a plan of kNq-sized blocks by one interval, its last block repeated:
+// the warm start of the predictive controllers.
+template <int kNq>
+void ShiftPlan(Eigen::VectorXd* plan) {
+  const int p = static_cast<int>(plan->size()) / kNq;
+  for (int j = 0; j + 1 < p; ++j) {
+    plan->template segment<kNq>(j * kNq) = plan->template segment<kNq>((j + 1) * kNq);
+  }
+}
+
+// zeta += q_ref - q when both are finite (the integral state is kept up to
+// date also on a failed step).
+template <class Model>
+void AccumulateError(const Eigen::Matrix<double, Model::kNx, 1>& x,
+                     const ReferencePreview<Model>& preview, JointVector<Model, double>* zeta) {
+  const JointVector<Model, double> q = x.template head<Model::kNq>();
+  if (q.allFinite() && !preview.empty() && preview[0].q.allFinite()) *zeta += preview[0].q - q;
+}
+
 }  // namespace nmpc
 
 #endif  // NMPC_CONTROL_CONTROLLER_H_

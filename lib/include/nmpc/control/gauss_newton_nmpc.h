@@ -176,9 +176,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     }
     plan_ = U_;
     zeta_ += preview[0].q - q;
-    for (int j = 0; j + 1 < p_; ++j) {  // shift; last entry repeated
-      U_.template segment<kNq>(j * kNq) = U_.template segment<kNq>((j + 1) * kNq);
-    }
+    ShiftPlan<kNq>(&U_);
     has_warm_start_ = true;
     previous_ = *tau;
     has_previous_ = true;
@@ -194,12 +192,10 @@ class GaussNewtonNmpc : public Controller<Model> {
 
   StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                    const StepSummary& s) {
-    const Joints q = x.template head<kNq>();
-    if (q.allFinite() && !preview.empty() && preview[0].q.allFinite()) {
-      zeta_ += preview[0].q - q;
-    }
+    AccumulateError(x, preview, &zeta_);
     has_warm_start_ = false;
-    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
+                          has_previous_ ? &previous_ : nullptr);
     return s;
   }
 

@@ -153,9 +153,7 @@ class HybridMpc : public Controller<Model> {
         Z_lin_.noalias() += M_ * dV_;
         s.cost = Z_lin_.dot(q_diag_.cwiseProduct(Z_lin_)) + V_.dot(r_diag_.cwiseProduct(V_));
         zeta_ += preview[0].q - q;
-        for (int j = 0; j + 1 < p_; ++j) {  // shift; last entry repeated
-          V_.template segment<kNq>(j * kNq) = V_.template segment<kNq>((j + 1) * kNq);
-        }
+        ShiftPlan<kNq>(&V_);
         previous_ = *tau;
         has_previous_ = true;
         return s;
@@ -164,9 +162,7 @@ class HybridMpc : public Controller<Model> {
       s.message = "nominal inverse dynamics is not finite";
     }
     V_.setZero();
-    if (q.allFinite() && preview.size() > 0 && preview[0].q.allFinite()) {
-      zeta_ += preview[0].q - q;
-    }
+    AccumulateError(x, preview, &zeta_);
     *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
     return s;
   }

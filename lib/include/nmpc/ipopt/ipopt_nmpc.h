@@ -102,9 +102,7 @@ class IpoptNmpc : public Controller<Model> {
     if (IsFailure(r.status)) return Fail(x, preview, tau, s);
     *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
     zeta_ += preview[0].q - q;
-    for (int j = 0; j + 1 < p_; ++j) {
-      U_.template segment<kNq>(j * kNq) = U_.template segment<kNq>((j + 1) * kNq);
-    }
+    ShiftPlan<kNq>(&U_);
     has_warm_start_ = true;
     return s;
   }
@@ -156,9 +154,7 @@ class IpoptNmpc : public Controller<Model> {
   StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                    const StepSummary& s) {
     const Joints q = x.template head<kNq>();
-    if (q.allFinite() && !preview.empty() && preview[0].q.allFinite()) {
-      zeta_ += preview[0].q - q;
-    }
+    AccumulateError(x, preview, &zeta_);
     // The shifted previous solution, if there is one, else gravity compensation.
     const Joints previous = U_.template segment<kNq>(0);
     *tau = FallbackTorque(nominal_, q, has_warm_start_ ? &previous : nullptr)
