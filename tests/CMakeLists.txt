@@ -67,6 +67,10 @@ if(NMPC_BUILD_APPS)
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_out
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_summary.cmake)
+  add_test(NAME app.compare.deterministic
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/determinism
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/determinism.cmake)
   add_test(NAME app.compare.gp_models
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_gp_out
