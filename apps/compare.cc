@@ -1,7 +1,9 @@
-// nmpc_compare: the solver comparison on the paper scenario (SCENARIO.md).
+// nmpc_compare: the solver comparison on the paper scenario and the
+// torque-limited one (SCENARIO.md).
 //
 //   nmpc_compare [--controllers pd_id,mpc,nmpc,gp_id,...] [--mismatch 0.1,0.2,0.3]
-//                [--out results] [--scenario paper] [--duration 10] [--no-plots]
+//                [--out results] [--scenario paper,torque_limited] [--duration 10]
+//                [--no-plots]
 //                [--gp-dir DIR] [--gp-seed 1] [--sparse-points 150] [--retrain]
 //
 // The gp_* controllers need the four GPs of each mismatch: they are loaded
@@ -12,8 +14,10 @@
 // paper's Table II / Fig. 4, and writes to --out:
 //   summary.csv                        one row per run (columns below)
 //   trajectory_<controller>_<delta>.csv per run: t, q, q_ref, dq, tau, ms, status
+//   (torque_limited_trajectory_... for the torque-limited scenario)
 //   rmse.png, tracking.png             gnuplot plots (when gnuplot is installed)
 // Exit status: 0 done, 1 a run diverged, 2 bad command line or output folder.
+#include <algorithm>
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
@@ -47,17 +51,21 @@ std::vector<std::string> ControllerNames() {
 
 std::unique_ptr<nmpc::Controller<TwoLinkArm>> MakeController(const std::string& name,
                                                              const TwoLinkArm& nominal,
-                                                             const nmpc::ArmGpModels* gps) {
+                                                             const nmpc::ArmGpModels* gps,
+                                                             const Eigen::VectorXd& limit) {
 #ifdef NMPC_HAVE_IPOPT
   if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
+    nmpc::IpoptNmpcOptions o;
+    o.torque_limit = limit;
     return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(
-        nominal, nmpc::IpoptNmpcOptions{}, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
+        nominal, o, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
   }
 #endif
-  return nmpc::MakeArmController(name, nominal, gps);
+  return nmpc::MakeArmController(name, nominal, gps, limit);
 }
 
 struct RunRow {
+  std::string scenario;
   std::string controller;
   double mismatch = 0.0;
   nmpc::ClosedLoopResult<TwoLinkArm> result;
@@ -103,8 +111,12 @@ bool WriteTrajectory(const std::string& path, const nmpc::ClosedLoopResult<TwoLi
   return std::fclose(f) == 0;
 }
 
-bool WriteSummary(const std::string& path, const std::string& scenario,
-                  const std::vector<RunRow>& rows) {
+// Files of a run: the paper scenario's keep the plain names.
+std::string Prefix(const std::string& scenario) {
+  return scenario == "paper" ? "" : scenario + "_";
+}
+
+bool WriteSummary(const std::string& path, const std::vector<RunRow>& rows) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   std::fprintf(f,
@@ -113,7 +125,7 @@ bool WriteSummary(const std::string& path, const std::string& scenario,
   for (const RunRow& row : rows) {
     const auto& r = row.result;
     std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d\n",
-                 scenario.c_str(), row.controller.c_str(), FormatDelta(row.mismatch).c_str(),
+                 row.scenario.c_str(), row.controller.c_str(), FormatDelta(row.mismatch).c_str(),
                  r.rmse[0], r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
                  r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.iterations_mean,
                  r.failures);
@@ -122,15 +134,19 @@ bool WriteSummary(const std::string& path, const std::string& scenario,
 }
 
 // Gnuplot input: one block per mismatch of "controller rmse_q1 rmse_q2", and
-// the script that draws rmse.png (like the paper's Fig. 4) and tracking.png.
-bool WritePlotScript(const std::string& out, const std::vector<std::string>& controllers,
-                     const std::vector<double>& mismatches, const std::vector<RunRow>& rows) {
+// the script that draws <prefix>rmse.png (like the paper's Fig. 4) and
+// <prefix>tracking.png for one scenario.
+bool WritePlotScript(const std::string& out, const std::string& scenario,
+                     const std::vector<std::string>& controllers,
+                     const std::vector<double>& mismatches, const std::vector<RunRow>& rows,
+                     std::ofstream& gp) {
+  const std::string pre = Prefix(scenario);
   {
-    std::ofstream dat(out + "/rmse.dat");
+    std::ofstream dat(out + "/" + pre + "rmse.dat");
     for (double m : mismatches) {
       dat << "# mismatch " << FormatDelta(m) << "\n";
       for (const RunRow& r : rows) {
-        if (r.mismatch == m) {
+        if (r.mismatch == m && r.scenario == scenario) {
           dat << r.controller << " " << r.result.rmse[0] << " " << r.result.rmse[1] << "\n";
         }
       }
@@ -138,38 +154,37 @@ bool WritePlotScript(const std::string& out, const std::vector<std::string>& con
     }
     if (!dat) return false;
   }
-  std::ofstream gp(out + "/plots.gp");
-  gp << "# Drawn by nmpc_compare; run 'gnuplot plots.gp' in this folder to redraw.\n"
-     << "set terminal pngcairo size " << 420 * mismatches.size() << ",420 font 'sans,10'\n"
-     << "set termoption noenhanced\nset output 'rmse.png'\n"
+  gp << "reset\nset terminal pngcairo size " << 420 * mismatches.size() << ",420 font 'sans,10'\n"
+     << "set termoption noenhanced\nset output '" << pre << "rmse.png'\n"
      << "set style data histograms\nset style histogram clustered gap 1\n"
      << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset grid ytics\n"
      << "set ylabel 'RMSE (rad)'\nset yrange [0:*]\nset xtics rotate by -30\n"
      << "set multiplot layout 1," << mismatches.size() << "\n";
   for (size_t i = 0; i < mismatches.size(); ++i) {
-    gp << "set title '" << static_cast<int>(mismatches[i] * 100 + 0.5)
+    gp << "set title '" << scenario << ": " << static_cast<int>(mismatches[i] * 100 + 0.5)
        << "% nominal model mismatch'\n"
-       << "plot 'rmse.dat' index " << i << " using 2:xtic(1) title 'q1', '' index " << i
+       << "plot '" << pre << "rmse.dat' index " << i << " using 2:xtic(1) title 'q1', '' index " << i
        << " using 3 title 'q2'\n";
   }
   gp << "unset multiplot\n";
   const std::string m = FormatDelta(mismatches.back());
   gp << "set terminal pngcairo size 1200,800 font 'sans,10'\nset termoption noenhanced\n"
-     << "set output 'tracking.png'\n"
+     << "set output '" << pre << "tracking.png'\n"
      << "set datafile separator ','\nset style data lines\nunset xtics\nset xtics\n"
      << "set xlabel 't (s)'\nset yrange [*:*]\nset key outside right\n"
-     << "set multiplot layout 2,2 title 'Tracking at " << static_cast<int>(mismatches.back() * 100 + 0.5)
-     << "% mismatch'\n";
+     << "set multiplot layout 2,2 title '" << scenario << ": tracking at "
+     << static_cast<int>(mismatches.back() * 100 + 0.5) << "% mismatch'\n";
   const char* panels[4][3] = {{"q1 (rad)", "2", "4"}, {"q2 (rad)", "3", "5"},
                               {"tau1 (N m)", "8", ""}, {"tau2 (N m)", "9", ""}};
   for (const auto& p : panels) {
     gp << "set title '" << p[0] << "'\nset ylabel '" << p[0] << "'\nplot ";
     if (p[2][0] != '\0') {
-      gp << "'trajectory_" << controllers.front() << "_" << m << ".csv' every ::1 using 1:"
+      gp << "'" << pre << "trajectory_" << controllers.front() << "_" << m
+         << ".csv' every ::1 using 1:"
          << p[2] << " title 'reference' lw 2 dt 2 lc rgb 'black', ";
     }
     for (size_t c = 0; c < controllers.size(); ++c) {
-      gp << (c ? ", " : "") << "'trajectory_" << controllers[c] << "_" << m
+      gp << (c ? ", " : "") << "'" << pre << "trajectory_" << controllers[c] << "_" << m
          << ".csv' every ::1 using 1:" << p[1] << " title '" << controllers[c] << "' lc "
          << c + 1;
     }
@@ -184,9 +199,13 @@ bool WritePlotScript(const std::string& out, const std::vector<std::string>& con
 int main(int argc, char** argv) {
   CLI::App app{"Runs the paper's controllers on the paper scenario and compares them.",
                "nmpc_compare"};
+  // All but gp_ipopt_nmpc (about 60 ms a step: ask for it by name).
   std::vector<std::string> controllers = ControllerNames();
+  controllers.erase(std::remove(controllers.begin(), controllers.end(), "gp_ipopt_nmpc"),
+                    controllers.end());
   std::vector<double> mismatches = {0.1, 0.2, 0.3};
-  std::string out = "results", scenario = "paper";
+  std::string out = "results";
+  std::vector<std::string> scenarios = {"paper", "torque_limited"};
   double duration = 10.0;
   bool no_plots = false;
   app.add_option("--controllers", controllers, "comma list of controllers")
@@ -198,8 +217,9 @@ int main(int argc, char** argv) {
       ->check(CLI::Range(-0.9, 10.0))
       ->capture_default_str();
   app.add_option("--out", out, "output folder")->capture_default_str();
-  app.add_option("--scenario", scenario, "scenario")
-      ->check(CLI::IsMember({"paper"}))
+  app.add_option("--scenario", scenarios, "comma list of scenarios")
+      ->delimiter(',')
+      ->check(CLI::IsMember({"paper", "torque_limited"}))
       ->capture_default_str();
   app.add_option("--duration", duration, "simulated seconds per run")
       ->check(CLI::Range(0.01, 3600.0))
@@ -236,79 +256,95 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  nmpc::ClosedLoopOptions<TwoLinkArm> loop_options = nmpc::PaperLoopOptions();
-  loop_options.steps = static_cast<int>(std::lround(duration / loop_options.dt));
-  if (loop_options.steps < 1) loop_options.steps = 1;
-  nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(), loop_options);
-
+  const int steps = std::max(1, static_cast<int>(std::lround(duration / 0.01)));
   std::vector<RunRow> rows;
   bool diverged = false;
-  const size_t total = controllers.size() * mismatches.size();
-  for (double m : mismatches) {
+  const size_t total = scenarios.size() * controllers.size() * mismatches.size();
+  // The four GPs (and their subsets) of each mismatch, shared by the scenarios.
+  std::vector<nmpc::ArmGpModels> gps(mismatches.size()), sparse(mismatches.size());
+  for (size_t i = 0; i < mismatches.size() && need_gps; ++i) {
+    const double m = mismatches[i];
     const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
-    nmpc::ArmGpModels gps, sparse;
-    if (need_gps) {
-      const std::string key =
-          scenario + "_delta" + FormatDelta(m) + "_seed" + std::to_string(gp_seed);
-      try {
-        if (!retrain && nmpc::ArmGpFilesExist(gp_dir, key)) {
-          gps = nmpc::LoadArmGps(gp_dir, key);
-          std::fprintf(stderr, "loaded the 4 GPs for %g%% mismatch from %s/%s_*.gp\n", m * 100,
-                       gp_dir.c_str(), key.c_str());
-        } else {
-          nmpc::ExcitationOptions ex;
-          ex.seed = gp_seed;
-          gps = nmpc::TrainArmGps(nmpc::CollectArmTrainingData(TwoLinkArm(), nominal, ex),
-                                  gp_options);
-          nmpc::SaveArmGps(gps, gp_dir, key);
-          std::fprintf(stderr,
-                       "trained the 4 GPs (1000 points each) for %g%% mismatch in %.2f s, "
-                       "saved as %s/%s_*.gp\n",
-                       m * 100, gps.training_seconds, gp_dir.c_str(), key.c_str());
-        }
-        if (need_sparse) sparse = gps.Sparse(sparse_points);
-      } catch (const std::exception& e) {
-        std::fprintf(stderr, "nmpc_compare: %s\n", e.what());
-        return 2;
+    const std::string key = "paper_delta" + FormatDelta(m) + "_seed" + std::to_string(gp_seed);
+    try {
+      if (!retrain && nmpc::ArmGpFilesExist(gp_dir, key)) {
+        gps[i] = nmpc::LoadArmGps(gp_dir, key);
+        std::fprintf(stderr, "loaded the 4 GPs for %g%% mismatch from %s/%s_*.gp\n", m * 100,
+                     gp_dir.c_str(), key.c_str());
+      } else {
+        nmpc::ExcitationOptions ex;
+        ex.seed = gp_seed;
+        gps[i] = nmpc::TrainArmGps(nmpc::CollectArmTrainingData(TwoLinkArm(), nominal, ex),
+                                   gp_options);
+        nmpc::SaveArmGps(gps[i], gp_dir, key);
+        std::fprintf(stderr,
+                     "trained the 4 GPs (1000 points each) for %g%% mismatch in %.2f s, "
+                     "saved as %s/%s_*.gp\n",
+                     m * 100, gps[i].training_seconds, gp_dir.c_str(), key.c_str());
       }
-    }
-    for (const std::string& name : controllers) {
-      std::fprintf(stderr, "[%zu/%zu] %s at %g%% mismatch ...", rows.size() + 1, total,
-                   name.c_str(), m * 100);
-      auto controller = MakeController(name, nominal, nmpc::IsSparse(name) ? &sparse : &gps);
-      RunRow row{name, m, loop.Run(controller.get())};
-      std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
-                   row.result.rmse[1], row.result.control_ms.median,
-                   row.result.plant_diverged ? ", PLANT DIVERGED" : "");
-      diverged = diverged || row.result.plant_diverged;
-      const std::string traj = out + "/trajectory_" + name + "_" + FormatDelta(m) + ".csv";
-      if (!WriteTrajectory(traj, row.result)) {
-        std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", traj.c_str());
-        return 2;
-      }
-      rows.push_back(std::move(row));
+      if (need_sparse) sparse[i] = gps[i].Sparse(sparse_points);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "nmpc_compare: %s\n", e.what());
+      return 2;
     }
   }
-  if (!WriteSummary(out + "/summary.csv", scenario, rows)) {
+  for (const std::string& scenario : scenarios) {
+    nmpc::ClosedLoopOptions<TwoLinkArm> loop_options = nmpc::ScenarioLoopOptions(scenario);
+    loop_options.steps = steps;
+    const Eigen::VectorXd limit = nmpc::ScenarioTorqueLimit(scenario);
+    nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(), loop_options);
+    for (size_t i = 0; i < mismatches.size(); ++i) {
+      const double m = mismatches[i];
+      const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
+      for (const std::string& name : controllers) {
+        std::fprintf(stderr, "[%zu/%zu] %s: %s at %g%% mismatch ...", rows.size() + 1, total,
+                     scenario.c_str(), name.c_str(), m * 100);
+        auto controller =
+            MakeController(name, nominal, nmpc::IsSparse(name) ? &sparse[i] : &gps[i], limit);
+        RunRow row{scenario, name, m, loop.Run(controller.get())};
+        std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
+                     row.result.rmse[1], row.result.control_ms.median,
+                     row.result.plant_diverged ? ", PLANT DIVERGED" : "");
+        diverged = diverged || row.result.plant_diverged;
+        const std::string traj = out + "/" + Prefix(scenario) + "trajectory_" + name + "_" +
+                                 FormatDelta(m) + ".csv";
+        if (!WriteTrajectory(traj, row.result)) {
+          std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", traj.c_str());
+          return 2;
+        }
+        rows.push_back(std::move(row));
+      }
+    }
+  }
+  if (!WriteSummary(out + "/summary.csv", rows)) {
     std::fprintf(stderr, "nmpc_compare: cannot write '%s/summary.csv'\n", out.c_str());
     return 2;
   }
 
-  std::printf("\nscenario %s, %d steps of %.3g s; control time per step in ms\n",
-              scenario.c_str(), loop_options.steps, loop_options.dt);
-  std::printf("%-15s %8s %11s %11s %9s %9s %9s %9s %7s %5s\n", "controller", "mismatch",
-              "rmse_q1", "rmse_q2", "mean", "median", "p99", "max", "iters", "fail");
+  std::printf("\n%d steps of 0.01 s per run; control time per step in ms\n", steps);
+  std::printf("%-15s %-15s %8s %11s %11s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
+              "controller", "mismatch",
+              "rmse_q1", "rmse_q2", "mean", "median", "p99", "max", "iters", "fail", "max|tau1|",
+              "max|tau2|");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
-    std::printf("%-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d\n",
-                row.controller.c_str(), row.mismatch * 100, r.rmse[0], r.rmse[1],
-                r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
-                r.iterations_mean, r.failures);
+    std::printf("%-15s %-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
+                row.scenario.c_str(), row.controller.c_str(), row.mismatch * 100, r.rmse[0],
+                r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
+                r.control_ms.max, r.iterations_mean, r.failures, r.max_abs_tau[0],
+                r.max_abs_tau[1]);
   }
   std::printf("\nwrote %s/summary.csv and %zu trajectories\n", out.c_str(), rows.size());
 
   if (!no_plots) {
-    if (!WritePlotScript(out, controllers, mismatches, rows)) {
+    std::ofstream gp(out + "/plots.gp");
+    gp << "# Drawn by nmpc_compare; run 'gnuplot plots.gp' in this folder to redraw.\n";
+    bool ok = static_cast<bool>(gp);
+    for (const std::string& scenario : scenarios) {
+      ok = ok && WritePlotScript(out, scenario, controllers, mismatches, rows, gp);
+    }
+    gp.close();
+    if (!ok) {
       std::fprintf(stderr, "nmpc_compare: cannot write the plot script in '%s'\n", out.c_str());
       return 2;
     }
@@ -322,7 +358,10 @@ int main(int argc, char** argv) {
       if (std::system(cmd.c_str()) != 0) {
         std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/plots.gp\n", out.c_str());
       } else {
-        std::printf("wrote %s/rmse.png and %s/tracking.png\n", out.c_str(), out.c_str());
+        for (const std::string& scenario : scenarios) {
+          std::printf("wrote %s/%srmse.png and %s/%stracking.png\n", out.c_str(),
+                      Prefix(scenario).c_str(), out.c_str(), Prefix(scenario).c_str());
+        }
       }
     }
   }

@@ -157,6 +157,31 @@ TEST(IpoptNmpc, FailuresGiveTheDocumentedStatusAndAFallbackWithinLimits) {
   EXPECT_TRUE(tau.allFinite());
 }
 
+TEST(IpoptNmpc, ProjectedGaussNewtonReachesTheIpoptSolutionWithLimits) {
+  // The box-constrained Gauss-Newton NMPC and Ipopt solve the same problem:
+  // the same closed loop through the initial transient, where limits bind.
+  ClosedLoopOptions<TwoLinkArm> lo = ScenarioLoopOptions("torque_limited");
+  lo.steps = 150;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), lo);
+  IpoptNmpcOptions io;
+  io.torque_limit = TorqueLimits();
+  GaussNewtonNmpcOptions go;
+  go.torque_limit = TorqueLimits();
+  IpoptNmpc<TwoLinkArm> ipopt(kNominal, io);
+  GaussNewtonNmpc<TwoLinkArm> gn(kNominal, go);
+  const auto a = loop.Run(&ipopt);
+  const auto& b = loop.Run(&gn);
+  EXPECT_EQ(b.failures, 0);
+  EXPECT_LE(b.max_abs_tau[0], 25.0);
+  EXPECT_LE(b.max_abs_tau[1], 7.0);
+  EXPECT_GE(b.max_abs_tau[1], 7.0 - 1e-9);  // binding
+  double worst = 0.0;
+  for (size_t k = 0; k < b.steps.size(); ++k) {
+    worst = std::max(worst, (a.steps[k].tau - b.steps[k].tau).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst, 1e-4);
+}
+
 TEST(IpoptNmpc, IterationCapGivesMaxIterationsAndAUsableTorque) {
   IpoptNmpcOptions o;
   o.ipopt.max_iterations = 1;

@@ -26,6 +26,26 @@ TEST_P(PaperMismatch, PredictiveControllersTrackBetterThanPdId) {
 
 INSTANTIATE_TEST_SUITE_P(Deltas, PaperMismatch, ::testing::Values(0.1, 0.2, 0.3));
 
+TEST(TorqueLimitedScenario, NoControllerCommandsBeyondTheLimits) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(),
+                              ScenarioLoopOptions("torque_limited"));
+  for (const char* name : {"pd_id", "mpc", "nmpc"}) {
+    auto c = MakeArmController(name, nominal, nullptr, ScenarioTorqueLimit("torque_limited"));
+    const auto& run = loop.Run(c.get());
+    EXPECT_LE(run.max_abs_tau[0], 25.0) << name;
+    EXPECT_LE(run.max_abs_tau[1], 7.0) << name;
+    for (const auto& s : run.steps) ASSERT_TRUE(s.tau.allFinite()) << name;
+  }
+  // The constrained NMPC keeps tracking; its limits bind in the transient.
+  auto c = MakeArmController("nmpc", nominal, nullptr, ScenarioTorqueLimit("torque_limited"));
+  const auto& run = loop.Run(c.get());
+  EXPECT_EQ(run.failures, 0);
+  EXPECT_LT(run.rmse.mean(), 0.3);
+  EXPECT_DOUBLE_EQ(run.max_abs_tau[1], 7.0);
+  EXPECT_THROW(ScenarioLoopOptions("moon"), std::invalid_argument);
+}
+
 TEST(PaperScenario, MatchesScenarioMd) {
   const ClosedLoopOptions<TwoLinkArm> o = PaperLoopOptions();
   EXPECT_EQ(o.steps, 1000);

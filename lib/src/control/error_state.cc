@@ -26,4 +26,19 @@ bool StageWeights::IsValid(int joints, std::string* why) const {
   return true;
 }
 
+bool IsValidTorqueLimit(const Eigen::VectorXd& limit, int joints, std::string* why) {
+  if (limit.size() == 0) return true;
+  if (limit.size() != joints) {
+    return internal::Fail(why, "torque_limit has " + std::to_string(limit.size()) +
+                                   " entries, expected 0 or " + std::to_string(joints));
+  }
+  for (int i = 0; i < limit.size(); ++i) {
+    if (!(limit[i] > 0.0)) {
+      const std::string name = "torque_limit(" + std::to_string(i) + ")";
+      return internal::Fail(why, internal::Describe(name.c_str(), limit[i]) + " must be > 0");
+    }
+  }
+  return true;
+}
+
 }  // namespace nmpc

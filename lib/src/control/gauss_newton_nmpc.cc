@@ -18,7 +18,8 @@ bool GaussNewtonNmpcOptions::IsValid(int joints, std::string* why) const {
   if (!(armijo > 0.0 && armijo < 0.5)) {
     return Fail(why, internal::Describe("armijo", armijo) + " must be in (0, 0.5)");
   }
-  return discretization.IsValid(why) && weights.IsValid(joints, why);
+  return IsValidTorqueLimit(torque_limit, joints, why) && discretization.IsValid(why) &&
+         weights.IsValid(joints, why);
 }
 
 }  // namespace nmpc

@@ -26,6 +26,24 @@ ClosedLoopOptions<TwoLinkArm> PaperLoopOptions() {
   return o;
 }
 
+Eigen::Vector2d TorqueLimits() { return Eigen::Vector2d(25.0, 7.0); }
+
+ClosedLoopOptions<TwoLinkArm> ScenarioLoopOptions(const std::string& scenario) {
+  ClosedLoopOptions<TwoLinkArm> o = PaperLoopOptions();
+  if (scenario == "torque_limited") {
+    o.torque_limit = TorqueLimits();
+  } else if (scenario != "paper") {
+    throw std::invalid_argument("unknown scenario '" + scenario +
+                                "' (known: paper, torque_limited)");
+  }
+  return o;
+}
+
+Eigen::VectorXd ScenarioTorqueLimit(const std::string& scenario) {
+  ScenarioLoopOptions(scenario);  // validates the name
+  return scenario == "torque_limited" ? Eigen::VectorXd(TorqueLimits()) : Eigen::VectorXd();
+}
+
 const std::vector<std::string>& ArmControllerNames() {
   static const std::vector<std::string> names = {
       "pd_id",  "mpc",          "nmpc",          "gp_id",         "gp_mpc",
@@ -42,28 +60,31 @@ bool IsSparse(const std::string& name) {
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
                                                           const TwoLinkArm& nominal,
-                                                          const ArmGpModels* gps) {
+                                                          const ArmGpModels* gps,
+                                                          const Eigen::VectorXd& torque_limit) {
   const std::string base = IsSparse(name) ? name.substr(0, name.size() - 7) : name;
   if (NeedsGps(base) && gps == nullptr) {
     throw std::invalid_argument("controller '" + name + "' needs GP models");
   }
+  PdIdOptions pd;
+  pd.torque_limit = torque_limit;
+  HybridMpcOptions mpc;
+  mpc.torque_limit = torque_limit;
+  GaussNewtonNmpcOptions gn;
+  gn.torque_limit = torque_limit;
   std::unique_ptr<Controller<TwoLinkArm>> c;
-  if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, PdIdOptions{});
-  if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, HybridMpcOptions{});
-  if (base == "nmpc") {
-    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, GaussNewtonNmpcOptions{});
-  }
+  if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd);
+  if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc);
+  if (base == "nmpc") c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn);
   if (base == "gp_id") {
-    c = std::make_unique<PdId<TwoLinkArm>>(nominal, PdIdOptions{}, gps->InverseCorrection());
+    c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd, gps->InverseCorrection());
   }
   if (base == "gp_mpc") {
-    c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, HybridMpcOptions{},
-                                                gps->ForwardCorrection(),
+    c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc, gps->ForwardCorrection(),
                                                 gps->InverseCorrection());
   }
   if (base == "gp_nmpc") {
-    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, GaussNewtonNmpcOptions{},
-                                                      gps->ForwardCorrection());
+    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
   }
   if (c && (base == name || NeedsGps(base))) {
     c->set_name(name);

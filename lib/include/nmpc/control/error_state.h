@@ -47,6 +47,17 @@ struct StageWeights {
   bool IsValid(int joints, std::string* why) const;
 };
 
+// Torque limits of the constrained controllers, |tau_i| <= limit[i] N m:
+// empty (no limits) or one entry > 0 per joint (+inf: that joint unlimited).
+bool IsValidTorqueLimit(const Eigen::VectorXd& limit, int joints, std::string* why);
+
+// The limits as a joint vector, +inf where there are none.
+template <int kNq>
+Eigen::Matrix<double, kNq, 1> TorqueLimitOrInfinity(const Eigen::VectorXd& limit) {
+  if (limit.size() == 0) return Eigen::Matrix<double, kNq, 1>::Constant(INFINITY);
+  return limit;
+}
+
 }  // namespace nmpc
 
 #endif  // NMPC_CONTROL_ERROR_STATE_H_

@@ -28,6 +28,7 @@
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
 
+#include "nmpc/control/box_qp.h"
 #include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
@@ -44,6 +45,10 @@ struct GaussNewtonNmpcOptions {
   double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
   int max_line_search_steps = 10; // halvings of the step before giving up
   double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
+  // |tau_i| <= torque_limit[i] N m over the whole plan; empty: no limits.
+  // With limits each Gauss-Newton step solves its QP with the box bounds
+  // (box_qp.h: projected Newton), so every iterate stays within them.
+  Eigen::VectorXd torque_limit;
 
   bool IsValid(int joints, std::string* why) const;
 };
@@ -73,6 +78,11 @@ class GaussNewtonNmpc : public Controller<Model> {
     J_.setZero(nr, nu);
     H_.setZero(nu, nu);
     llt_.compute(Eigen::MatrixXd::Identity(nu, nu));  // sizes its storage once
+    limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
+    constrained_ = options.torque_limit.size() != 0;
+    upper_ = limit_.replicate(p_, 1);
+    lo_.setZero(nu);
+    hi_.setZero(nu);
     Reset();
   }
 
@@ -108,7 +118,7 @@ class GaussNewtonNmpc : public Controller<Model> {
       return Fail(x, preview, tau, s);
     }
     if (!has_warm_start_) {
-      const Joints g = nominal_.Gravity(q);
+      const Joints g = nominal_.Gravity(q).cwiseMax(-limit_).cwiseMin(limit_);
       for (int j = 0; j < p_; ++j) U_.template segment<kNq>(j * kNq) = g;
     }
     s.status = Status::kMaxIterations;
@@ -130,8 +140,20 @@ class GaussNewtonNmpc : public Controller<Model> {
         s.message = "Gauss-Newton matrix is not positive definite";
         return Fail(x, preview, tau, s);
       }
-      dU_ = -g_;
-      llt_.solveInPlace(dU_);
+      if (constrained_) {
+        // The Gauss-Newton QP within -limit <= U + dU <= limit.
+        lo_ = -upper_ - U_;
+        hi_ = upper_ - U_;
+        dU_.setZero();
+        if (!box_qp_.Solve(H_, g_, lo_, hi_, &dU_)) {
+          s.status = Status::kSolverFailure;
+          s.message = "box-constrained Gauss-Newton QP failed";
+          return Fail(x, preview, tau, s);
+        }
+      } else {
+        dU_ = -g_;
+        llt_.solveInPlace(dU_);
+      }
       const double step = dU_.template lpNorm<Eigen::Infinity>();
       if (step <= options_.step_tolerance) {
         // Below the tolerance the step changes the cost by less than its
@@ -168,7 +190,7 @@ class GaussNewtonNmpc : public Controller<Model> {
         break;
       }
     }
-    *tau = U_.template head<kNq>();
+    *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
     if (!tau->allFinite()) {
       s.status = Status::kSolverFailure;
       s.message = "solution is not finite";
@@ -195,7 +217,9 @@ class GaussNewtonNmpc : public Controller<Model> {
     AccumulateError(x, preview, &zeta_);
     has_warm_start_ = false;
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
-                          has_previous_ ? &previous_ : nullptr);
+                          has_previous_ ? &previous_ : nullptr)
+               .cwiseMax(-limit_)
+               .cwiseMin(limit_);
     return s;
   }
 
@@ -205,6 +229,10 @@ class GaussNewtonNmpc : public Controller<Model> {
   int p_ = 0;
   Eigen::VectorXd U_, plan_, dU_, trial_, g_, r_, r_trial_;
   Eigen::MatrixXd J_, H_;
+  BoxQp box_qp_{kNq * options_.horizon};
+  bool constrained_ = false;
+  Joints limit_;
+  Eigen::VectorXd upper_, lo_, hi_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
   bool has_warm_start_ = false, has_previous_ = false;

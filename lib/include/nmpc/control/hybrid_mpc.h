@@ -52,6 +52,9 @@ struct HybridMpcOptions {
   // accelerations into torques, as the applied torque is (true), or predict
   // with the nominal conversion as the paper's Algorithm 1 writes (false).
   bool inverse_in_prediction = true;
+  // |tau_i| <= torque_limit[i] N m: for now the applied torque saturates (the
+  // linearised torque constraints in the QP are not implemented); empty: none.
+  Eigen::VectorXd torque_limit;
 
   bool IsValid(int joints, std::string* why) const;
 };
@@ -75,6 +78,7 @@ class HybridMpc : public Controller<Model> {
     std::string why;
     if (!options.IsValid(kNq, &why)) throw std::invalid_argument("HybridMpcOptions: " + why);
     p_ = options.horizon;
+    limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
     BuildGains();
     Z_.setZero(kNz * p_);
     V_.setZero(kNq * p_);
@@ -147,7 +151,9 @@ class HybridMpc : public Controller<Model> {
       Joints a = V_.template head<kNq>(), eta = Joints::Zero();
       if (inverse_ && !inverse_->Evaluate(x, a, &eta)) eta.setConstant(NAN);
       a -= eta;
-      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, a);
+      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, a)
+                 .cwiseMax(-limit_)
+                 .cwiseMin(limit_);
       if (tau->allFinite()) {
         Z_lin_ = Z_;
         Z_lin_.noalias() += M_ * dV_;
@@ -163,7 +169,9 @@ class HybridMpc : public Controller<Model> {
     }
     V_.setZero();
     AccumulateError(x, preview, &zeta_);
-    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
+               .cwiseMax(-limit_)
+               .cwiseMin(limit_);
     return s;
   }
 
@@ -205,6 +213,7 @@ class HybridMpc : public Controller<Model> {
   std::shared_ptr<const VelocityCorrection<Model>> forward_;
   std::shared_ptr<const AccelerationCorrection<Model>> inverse_;
   int p_ = 0;
+  Joints limit_;
   Eigen::MatrixXd M_, gain_z_, gain_v_;
   Eigen::VectorXd q_diag_, r_diag_;
   Eigen::VectorXd Z_, V_, dV_, Z_lin_;

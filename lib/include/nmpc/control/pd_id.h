@@ -17,6 +17,7 @@
 #include <string>
 
 #include "nmpc/control/controller.h"
+#include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
 #include "nmpc/control/learned_correction.h"
 
@@ -25,6 +26,8 @@ namespace nmpc {
 struct PdIdOptions {
   double natural_frequency = 3.0;  // wn, rad/s (paper: 3)
   double damping_ratio = 1.0;      // zeta (paper: 1, critical damping)
+  // |tau_i| <= torque_limit[i] N m: the command saturates; empty: no limits.
+  Eigen::VectorXd torque_limit;
 
   bool IsValid(std::string* why) const;
 };
@@ -41,7 +44,10 @@ class PdId : public Controller<Model> {
       : nominal_(nominal), options_(options), inverse_(std::move(inverse)) {
     this->set_name(inverse_ ? "gp_id" : "pd_id");
     std::string why;
-    if (!options.IsValid(&why)) throw std::invalid_argument("PdIdOptions: " + why);
+    if (!options.IsValid(&why) || !IsValidTorqueLimit(options.torque_limit, Model::kNq, &why)) {
+      throw std::invalid_argument("PdIdOptions: " + why);
+    }
+    limit_ = TorqueLimitOrInfinity<Model::kNq>(options.torque_limit);
     kp_ = options.natural_frequency * options.natural_frequency;
     kd_ = 2.0 * options.damping_ratio * options.natural_frequency;
   }
@@ -68,11 +74,15 @@ class PdId : public Controller<Model> {
       if (inverse_ && !inverse_->Evaluate(x, v, &eta)) {
         s.status = Status::kModelFailure;
         s.message = "learned inverse correction failed or is not finite";
-        *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+        *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
+                   .cwiseMax(-limit_)
+                   .cwiseMin(limit_);
         return s;
       }
       if (inverse_) v -= eta;
-      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, v);
+      *tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, v)
+                 .cwiseMax(-limit_)
+                 .cwiseMin(limit_);
       if (tau->allFinite()) {
         previous_ = *tau;
         has_previous_ = true;
@@ -81,7 +91,9 @@ class PdId : public Controller<Model> {
       s.status = Status::kModelFailure;
       s.message = "nominal inverse dynamics is not finite";
     }
-    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr);
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
+               .cwiseMax(-limit_)
+               .cwiseMin(limit_);
     return s;
   }
 
@@ -90,6 +102,7 @@ class PdId : public Controller<Model> {
   PdIdOptions options_;
   std::shared_ptr<const AccelerationCorrection<Model>> inverse_;
   double kp_ = 0.0, kd_ = 0.0;
+  Joints limit_;
   Joints previous_ = Joints::Zero();
   bool has_previous_ = false;
 };

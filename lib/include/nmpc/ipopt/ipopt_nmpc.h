@@ -62,8 +62,7 @@ class IpoptNmpc : public Controller<Model> {
     this->set_name(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc");
     p_ = options.horizon;
     const int nu = kNq * p_;
-    limit_ = options.torque_limit.size() == 0 ? Joints::Constant(INFINITY)
-                                               : Joints(options.torque_limit);
+    limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
     upper_ = limit_.replicate(p_, 1);
     lower_ = -upper_;
     U_.setZero(nu);

@@ -34,12 +34,18 @@ struct ClosedLoopOptions {
   int steps = 1000;        // N (10 s)
   int plant_substeps = 10; // RK4 substeps of the true plant per period (1 ms)
   State x0 = State::Zero();
+  // The plant saturates the torque at |tau_i| <= torque_limit[i] N m.
+  JointVector<Model, double> torque_limit = JointVector<Model, double>::Constant(INFINITY);
 
   bool IsValid(std::string* why) const {
     Discretization d{dt, plant_substeps, IntegrationMethod::kRk4};
     if (!d.IsValid(why)) return false;
     if (steps < 1) {
       if (why) *why = "steps = " + std::to_string(steps) + " must be >= 1";
+      return false;
+    }
+    if (!(torque_limit.array() > 0.0).all()) {
+      if (why) *why = "torque_limit must be > 0 (+inf: none)";
       return false;
     }
     if (!x0.allFinite()) {
@@ -117,7 +123,9 @@ class ClosedLoop {
       out.max_abs_tau = out.max_abs_tau.cwiseMax(rec.tau.cwiseAbs());
       iterations += rec.summary.iterations;
       if (IsFailure(rec.summary.status)) ++out.failures;
-      if (!Discretize(plant_, plant_d, x.data(), rec.tau.data(), next.data()) ||
+      const Joints applied =
+          rec.tau.cwiseMax(-options_.torque_limit).cwiseMin(options_.torque_limit);
+      if (!Discretize(plant_, plant_d, x.data(), applied.data(), next.data()) ||
           !next.allFinite()) {
         out.plant_diverged = true;
         ++n;

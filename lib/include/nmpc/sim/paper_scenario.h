@@ -26,6 +26,15 @@ namespace nmpc {
 SinusoidReference<TwoLinkArm> PaperReference();
 ClosedLoopOptions<TwoLinkArm> PaperLoopOptions();
 
+// The torque-limited scenario: the paper scenario with |tau1| <= 25 N m and
+// |tau2| <= 7 N m, applied by the plant (saturation) and known to the
+// controllers.
+Eigen::Vector2d TorqueLimits();
+// "paper" or "torque_limited"; throws std::invalid_argument otherwise.
+ClosedLoopOptions<TwoLinkArm> ScenarioLoopOptions(const std::string& scenario);
+// The controllers' torque limits of a scenario: empty for "paper".
+Eigen::VectorXd ScenarioTorqueLimit(const std::string& scenario);
+
 // "pd_id", "mpc", "nmpc", "gp_id", "gp_mpc", "gp_nmpc" (the paper's six),
 // then "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse".
 const std::vector<std::string>& ArmControllerNames();
@@ -37,9 +46,10 @@ bool IsSparse(const std::string& name);
 // controllers use `gps` (pass the sparse models for *_sparse names). Throws
 // std::invalid_argument naming the controller when the name is unknown or
 // its GPs are missing.
-std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
-                                                          const TwoLinkArm& nominal,
-                                                          const ArmGpModels* gps = nullptr);
+// `torque_limit` (empty: none) goes to the controller's options.
+std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(
+    const std::string& name, const TwoLinkArm& nominal, const ArmGpModels* gps = nullptr,
+    const Eigen::VectorXd& torque_limit = Eigen::VectorXd());
 
 }  // namespace nmpc
 
