@@ -26,6 +26,14 @@ bool StageWeights::IsValid(int joints, std::string* why) const {
   return true;
 }
 
+bool PredictionOptions::IsValid(int joints, std::string* why) const {
+  if (horizon < 1) {
+    return internal::Fail(why, "horizon = " + std::to_string(horizon) + " must be >= 1");
+  }
+  return IsValidTorqueLimit(torque_limit, joints, why) && discretization.IsValid(why) &&
+         weights.IsValid(joints, why);
+}
+
 bool IsValidTorqueLimit(const Eigen::VectorXd& limit, int joints, std::string* why) {
   if (limit.size() == 0) return true;
   if (limit.size() != joints) {

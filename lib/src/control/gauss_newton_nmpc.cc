@@ -6,7 +6,7 @@ namespace nmpc {
 
 bool GaussNewtonNmpcOptions::IsValid(int joints, std::string* why) const {
   using internal::Fail;
-  if (horizon < 1) return Fail(why, "horizon = " + std::to_string(horizon) + " must be >= 1");
+  if (!PredictionOptions::IsValid(joints, why)) return false;
   if (max_iterations < 1) {
     return Fail(why, "max_iterations = " + std::to_string(max_iterations) + " must be >= 1");
   }
@@ -18,8 +18,7 @@ bool GaussNewtonNmpcOptions::IsValid(int joints, std::string* why) const {
   if (!(armijo > 0.0 && armijo < 0.5)) {
     return Fail(why, internal::Describe("armijo", armijo) + " must be in (0, 0.5)");
   }
-  return IsValidTorqueLimit(torque_limit, joints, why) && discretization.IsValid(why) &&
-         weights.IsValid(joints, why);
+  return true;
 }
 
 }  // namespace nmpc

@@ -5,10 +5,7 @@
 namespace nmpc {
 
 bool IpoptNmpcOptions::IsValid(int joints, std::string* why) const {
-  if (horizon < 1) {
-    return internal::Fail(why, "horizon = " + std::to_string(horizon) + " must be >= 1");
-  }
-  return IsValidTorqueLimit(torque_limit, joints, why) && discretization.IsValid(why) && weights.IsValid(joints, why) && ipopt.IsValid(why);
+  return PredictionOptions::IsValid(joints, why) && ipopt.IsValid(why);
 }
 
 }  // namespace nmpc

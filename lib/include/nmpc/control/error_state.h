@@ -14,6 +14,7 @@
 #include <Eigen/Core>
 
 #include "nmpc/control/controller.h"
+#include "nmpc/model/integrator.h"
 
 namespace nmpc {
 
@@ -44,6 +45,20 @@ struct StageWeights {
 
   // False, naming the entry, for a wrong size, a negative or non-finite state
   // weight, or a non-positive or non-finite input weight.
+  bool IsValid(int joints, std::string* why) const;
+};
+
+// What the options of every predictive controller share. Each controller's
+// options set `weights` to its paper tuning.
+struct PredictionOptions {
+  int horizon = 10;               // p, intervals (paper: 10)
+  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+  StageWeights weights;           // diagonal Q and R of the cost
+  // |tau_i| <= torque_limit[i] N m (what the controller does with it: see
+  // its options); empty: no limits.
+  Eigen::VectorXd torque_limit;
+
+  // horizon >= 1, a valid discretization, weights and limits for `joints`.
   bool IsValid(int joints, std::string* why) const;
 };
 

@@ -36,19 +36,18 @@
 
 namespace nmpc {
 
-struct GaussNewtonNmpcOptions {
-  int horizon = 10;               // p, intervals (paper: 10)
-  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+struct GaussNewtonNmpcOptions : PredictionOptions {
   // Paper tuning: Q = diag(5000, 5000, 20, 20, 0.5, 0.5), R = diag(0.1, 0.1) on tau.
-  StageWeights weights{Diagonal({5000, 5000, 20, 20, 0.5, 0.5}), Diagonal({0.1, 0.1})};
+  GaussNewtonNmpcOptions() {
+    weights = {Diagonal({5000, 5000, 20, 20, 0.5, 0.5}), Diagonal({0.1, 0.1})};
+  }
   int max_iterations = 50;        // Gauss-Newton iterations per control step
   double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
   int max_line_search_steps = 10; // halvings of the step before giving up
   double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
-  // |tau_i| <= torque_limit[i] N m over the whole plan; empty: no limits.
-  // With limits each Gauss-Newton step solves its QP with the box bounds
-  // (box_qp.h: projected Newton), so every iterate stays within them.
-  Eigen::VectorXd torque_limit;
+  // torque_limit bounds the whole plan: each Gauss-Newton step solves its QP
+  // with the box bounds (box_qp.h: projected Newton), so every iterate stays
+  // within them.
 
   bool IsValid(int joints, std::string* why) const;
 };

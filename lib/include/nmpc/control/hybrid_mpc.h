@@ -43,20 +43,15 @@
 
 namespace nmpc {
 
-struct HybridMpcOptions {
-  int horizon = 10;               // p, intervals (paper: 10)
-  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
+struct HybridMpcOptions : PredictionOptions {
   // Paper tuning: Q = diag(1, 1, 4, 4, 3, 3) on (e, de, zeta), R = diag(0.002, 0.002) on v.
-  StageWeights weights{Diagonal({1, 1, 4, 4, 3, 3}), Diagonal({0.002, 0.002})};
+  HybridMpcOptions() { weights = {Diagonal({1, 1, 4, 4, 3, 3}), Diagonal({0.002, 0.002})}; }
   // With a learned inverse correction: also use it to turn the predicted
   // accelerations into torques, as the applied torque is (true), or predict
   // with the nominal conversion as the paper's Algorithm 1 writes (false).
   bool inverse_in_prediction = true;
-  // |tau_i| <= torque_limit[i] N m: for now the applied torque saturates (the
-  // linearised torque constraints in the QP are not implemented); empty: none.
-  Eigen::VectorXd torque_limit;
-
-  bool IsValid(int joints, std::string* why) const;
+  // torque_limit: for now the applied torque saturates (the linearised
+  // torque constraint in the QP is not implemented).
 };
 
 template <class Model>

@@ -35,13 +35,10 @@
 
 namespace nmpc {
 
-struct IpoptNmpcOptions {
-  int horizon = 10;               // p, intervals (paper: 10)
-  Discretization discretization;  // prediction model: dt = 0.01 s, one RK4 step
-  StageWeights weights = GaussNewtonNmpcOptions{}.weights;  // the paper's NMPC tuning
+struct IpoptNmpcOptions : PredictionOptions {
+  // The paper's NMPC tuning, as GaussNewtonNmpcOptions; torque_limit: bounds.
+  IpoptNmpcOptions() { weights = GaussNewtonNmpcOptions{}.weights; }
   IpoptOptions ipopt;
-  // |tau_i| <= torque_limit[i], N m; empty: no limits.
-  Eigen::VectorXd torque_limit;
 
   bool IsValid(int joints, std::string* why) const;
 };
