@@ -174,6 +174,10 @@ bool WritePlotScript(const std::string& out, const std::string& scenario,
      << "set xlabel 't (s)'\nset yrange [*:*]\nset key outside right\n"
      << "set multiplot layout 2,2 title '" << scenario << ": tracking at "
      << static_cast<int>(mismatches.back() * 100 + 0.5) << "% mismatch'\n";
+  // Twelve distinguishable colours, one per controller in every panel.
+  static const char* const kColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728",
+                                        "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
+                                        "#bcbd22", "#17becf", "#000000", "#aec7e8"};
   const char* panels[4][3] = {{"q1 (rad)", "2", "4"}, {"q2 (rad)", "3", "5"},
                               {"tau1 (N m)", "8", ""}, {"tau2 (N m)", "9", ""}};
   for (const auto& p : panels) {
@@ -185,8 +189,8 @@ bool WritePlotScript(const std::string& out, const std::string& scenario,
     }
     for (size_t c = 0; c < controllers.size(); ++c) {
       gp << (c ? ", " : "") << "'" << pre << "trajectory_" << controllers[c] << "_" << m
-         << ".csv' every ::1 using 1:" << p[1] << " title '" << controllers[c] << "' lc "
-         << c + 1;
+         << ".csv' every ::1 using 1:" << p[1] << " title '" << controllers[c] << "' lc rgb '"
+         << kColors[c % (sizeof kColors / sizeof kColors[0])] << "'";
     }
     gp << "\n";
   }
