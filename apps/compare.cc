@@ -121,14 +121,14 @@ bool WriteSummary(const std::string& path, const std::vector<RunRow>& rows) {
   if (f == nullptr) return false;
   std::fprintf(f,
                "scenario,controller,mismatch,rmse_q1,rmse_q2,mean_ms,median_ms,p99_ms,max_ms,"
-               "max_abs_tau1,max_abs_tau2,iterations_mean,failures\n");
+               "max_abs_tau1,max_abs_tau2,iterations_mean,failures,feedback_median_ms\n");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
-    std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d\n",
+    std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d,%.6f\n",
                  row.scenario.c_str(), row.controller.c_str(), FormatDelta(row.mismatch).c_str(),
                  r.rmse[0], r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
                  r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.iterations_mean,
-                 r.failures);
+                 r.failures, r.feedback_ms.median);
   }
   return std::fclose(f) == 0;
 }
@@ -325,18 +325,20 @@ int main(int argc, char** argv) {
     return 2;
   }
 
-  std::printf("\n%d steps of 0.01 s per run; control time per step in ms\n", steps);
-  std::printf("%-15s %-15s %8s %11s %11s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
-              "controller", "mismatch",
-              "rmse_q1", "rmse_q2", "mean", "median", "p99", "max", "iters", "fail", "max|tau1|",
-              "max|tau2|");
+  std::printf(
+      "\n%d steps of 0.01 s per run; control time per step in ms (feedback: median of the\n"
+      "phase after the state is measured; the whole step but for the real-time iterations)\n",
+      steps);
+  std::printf("%-15s %-15s %8s %11s %11s %9s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
+              "controller", "mismatch", "rmse_q1", "rmse_q2", "mean", "median", "p99", "max",
+              "feedback", "iters", "fail", "max|tau1|", "max|tau2|");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
-    std::printf("%-15s %-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
-                row.scenario.c_str(), row.controller.c_str(), row.mismatch * 100, r.rmse[0],
-                r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
-                r.control_ms.max, r.iterations_mean, r.failures, r.max_abs_tau[0],
-                r.max_abs_tau[1]);
+    std::printf(
+        "%-15s %-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
+        row.scenario.c_str(), row.controller.c_str(), row.mismatch * 100, r.rmse[0], r.rmse[1],
+        r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
+        r.feedback_ms.median, r.iterations_mean, r.failures, r.max_abs_tau[0], r.max_abs_tau[1]);
   }
   std::printf("\nwrote %s/summary.csv and %zu trajectories\n", out.c_str(), rows.size());
 

@@ -4,9 +4,11 @@ add_library(nmpc
   src/common/status.cc
   src/control/error_state.cc
   src/control/gauss_newton_nmpc.cc
+  src/control/tracking_residual.cc
   src/control/pd_id.cc
   src/gp/gaussian_process.cc
   src/gp/gp_file.cc
+  src/model/autodiff_dynamics.cc
   src/model/integrator.cc
   src/model/pendulum.cc
   src/model/two_link_arm.cc

@@ -11,6 +11,7 @@ add_executable(nmpc_tests
   control/gauss_newton_nmpc_test.cc
   control/hybrid_mpc_test.cc
   control/pd_id_test.cc
+  control/tracking_residual_test.cc
   gp/gaussian_process_test.cc
   model/autodiff_dynamics_test.cc
   model/integrator_test.cc

@@ -1,12 +1,14 @@
 // Per-control-step latency of the paper's controllers on the paper scenario.
 //
-//   build/tests/bench/nmpc_bench            (scripts/bench.sh)
+//   build/tests/bench/nmpc_bench                      (scripts/bench.sh)
+//   build/tests/bench/nmpc_bench "closed loop" -c nmpc_rti     one controller
 //
 // Each benchmark replays the states of a recorded closed-loop run (20 %
 // mismatch), so warm starts see what they see in the loop. Catch2 reports the
 // mean over its samples; the "closed loop" section prints the median, p99 and
 // max of the per-step times of whole 1000-step runs, the figure the targets
-// are stated in.
+// are stated in, and the median of the feedback phase alone (the real-time
+// iterations' time from measured state to torque), in both scenarios.
 #define CATCH_CONFIG_MAIN
 #define CATCH_CONFIG_ENABLE_BENCHMARKING
 #include <catch2/catch.hpp>
@@ -51,13 +53,18 @@ const nmpc::ArmGpModels& Gps(bool sparse) {
   return sparse ? subset : full;
 }
 
-std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name) {
+std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name,
+                                                   const Eigen::VectorXd& limit = {}) {
 #ifdef NMPC_HAVE_IPOPT
   if (name == "ipopt_nmpc") {
-    return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), nmpc::IpoptNmpcOptions{});
+    nmpc::IpoptNmpcOptions o;
+    o.torque_limit = limit;
+    return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
 #endif
-  return nmpc::MakeArmController(name, Nominal(), &Gps(nmpc::IsSparse(name)));
+  const bool gps = nmpc::NeedsGps(name);
+  return nmpc::MakeArmController(name, Nominal(), gps ? &Gps(nmpc::IsSparse(name)) : nullptr,
+                                 limit);
 }
 
 std::vector<std::string> Names() {
@@ -97,45 +104,59 @@ std::string CpuName() {
 
 TEST_CASE("control step", "[controllers]") {
   for (const std::string& name : Names()) {
-    const Recording rec = Record(name);
-    auto c = Make(name);
-    size_t k = 0;
-    Eigen::Vector2d tau;
-    BENCHMARK(name + " step") {
-      if (k == rec.states.size()) {
-        k = 0;
-        c->Reset();
-      }
-      const auto s = c->Step(rec.states[k], rec.previews[k], &tau);
-      ++k;
-      return s.iterations + tau[0];
-    };
+    DYNAMIC_SECTION(name) {
+      const Recording rec = Record(name);
+      auto c = Make(name);
+      size_t k = 0;
+      Eigen::Vector2d tau;
+      BENCHMARK(name + " step") {
+        if (k == rec.states.size()) {
+          k = 0;
+          c->Reset();
+        }
+        const auto s = c->Step(rec.states[k], rec.previews[k], &tau);
+        ++k;
+        return s.iterations + tau[0];
+      };
+    }
   }
 }
 
 TEST_CASE("closed loop", "[controllers]") {
-  std::printf("\nmachine: %s, %u hardware threads\n", CpuName().c_str(),
-              std::max(1u, std::thread::hardware_concurrency()));
-  std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
-  std::printf("%-15s %10s %10s %10s %10s %8s\n", "", "median", "mean", "p99", "max", "iters");
-  for (const std::string& name : Names()) {
-    std::vector<double> medians;
-    nmpc::TimingStats worst;
-    double mean = 0.0, iters = 0.0;
-    auto c = Make(name);
-    nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
-                                      nmpc::PaperLoopOptions());
-    for (int rep = 0; rep < 5; ++rep) {
-      const auto& run = loop.Run(c.get());
-      medians.push_back(run.control_ms.median);
-      mean += run.control_ms.mean / 5;
-      iters = run.iterations_mean;
-      worst.p99 = std::max(worst.p99, run.control_ms.p99);
-      worst.max = std::max(worst.max, run.control_ms.max);
-    }
-    std::sort(medians.begin(), medians.end());
-    std::printf("%-15s %10.2f %10.2f %10.2f %10.2f %8.2f\n", name.c_str(), 1e3 * medians[2],
-                1e3 * mean, 1e3 * worst.p99, 1e3 * worst.max, iters);
+  static bool printed = false;
+  if (!printed) {
+    printed = true;
+    std::printf("\nmachine: %s, %u hardware threads\n", CpuName().c_str(),
+                std::max(1u, std::thread::hardware_concurrency()));
+    std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
+    std::printf("%-15s %-22s %9s %9s %9s %9s %9s %7s\n", "scenario", "", "median", "mean",
+                "p99", "max", "feedback", "iters");
   }
-  CHECK(true);
+  for (const std::string scenario : {"paper", "torque_limited"}) {
+    for (const std::string& name : Names()) {
+      DYNAMIC_SECTION(name << " " << scenario) {
+        std::vector<double> medians, feedback;
+        nmpc::TimingStats worst;
+        double mean = 0.0, iters = 0.0;
+        auto c = Make(name, nmpc::ScenarioTorqueLimit(scenario));
+        nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
+                                          nmpc::ScenarioLoopOptions(scenario));
+        for (int rep = 0; rep < 5; ++rep) {
+          const auto& run = loop.Run(c.get());
+          medians.push_back(run.control_ms.median);
+          feedback.push_back(run.feedback_ms.median);
+          mean += run.control_ms.mean / 5;
+          iters = run.iterations_mean;
+          worst.p99 = std::max(worst.p99, run.control_ms.p99);
+          worst.max = std::max(worst.max, run.control_ms.max);
+        }
+        std::sort(medians.begin(), medians.end());
+        std::sort(feedback.begin(), feedback.end());
+        std::printf("%-15s %-22s %9.2f %9.2f %9.2f %9.2f %9.2f %7.2f\n", scenario.c_str(),
+                    name.c_str(), 1e3 * medians[2], 1e3 * mean, 1e3 * worst.p99,
+                    1e3 * worst.max, 1e3 * feedback[2], iters);
+        CHECK(iters > 0.0);
+      }
+    }
+  }
 }

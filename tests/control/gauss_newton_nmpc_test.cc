@@ -154,5 +154,140 @@ TEST(GaussNewtonNmpc, BadInputAndOptions) {
   }
 }
 
+GaussNewtonNmpcOptions RtiOptions(const Eigen::VectorXd& limit = {}) {
+  GaussNewtonNmpcOptions o;
+  o.real_time_iteration = true;
+  o.torque_limit = limit;
+  return o;
+}
+
+TEST(RealTimeIteration, IteratedOnAFixedProblemItReachesTheConvergedPlan) {
+  // The paper scenario's first step, where the torque limits are active.
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  const Eigen::Vector4d x = PaperLoopOptions().x0;
+  const auto preview = Preview(0.0, 10);
+  for (const Eigen::VectorXd& limit : {Eigen::VectorXd(), Eigen::VectorXd(TorqueLimits())}) {
+    GaussNewtonNmpcOptions o;
+    o.torque_limit = limit;
+    Nmpc converged(nominal, o);
+    Nmpc rti(nominal, RtiOptions(limit));
+    EXPECT_EQ(rti.name(), "nmpc_rti");
+    // The converged controller's first step has zeta = 0; so has the iteration.
+    Eigen::Vector2d tau;
+    ASSERT_EQ(converged.Step(x, preview, &tau).status, Status::kConverged);
+    Eigen::VectorXd U = Eigen::VectorXd::Zero(20);
+    double previous_change = INFINITY;
+    for (int it = 0; it < 30; ++it) {
+      const Eigen::VectorXd before = U;
+      ASSERT_TRUE(rti.RealTimeIteration(x, Eigen::Vector2d::Zero(), preview, &U));
+      previous_change = (U - before).cwiseAbs().maxCoeff();
+    }
+    EXPECT_LT(previous_change, 1e-9) << "limits " << limit.size();
+    EXPECT_LT((U - converged.plan()).cwiseAbs().maxCoeff(), 1e-7) << "limits " << limit.size();
+    if (limit.size() != 0) {
+      EXPECT_LE(U.cwiseAbs().maxCoeff(), 25.0);
+      EXPECT_GT(U.cwiseAbs().maxCoeff(), 25.0 - 1e-9);  // the limit is active here
+    }
+  }
+}
+
+// Drives two controllers with the same measured states: one through
+// Step(), the other through Prepare() then Feedback().
+void ExpectSplitEqualsStep(Controller<TwoLinkArm>* one_call, Controller<TwoLinkArm>* split,
+                           const Eigen::Vector2d& plant_limit) {
+  const TwoLinkArm plant;
+  const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
+  Eigen::Vector4d x = PaperLoopOptions().x0, next;
+  for (int k = 0; k < 300; ++k) {
+    const auto preview = Preview(0.01 * k, 10);
+    Eigen::Vector2d a, b;
+    const StepSummary sa = one_call->Step(x, preview, &a);
+    split->Prepare(preview);
+    const StepSummary sb = split->Feedback(x, preview, &b);
+    ASSERT_EQ(a, b) << "step " << k;  // bit for bit
+    ASSERT_EQ(sa.status, sb.status);
+    ASSERT_EQ(sa.cost, sb.cost);
+    const Eigen::Vector2d applied = a.cwiseMax(-plant_limit).cwiseMin(plant_limit);
+    ASSERT_TRUE(Discretize(plant, plant_d, x.data(), applied.data(), next.data()));
+    x = next;
+  }
+}
+
+TEST(RealTimeIteration, SplitCallGivesTheOneCallTorqueBitForBit) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
+  for (const std::string scenario : {"paper", "torque_limited"}) {
+    const Eigen::VectorXd limit = ScenarioTorqueLimit(scenario);
+    Nmpc a(nominal, RtiOptions(limit)), b(nominal, RtiOptions(limit));
+    ExpectSplitEqualsStep(&a, &b, ScenarioLoopOptions(scenario).torque_limit);
+    // A controller without a split does it all in Feedback.
+    Nmpc c(nominal, GaussNewtonNmpcOptions{}), d(nominal, GaussNewtonNmpcOptions{});
+    ExpectSplitEqualsStep(&c, &d, ScenarioLoopOptions(scenario).torque_limit);
+  }
+}
+
+TEST(RealTimeIteration, FeedbackIsAffineInTheMeasuredState) {
+  // Prepared about the predicted state x^, the feedback phase is the
+  // initial-value embedding: an affine function of the measured state, and
+  // at x^ itself the step a linearisation at the measured state gives.
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  Nmpc warm(nominal, RtiOptions());
+  const Eigen::Vector4d x(0.8, 0.1, 0.3, -0.2);
+  Eigen::Vector2d tau;
+  ASSERT_FALSE(IsFailure(warm.Step(x, Preview(0.0, 10), &tau).status));
+  Nmpc unprepared = warm;
+  const auto preview = Preview(0.01, 10);
+  warm.Prepare(preview);
+  AutoDiffDynamics<TwoLinkArm> dyn(nominal, Discretization{});
+  Eigen::Vector4d x_hat;
+  ASSERT_TRUE(dyn.Discrete(x, tau, &x_hat));
+  const Eigen::Vector4d dx(1e-3, -2e-3, 3e-3, 1e-3);
+  Eigen::Vector2d t0, t1, t2, t_direct;
+  Nmpc a = warm, b = warm;
+  ASSERT_FALSE(IsFailure(warm.Feedback(x_hat, preview, &t0).status));
+  ASSERT_FALSE(IsFailure(a.Feedback(x_hat + dx, preview, &t1).status));
+  ASSERT_FALSE(IsFailure(b.Feedback(x_hat + 2.0 * dx, preview, &t2).status));
+  EXPECT_GT((t1 - t0).norm(), 1e-3);  // the measured state matters
+  EXPECT_LT((t2 - t0 - 2.0 * (t1 - t0)).norm(), 1e-9 * (1.0 + t0.norm()));
+  ASSERT_FALSE(IsFailure(unprepared.Feedback(x_hat, preview, &t_direct).status));
+  EXPECT_LT((t_direct - t0).norm(), 1e-9 * t0.norm());
+}
+
+TEST(RealTimeIteration, TracksWithinHalfAPercentOfTheConvergedController) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
+  for (const std::string scenario : {"paper", "torque_limited"}) {
+    ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), ScenarioLoopOptions(scenario));
+    auto converged = MakeArmController("nmpc", nominal, nullptr, ScenarioTorqueLimit(scenario));
+    auto rti = MakeArmController("nmpc_rti", nominal, nullptr, ScenarioTorqueLimit(scenario));
+    const Eigen::Vector2d reference = loop.Run(converged.get()).rmse;
+    const auto& run = loop.Run(rti.get());
+    EXPECT_EQ(run.failures, 0);
+    EXPECT_EQ(run.iterations_mean, 1.0);
+    for (int j = 0; j < 2; ++j) {
+      EXPECT_LT(std::abs(run.rmse[j] - reference[j]), 0.005 * reference[j])
+          << scenario << " joint " << j << ": " << run.rmse[j] << " vs " << reference[j];
+    }
+  }
+}
+
+TEST(RealTimeIteration, NonFiniteStateFallsBackAndRecovers) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  Nmpc rti(nominal, RtiOptions(TorqueLimits()));
+  const Eigen::Vector4d good(0.7, 0.0, 0.0, 0.0);
+  Eigen::Vector2d tau;
+  ASSERT_FALSE(IsFailure(rti.Step(good, Preview(0.0, 10), &tau).status));
+  const Eigen::Vector2d previous = tau;
+  Eigen::Vector4d bad = good;
+  bad[1] = NAN;
+  rti.Prepare(Preview(0.01, 10));
+  const StepSummary s = rti.Feedback(bad, Preview(0.01, 10), &tau);
+  EXPECT_EQ(s.status, Status::kInvalidInput);
+  EXPECT_EQ(tau, previous);
+  // The next step starts cold at the measured state and succeeds.
+  const StepSummary next = rti.Step(good, Preview(0.02, 10), &tau);
+  EXPECT_FALSE(IsFailure(next.status)) << next.message;
+  EXPECT_TRUE(tau.allFinite());
+  EXPECT_LE(tau.cwiseAbs().maxCoeff(), 25.0);
+}
+
 }  // namespace
 }  // namespace nmpc

@@ -62,7 +62,8 @@ namespace nmpc {
 namespace {
 
 // Runs `steps` control steps of the paper scenario with allocation counting
-// on around each Step() and plant update; returns the allocations seen.
+// on around both phases of each step (Prepare, then Feedback: what Step()
+// does) and the plant update; returns the allocations seen.
 long CountAllocations(Controller<TwoLinkArm>* c, int steps) {
   const SinusoidReference<TwoLinkArm> ref = PaperReference();
   const TwoLinkArm plant;
@@ -76,7 +77,8 @@ long CountAllocations(Controller<TwoLinkArm>* c, int steps) {
     g_allocations = 0;
     g_counting = true;
     Eigen::internal::set_is_malloc_allowed(k < 2);  // the first steps may warm up
-    const StepSummary s = c->Step(x, preview, &tau);
+    c->Prepare(preview);
+    const StepSummary s = c->Feedback(x, preview, &tau);
     Discretize(plant, plant_d, x.data(), tau.data(), next.data());
     Eigen::internal::set_is_malloc_allowed(true);
     g_counting = false;
@@ -132,6 +134,18 @@ TEST(NoAllocation, GaussNewtonNmpc) {
   EXPECT_EQ(g_eigen_violations, 0);
 }
 
+TEST(NoAllocation, RealTimeIterationAndTorqueLimits) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  for (const char* name : {"nmpc_rti", "nmpc"}) {
+    for (const char* scenario : {"paper", "torque_limited"}) {
+      auto c = MakeArmController(name, nominal, nullptr, ScenarioTorqueLimit(scenario));
+      g_eigen_violations = 0;
+      EXPECT_EQ(CountAllocations(c.get(), 500), 0) << name << " " << scenario;
+      EXPECT_EQ(g_eigen_violations, 0) << name << " " << scenario;
+    }
+  }
+}
+
 // The GP controllers, with GPs of 300 points (the step's work is the same
 // code at any size).
 const ArmGpModels& SmallGps() {
@@ -147,7 +161,7 @@ const ArmGpModels& SmallGps() {
 
 TEST(NoAllocation, GpControllers) {
   const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
-  for (const char* name : {"gp_id", "gp_mpc", "gp_nmpc"}) {
+  for (const char* name : {"gp_id", "gp_mpc", "gp_nmpc", "gp_nmpc_rti"}) {
     auto c = MakeArmController(name, nominal, &SmallGps());
     g_eigen_violations = 0;
     EXPECT_EQ(CountAllocations(c.get(), 200), 0) << name;

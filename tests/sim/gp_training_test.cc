@@ -116,8 +116,13 @@ TEST(GpControllers, GpIdAndGpNmpcTrackBetterThanTheirParentsAt30Percent) {
   const double gp_id = RunLoop("gp_id", Nominal(), &Models()).rmse.mean();
   EXPECT_LT(gp_id, 0.5 * pd);
   const double nmpc = RunLoop("nmpc", Nominal(), nullptr).rmse.mean();
-  const double gp_nmpc = RunLoop("gp_nmpc", Nominal(), &Models()).rmse.mean();
-  EXPECT_LT(gp_nmpc, 0.8 * nmpc);
+  const Eigen::Vector2d gp_nmpc = RunLoop("gp_nmpc", Nominal(), &Models()).rmse;
+  EXPECT_LT(gp_nmpc.mean(), 0.8 * nmpc);
+  // Its real-time iteration (one Gauss-Newton step a control step) tracks
+  // within 0.5 % of it on each joint.
+  const Eigen::Vector2d rti = RunLoop("gp_nmpc_rti", Nominal(), &Models()).rmse;
+  EXPECT_LT((rti - gp_nmpc).cwiseAbs().maxCoeff(), 0.005 * gp_nmpc.minCoeff())
+      << rti.transpose() << " vs " << gp_nmpc.transpose();
 }
 
 TEST(GpControllers, GpMpcRemovesTheMismatch) {

@@ -1,5 +1,6 @@
 #include "nmpc/sim/paper_scenario.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
 
@@ -46,23 +47,44 @@ Eigen::VectorXd ScenarioTorqueLimit(const std::string& scenario) {
 
 const std::vector<std::string>& ArmControllerNames() {
   static const std::vector<std::string> names = {
-      "pd_id",  "mpc",          "nmpc",          "gp_id",         "gp_mpc",
-      "gp_nmpc", "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse"};
+      "pd_id",        "mpc",           "nmpc",           "gp_id",
+      "gp_mpc",       "gp_nmpc",       "gp_id_sparse",   "gp_mpc_sparse",
+      "gp_nmpc_sparse", "nmpc_rti",    "gp_nmpc_rti"};
   return names;
 }
 
 bool NeedsGps(const std::string& name) { return name.rfind("gp_", 0) == 0; }
-bool IsSparse(const std::string& name) {
-  const std::string suffix = "_sparse";
+namespace {
+
+bool EndsWith(const std::string& name, const std::string& suffix) {
   return name.size() > suffix.size() &&
          name.compare(name.size() - suffix.size(), suffix.size(), suffix) == 0;
 }
+
+// Removes `suffix` from the end of *name if it is there.
+bool StripSuffix(std::string* name, const std::string& suffix) {
+  if (!EndsWith(*name, suffix)) return false;
+  name->resize(name->size() - suffix.size());
+  return true;
+}
+
+}  // namespace
+
+bool IsSparse(const std::string& name) { return EndsWith(name, "_sparse"); }
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
                                                           const TwoLinkArm& nominal,
                                                           const ArmGpModels* gps,
                                                           const Eigen::VectorXd& torque_limit) {
-  const std::string base = IsSparse(name) ? name.substr(0, name.size() - 7) : name;
+  const std::vector<std::string>& names = ArmControllerNames();
+  if (std::find(names.begin(), names.end(), name) == names.end()) {
+    std::string known;
+    for (const std::string& n : names) known += (known.empty() ? "" : ", ") + n;
+    throw std::invalid_argument("unknown controller '" + name + "' (known: " + known + ")");
+  }
+  std::string base = name;
+  StripSuffix(&base, "_sparse");
+  const bool rti = StripSuffix(&base, "_rti");
   if (NeedsGps(base) && gps == nullptr) {
     throw std::invalid_argument("controller '" + name + "' needs GP models");
   }
@@ -72,6 +94,7 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
   mpc.torque_limit = torque_limit;
   GaussNewtonNmpcOptions gn;
   gn.torque_limit = torque_limit;
+  gn.real_time_iteration = rti;
   std::unique_ptr<Controller<TwoLinkArm>> c;
   if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd);
   if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc);
@@ -86,13 +109,8 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
   if (base == "gp_nmpc") {
     c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
   }
-  if (c && (base == name || NeedsGps(base))) {
-    c->set_name(name);
-    return c;
-  }
-  std::string known;
-  for (const std::string& n : ArmControllerNames()) known += (known.empty() ? "" : ", ") + n;
-  throw std::invalid_argument("unknown controller '" + name + "' (known: " + known + ")");
+  c->set_name(name);
+  return c;
 }
 
 }  // namespace nmpc

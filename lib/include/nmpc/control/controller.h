@@ -11,6 +11,9 @@
 //   ... fill preview ...
 //   Eigen::Vector2d tau;
 //   const auto summary = c.Step(x, preview, &tau);   // never throws
+//
+//   c.Prepare(preview);                 // or split: before x_k arrives,
+//   c.Feedback(x, preview, &tau);       // then as soon as it does
 #ifndef NMPC_CONTROL_CONTROLLER_H_
 #define NMPC_CONTROL_CONTROLLER_H_
 
@@ -57,6 +60,17 @@ class Controller {
   // `preview` must hold at least horizon() + 1 samples.
   virtual StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
                            Joints* tau) = 0;
+
+  // The real-time split of a step. Prepare() does what needs only the preview
+  // of the coming step (it may run while x_k is being measured); Feedback()
+  // the rest, given x_k and the same preview. Prepare then Feedback returns
+  // what Step returns, bit for bit. Controllers without a split prepare
+  // nothing and do the whole step in Feedback.
+  virtual void Prepare(const ReferencePreview<Model>& preview) { (void)preview; }
+  virtual StepSummary Feedback(const State& x, const ReferencePreview<Model>& preview,
+                               Joints* tau) {
+    return Step(x, preview, tau);
+  }
 
  private:
   std::string name_;

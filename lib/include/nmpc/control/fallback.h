@@ -9,6 +9,8 @@
 #ifndef NMPC_CONTROL_FALLBACK_H_
 #define NMPC_CONTROL_FALLBACK_H_
 
+#include <Eigen/Core>
+
 #include "nmpc/model/manipulator.h"
 
 namespace nmpc {
@@ -24,6 +26,17 @@ JointVector<Model, double> FallbackTorque(const Model& nominal,
     if (g.allFinite()) return g;
   }
   return Joints::Zero();
+}
+
+// The plan a predictive controller starts from when it has no warm start:
+// gravity compensation at the measured q in each of the plan's kNq-sized
+// intervals, clipped to the limits (+inf where there are none).
+template <class Model>
+void GravityPlan(const Model& nominal, const JointVector<Model, double>& q,
+                 const JointVector<Model, double>& limit, Eigen::VectorXd* plan) {
+  constexpr int kNq = Model::kNq;
+  const JointVector<Model, double> g = nominal.Gravity(q).cwiseMax(-limit).cwiseMin(limit);
+  for (int j = 0; j + kNq <= plan->size(); j += kNq) plan->template segment<kNq>(j) = g;
 }
 
 }  // namespace nmpc

@@ -13,10 +13,21 @@
 //   nmpc::GaussNewtonNmpc<nmpc::TwoLinkArm> nmpc(nominal_arm, {});
 //   const nmpc::StepSummary s = nmpc.Step(x, preview, &tau);
 //
+// Real-time iteration (options.real_time_iteration, "nmpc_rti"): one full
+// Gauss-Newton step per control step, split in two (docs/controllers.md):
+//   Prepare(preview): predicts x^_k = Phi^(x_{k-1}, tau_{k-1}) and linearises
+//     about (x^_k, shifted plan): r^, J, Jx = dr/dx, H = J'J, g^ = J'r^,
+//     K = J'Jx, the Cholesky factor of H and (without limits) the affine
+//     feedback law dU = -H^-1 (g^ + K dx);
+//   Feedback(x, preview, &tau): dx = x_k - x^_k, dU from the law (with limits:
+//     the box QP with gradient g^ + K dx), U += dU, tau = u_k.
+// Step() is Prepare() then Feedback(), bit for bit. A step with nothing
+// prepared (the first, or after a failure) linearises at the measured x.
+//
 // GP-NMPC (paper V-B): a learned forward correction eta_FD is added to each
 // predicted step (eq. 36) and its Jacobian to A_j, B_j (eqs. 37-38).
 //
-// Set-up allocates every buffer; Step() does not allocate.
+// Set-up allocates every buffer; no phase of a step allocates.
 #ifndef NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
 #define NMPC_CONTROL_GAUSS_NEWTON_NMPC_H_
 
@@ -45,6 +56,9 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
   int max_line_search_steps = 10; // halvings of the step before giving up
   double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
+  // One Gauss-Newton step per control step, prepared before the state is
+  // known (real-time iteration; max_iterations and the line search unused).
+  bool real_time_iteration = false;
   // torque_limit bounds the whole plan: each Gauss-Newton step solves its QP
   // with the box bounds (box_qp.h: projected Newton), so every iterate stays
   // within them.
@@ -58,13 +72,17 @@ class GaussNewtonNmpc : public Controller<Model> {
   static constexpr int kNq = Model::kNq, kNx = Model::kNx, kNz = 3 * kNq;
   using typename Controller<Model>::State;
   using typename Controller<Model>::Joints;
+  using TrackingResidualType = TrackingResidual<Model>;
 
   GaussNewtonNmpc(const Model& nominal, const GaussNewtonNmpcOptions& options,
                   std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
       : nominal_(nominal),
         options_(Validated(options)),
-        residual_(nominal, options.horizon, options.discretization, options.weights, forward) {
-    this->set_name(forward ? "gp_nmpc" : "nmpc");
+        residual_(nominal, options.horizon, options.discretization, options.weights, forward),
+        predictor_(nominal, options.discretization),
+        forward_(std::move(forward)) {
+    this->set_name(std::string(forward_ ? "gp_nmpc" : "nmpc") +
+                   (options.real_time_iteration ? "_rti" : ""));
     p_ = options.horizon;
     const int nu = kNq * p_, nr = (kNz + kNq) * p_;
     U_.setZero(nu);
@@ -72,10 +90,16 @@ class GaussNewtonNmpc : public Controller<Model> {
     dU_.setZero(nu);
     trial_.setZero(nu);
     g_.setZero(nu);
+    g_dx_.setZero(nu);
     r_.setZero(nr);
     r_trial_.setZero(nr);
     J_.setZero(nr, nu);
+    J_trial_.setZero(nr, nu);
+    Jx_.setZero(nr, kNx);
+    K_.setZero(nu, kNx);
     H_.setZero(nu, nu);
+    law_offset_.setZero(nu);
+    law_gain_.setZero(nu, kNx);
     llt_.compute(Eigen::MatrixXd::Identity(nu, nu));  // sizes its storage once
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
     constrained_ = options.torque_limit.size() != 0;
@@ -90,6 +114,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     zeta_.setZero();
     has_warm_start_ = false;
     has_previous_ = false;
+    prepared_ = false;
   }
 
   const GaussNewtonNmpcOptions& options() const { return options_; }
@@ -107,51 +132,104 @@ class GaussNewtonNmpc : public Controller<Model> {
     return residual_.Evaluate(x, zeta, preview, U, r, J);
   }
 
-  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
-                   Joints* tau) override {
+  // One real-time iteration on a fixed problem: linearises at (x, *U) and
+  // takes the full Gauss-Newton step (within the limits, if any), without
+  // shifting or touching the controller's state. Iterated, it converges to
+  // the converged controller's plan. False on a model or solver failure.
+  bool RealTimeIteration(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
+                         Eigen::VectorXd* U) {
+    U_.swap(*U);
+    const bool ok = Linearize(x, zeta, preview) && FeedbackStep(State::Zero()) == nullptr;
+    U_.swap(*U);
+    prepared_ = false;
+    return ok;
+  }
+
+  void Prepare(const ReferencePreview<Model>& preview) override {
+    prepared_ = false;
+    if (!options_.real_time_iteration || !has_warm_start_ || !has_previous_) return;
+    // x^_k from the last measured state and command, by the prediction model.
+    if (!predictor_.Discrete(last_x_, previous_, &x_hat_)) return;
+    if (forward_) {
+      Joints eta;
+      if (!forward_->Evaluate(last_x_, previous_, &eta, nullptr)) return;
+      x_hat_.template tail<kNq>() += eta;
+    }
+    if (!x_hat_.allFinite() || !IsFiniteInput(x_hat_, preview, p_ + 1)) return;
+    prepared_ = Linearize(x_hat_, zeta_, preview);
+  }
+
+  StepSummary Feedback(const State& x, const ReferencePreview<Model>& preview,
+                       Joints* tau) override {
+    if (!options_.real_time_iteration) return Converged(x, preview, tau);
     StepSummary s;
-    const Joints q = x.template head<kNq>();
+    s.iterations = 1;
+    s.evaluations = 1;
     if (!IsFiniteInput(x, preview, p_ + 1)) {
       s.status = Status::kInvalidInput;
       s.message = "non-finite state or reference, or preview too short";
       return Fail(x, preview, tau, s);
     }
-    if (!has_warm_start_) {
-      const Joints g = nominal_.Gravity(q).cwiseMax(-limit_).cwiseMin(limit_);
-      for (int j = 0; j < p_; ++j) U_.template segment<kNq>(j * kNq) = g;
-    }
-    s.status = Status::kMaxIterations;
-    for (int it = 1; it <= options_.max_iterations; ++it) {
-      s.iterations = it;
-      ++s.evaluations;
-      if (!Residual(x, zeta_, preview, U_, &r_, &J_)) {
+    if (!has_warm_start_) GravityPlan(nominal_, Joints(x.template head<kNq>()), limit_, &U_);
+    if (!prepared_) {
+      // Nothing prepared: linearise at the measured state (dx = 0).
+      x_hat_ = x;
+      if (!Linearize(x, zeta_, preview)) {
         s.status = Status::kModelFailure;
         s.message = "nominal prediction failed or is not finite";
         return Fail(x, preview, tau, s);
       }
+    }
+    prepared_ = false;
+    s.cost = r_.squaredNorm();
+    if (const char* why = FeedbackStep(x - x_hat_)) {
+      s.status = Status::kSolverFailure;
+      s.message = why;
+      return Fail(x, preview, tau, s);
+    }
+    return Accept(x, preview, tau, s);
+  }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
+                   Joints* tau) override {
+    Prepare(preview);
+    return Feedback(x, preview, tau);
+  }
+
+ private:
+  static const GaussNewtonNmpcOptions& Validated(const GaussNewtonNmpcOptions& o) {
+    std::string why;
+    if (!o.IsValid(kNq, &why)) throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
+    return o;
+  }
+
+  // The Gauss-Newton iterations to convergence from the warm start. Trial
+  // points of the line search are evaluated with their Jacobian: an accepted
+  // one (almost every first trial) is the next iteration's linearisation.
+  StepSummary Converged(const State& x, const ReferencePreview<Model>& preview, Joints* tau) {
+    StepSummary s;
+    if (!IsFiniteInput(x, preview, p_ + 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference, or preview too short";
+      return Fail(x, preview, tau, s);
+    }
+    if (!has_warm_start_) GravityPlan(nominal_, Joints(x.template head<kNq>()), limit_, &U_);
+    s.evaluations = 1;
+    if (!residual_.Evaluate(x, zeta_, preview, U_, &r_, &J_)) {
+      s.status = Status::kModelFailure;
+      s.message = "nominal prediction failed or is not finite";
+      return Fail(x, preview, tau, s);
+    }
+    s.status = Status::kMaxIterations;
+    for (int it = 1; it <= options_.max_iterations; ++it) {
+      s.iterations = it;
       const double cost = r_.squaredNorm();
       s.cost = cost;
-      g_.noalias() = J_.transpose() * r_;
-      H_.noalias() = J_.transpose() * J_;
-      llt_.compute(H_);
-      if (llt_.info() != Eigen::Success) {
+      residual_.NormalEquations(J_, r_, &H_, &g_);
+      if (const char* why = SolveStep(g_)) {
         s.status = Status::kSolverFailure;
-        s.message = "Gauss-Newton matrix is not positive definite";
+        s.message = why;
         return Fail(x, preview, tau, s);
-      }
-      if (constrained_) {
-        // The Gauss-Newton QP within -limit <= U + dU <= limit.
-        lo_ = -upper_ - U_;
-        hi_ = upper_ - U_;
-        dU_.setZero();
-        if (!box_qp_.Solve(H_, g_, lo_, hi_, &dU_)) {
-          s.status = Status::kSolverFailure;
-          s.message = "box-constrained Gauss-Newton QP failed";
-          return Fail(x, preview, tau, s);
-        }
-      } else {
-        dU_ = -g_;
-        llt_.solveInPlace(dU_);
       }
       const double step = dU_.template lpNorm<Eigen::Infinity>();
       if (step <= options_.step_tolerance) {
@@ -170,7 +248,7 @@ class GaussNewtonNmpc : public Controller<Model> {
       for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
         trial_ = U_ + alpha * dU_;
         ++s.evaluations;
-        if (Residual(x, zeta_, preview, trial_, &r_trial_, nullptr)) {
+        if (residual_.Evaluate(x, zeta_, preview, trial_, &r_trial_, &J_trial_)) {
           const double c = r_trial_.squaredNorm();
           if (c <= cost + options_.armijo * alpha * slope + slack) {
             accepted = true;
@@ -184,11 +262,70 @@ class GaussNewtonNmpc : public Controller<Model> {
         break;
       }
       U_.swap(trial_);
+      r_.swap(r_trial_);
+      J_.swap(J_trial_);
       if (alpha * step <= options_.step_tolerance) {
         s.status = Status::kConverged;
         break;
       }
     }
+    return Accept(x, preview, tau, s);
+  }
+
+  // r, J, H = J'J, g = J'r at (x, U_); with the real-time iteration also
+  // Jx, K = J'Jx and, without limits, the feedback law.
+  bool Linearize(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview) {
+    if (!residual_.Evaluate(x, zeta, preview, U_, &r_, &J_, &Jx_)) return false;
+    residual_.NormalEquations(J_, r_, &H_, &g_);
+    residual_.CrossTerm(J_, Jx_, &K_);
+    llt_.compute(H_);
+    if (llt_.info() != Eigen::Success) return false;
+    if (!constrained_) {
+      law_offset_ = -g_;
+      llt_.solveInPlace(law_offset_);
+      law_gain_ = -K_;
+      llt_.solveInPlace(law_gain_);
+    }
+    return true;
+  }
+
+  // The step of the linearised problem at x^ + dx: U_ += dU_. Null on
+  // success, else why not.
+  const char* FeedbackStep(const State& dx) {
+    if (constrained_) {
+      g_dx_.noalias() = K_ * dx;
+      g_dx_ += g_;
+      if (const char* why = SolveStep(g_dx_, /*factored=*/true)) return why;
+    } else {
+      dU_.noalias() = law_gain_ * dx;
+      dU_ += law_offset_;
+    }
+    U_ += dU_;
+    return nullptr;
+  }
+
+  // dU_ from H_ dU = -g (within the limits around U_). Null on success.
+  const char* SolveStep(const Eigen::VectorXd& g, bool factored = false) {
+    if (!factored) {
+      llt_.compute(H_);
+      if (llt_.info() != Eigen::Success) return "Gauss-Newton matrix is not positive definite";
+    }
+    if (constrained_) {
+      // The Gauss-Newton QP within -limit <= U + dU <= limit.
+      lo_ = -upper_ - U_;
+      hi_ = upper_ - U_;
+      dU_.setZero();
+      if (!box_qp_.Solve(H_, g, lo_, hi_, &dU_)) return "box-constrained Gauss-Newton QP failed";
+    } else {
+      dU_ = -g;
+      llt_.solveInPlace(dU_);
+    }
+    return nullptr;
+  }
+
+  // Returns u_k of the solved plan U_ and moves on to the next step.
+  StepSummary Accept(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
+                     StepSummary s) {
     *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
     if (!tau->allFinite()) {
       s.status = Status::kSolverFailure;
@@ -196,25 +333,20 @@ class GaussNewtonNmpc : public Controller<Model> {
       return Fail(x, preview, tau, s);
     }
     plan_ = U_;
-    zeta_ += preview[0].q - q;
+    zeta_ += preview[0].q - x.template head<kNq>();
     ShiftPlan<kNq>(&U_);
     has_warm_start_ = true;
     previous_ = *tau;
     has_previous_ = true;
+    last_x_ = x;
     return s;
-  }
-
- private:
-  static const GaussNewtonNmpcOptions& Validated(const GaussNewtonNmpcOptions& o) {
-    std::string why;
-    if (!o.IsValid(kNq, &why)) throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
-    return o;
   }
 
   StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                    const StepSummary& s) {
     AccumulateError(x, preview, &zeta_);
     has_warm_start_ = false;
+    prepared_ = false;
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
                           has_previous_ ? &previous_ : nullptr)
                .cwiseMax(-limit_)
@@ -224,17 +356,23 @@ class GaussNewtonNmpc : public Controller<Model> {
 
   Model nominal_;
   GaussNewtonNmpcOptions options_;
-  TrackingResidual<Model> residual_;
+  TrackingResidualType residual_;
+  AutoDiffDynamics<Model> predictor_;  // x^_k for the real-time iteration
+  std::shared_ptr<const VelocityCorrection<Model>> forward_;
   int p_ = 0;
-  Eigen::VectorXd U_, plan_, dU_, trial_, g_, r_, r_trial_;
-  Eigen::MatrixXd J_, H_;
+  Eigen::VectorXd U_, plan_, dU_, trial_, g_, g_dx_, r_, r_trial_;
+  Eigen::MatrixXd J_, J_trial_, H_;
+  typename TrackingResidualType::StateJacobian Jx_;
+  typename TrackingResidualType::InitialValueGain K_, law_gain_;
+  Eigen::VectorXd law_offset_;
   BoxQp box_qp_{kNq * options_.horizon};
   bool constrained_ = false;
   Joints limit_;
   Eigen::VectorXd upper_, lo_, hi_;
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
-  bool has_warm_start_ = false, has_previous_ = false;
+  State last_x_ = State::Zero(), x_hat_ = State::Zero();
+  bool has_warm_start_ = false, has_previous_ = false, prepared_ = false;
 };
 
 }  // namespace nmpc

@@ -84,10 +84,7 @@ class IpoptNmpc : public Controller<Model> {
       s.message = "non-finite state or reference, or preview too short";
       return Fail(x, preview, tau, s);
     }
-    if (!has_warm_start_) {
-      const Joints g = nominal_.Gravity(q);
-      for (int j = 0; j < p_; ++j) U_.template segment<kNq>(j * kNq) = g;
-    }
+    if (!has_warm_start_) GravityPlan(nominal_, q, limit_, &U_);
     problem_.Bind(&x, &zeta_, &preview);
     const IpoptSolver::Result r = solver_.Solve(&problem_, lower_, upper_, &U_);
     s.status = r.status;
@@ -126,8 +123,9 @@ class IpoptNmpc : public Controller<Model> {
       if (!residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, g ? &J_ : nullptr)) return false;
       *f = r_.squaredNorm();
       if (g == nullptr) return true;
-      g->noalias() = 2.0 * J_.transpose() * r_;
-      if (H != nullptr) H->noalias() = 2.0 * J_.transpose() * J_;
+      residual_.NormalEquations(J_, r_, H, g);
+      *g *= 2.0;
+      if (H != nullptr) *H *= 2.0;
       return true;
     }
 

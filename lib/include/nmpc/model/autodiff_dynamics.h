@@ -22,6 +22,7 @@
 #include "nmpc/common/scalar.h"
 #include "nmpc/model/integrator.h"
 #include "nmpc/model/model.h"
+#include "nmpc/model/two_link_arm.h"
 
 namespace nmpc {
 
@@ -46,24 +47,12 @@ class AutoDiffDynamics {
 
   // xdot = f(x, u) and, if asked, its Jacobians. False when the model cannot
   // evaluate or a value or derivative is not finite.
-  bool Continuous(const State& x, const Input& u, State* xdot,
-                  StateMatrix* A = nullptr, InputMatrix* B = nullptr) {
-    return Evaluate(
-        [this](const auto* xs, const auto* us, auto* out) {
-          return model_(xs, us, out);
-        },
-        x, u, xdot, A, B);
-  }
+  bool Continuous(const State& x, const Input& u, State* xdot, StateMatrix* A = nullptr,
+                  InputMatrix* B = nullptr);
 
   // x_next = Phi(x, u) and, if asked, its Jacobians.
-  bool Discrete(const State& x, const Input& u, State* x_next,
-                StateMatrix* A = nullptr, InputMatrix* B = nullptr) {
-    return Evaluate(
-        [this](const auto* xs, const auto* us, auto* out) {
-          return Discretize(model_, discretization_, xs, us, out);
-        },
-        x, u, x_next, A, B);
-  }
+  bool Discrete(const State& x, const Input& u, State* x_next, StateMatrix* A = nullptr,
+                InputMatrix* B = nullptr);
 
  private:
   template <class Fn>
@@ -91,6 +80,30 @@ class AutoDiffDynamics {
   Eigen::Matrix<Jet, kNu, 1> u_jet_;
   Eigen::Matrix<Jet, kNx, 1> out_jet_;
 };
+
+// Out of the class so that a program that includes this header calls the
+// library's compiled copy for TwoLinkArm (below).
+template <class Model>
+bool AutoDiffDynamics<Model>::Continuous(const State& x, const Input& u, State* xdot,
+                                         StateMatrix* A, InputMatrix* B) {
+  return Evaluate([this](const auto* xs, const auto* us, auto* out) { return model_(xs, us, out); },
+                  x, u, xdot, A, B);
+}
+
+template <class Model>
+bool AutoDiffDynamics<Model>::Discrete(const State& x, const Input& u, State* x_next,
+                                       StateMatrix* A, InputMatrix* B) {
+  return Evaluate(
+      [this](const auto* xs, const auto* us, auto* out) {
+        return Discretize(model_, discretization_, xs, us, out);
+      },
+      x, u, x_next, A, B);
+}
+
+// Compiled once, for the toolkit's arm, in the library (lib/src/model/autodiff_dynamics.cc):
+// every program then runs the same code, whatever its own translation unit
+// would inline (a large one, a benchmark's, measured 1.6x slower).
+extern template class AutoDiffDynamics<TwoLinkArm>;
 
 }  // namespace nmpc
 

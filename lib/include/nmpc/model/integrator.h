@@ -38,24 +38,24 @@ bool Discretize(const Model& model, const Discretization& d, const T* x,
   constexpr int kNx = Model::kNx;
   using Vec = Eigen::Matrix<T, kNx, 1>;
   // Step constants as doubles: a Jet divides through a reciprocal, so T / T
-  // would make Jet values differ from double values in the last bit.
-  const double h = d.dt / d.substeps;
-  const T th(h), half(0.5 * h), sixth(h / 6.0);
+  // would make Jet values differ from double values in the last bit; and a
+  // double times a Jet costs half a Jet times a Jet.
+  const double h = d.dt / d.substeps, half = 0.5 * h, sixth = h / 6.0;
   Vec s = Eigen::Map<const Vec>(x);
   Vec k1, k2, k3, k4, tmp;
   for (int i = 0; i < d.substeps; ++i) {
     if (!model(s.data(), u, k1.data())) return false;
     if (d.method == IntegrationMethod::kEuler) {
-      s += th * k1;
+      s += h * k1;
       continue;
     }
     tmp = s + half * k1;
     if (!model(tmp.data(), u, k2.data())) return false;
     tmp = s + half * k2;
     if (!model(tmp.data(), u, k3.data())) return false;
-    tmp = s + th * k3;
+    tmp = s + h * k3;
     if (!model(tmp.data(), u, k4.data())) return false;
-    s += sixth * (k1 + T(2.0) * k2 + T(2.0) * k3 + k4);
+    s += sixth * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
   }
   Eigen::Map<Vec> out(x_next);
   out = s;

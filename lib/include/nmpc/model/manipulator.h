@@ -51,14 +51,14 @@ bool AccelerationFromTorque(const Model& model, const JointVector<Model, T>& q,
       tau - model.Coriolis(q, dq) - model.Gravity(q) - model.Friction(dq);
   if constexpr (kNq == 1) {
     if (!(ValuePart(M(0, 0)) > 0.0)) return false;
-    (*ddq)(0) = rhs(0) * (T(1.0) / M(0, 0));
+    (*ddq)(0) = rhs(0) * (1.0 / M(0, 0));
   } else if constexpr (kNq == 2) {
     // Closed form: cheaper than a factorization for Jets, same result.
     const T det = M(0, 0) * M(1, 1) - M(0, 1) * M(1, 0);
     if (!(ValuePart(M(0, 0)) > 0.0) || !(ValuePart(det) > 0.0)) return false;
     // Jets divide through a reciprocal; doing the same for doubles keeps the
     // value parts of both paths bit-identical.
-    const T inv_det = T(1.0) / det;
+    const T inv_det = 1.0 / det;
     (*ddq)(0) = (M(1, 1) * rhs(0) - M(0, 1) * rhs(1)) * inv_det;
     (*ddq)(1) = (M(0, 0) * rhs(1) - M(1, 0) * rhs(0)) * inv_det;
   } else {

@@ -58,10 +58,9 @@ class TwoLinkArm {
     const T c2 = cos(q(1));
     const double a = p_.m2 * p_.l1 * p_.lc2;
     Eigen::Matrix<T, 2, 2> M;
-    M(0, 0) = T(p_.m1 * p_.lc1 * p_.lc1 + p_.I1 +
-                p_.m2 * (p_.l1 * p_.l1 + p_.lc2 * p_.lc2) + p_.I2) +
-              T(2.0 * a) * c2;
-    M(0, 1) = T(p_.m2 * p_.lc2 * p_.lc2 + p_.I2) + T(a) * c2;
+    M(0, 0) = (p_.m1 * p_.lc1 * p_.lc1 + p_.I1 + p_.m2 * (p_.l1 * p_.l1 + p_.lc2 * p_.lc2) +
+               p_.I2) + (2.0 * a) * c2;
+    M(0, 1) = (p_.m2 * p_.lc2 * p_.lc2 + p_.I2) + a * c2;
     M(1, 0) = M(0, 1);
     M(1, 1) = T(p_.m2 * p_.lc2 * p_.lc2 + p_.I2);
     return M;
@@ -70,22 +69,22 @@ class TwoLinkArm {
   template <typename T>
   Vec2<T> Coriolis(const Vec2<T>& q, const Vec2<T>& dq) const {
     using std::sin;
-    const T s = T(p_.m2 * p_.l1 * p_.lc2) * sin(q(1));
-    return Vec2<T>(-s * (T(2.0) * dq(0) * dq(1) + dq(1) * dq(1)),
+    const T s = (p_.m2 * p_.l1 * p_.lc2) * sin(q(1));
+    return Vec2<T>(-s * (2.0 * dq(0) * dq(1) + dq(1) * dq(1)),
                    s * dq(0) * dq(0));
   }
 
   template <typename T>
   Vec2<T> Gravity(const Vec2<T>& q) const {
     using std::cos;
-    const T g12 = T(p_.m2 * p_.lc2 * p_.g) * cos(q(0) + q(1));
-    return Vec2<T>(T((p_.m1 * p_.lc1 + p_.m2 * p_.l1) * p_.g) * cos(q(0)) + g12,
+    const T g12 = (p_.m2 * p_.lc2 * p_.g) * cos(q(0) + q(1));
+    return Vec2<T>(((p_.m1 * p_.lc1 + p_.m2 * p_.l1) * p_.g) * cos(q(0)) + g12,
                    g12);
   }
 
   template <typename T>
   Vec2<T> Friction(const Vec2<T>& dq) const {
-    return Vec2<T>(T(p_.b1) * dq(0), T(p_.b2) * dq(1));
+    return Vec2<T>(p_.b1 * dq(0), p_.b2 * dq(1));
   }
 
   template <typename T>

@@ -4,7 +4,9 @@
 // At t_k = k dt, k = 0 .. steps-1: the controller receives the measured x_k
 // and the reference preview at t_k + j dt (j = 0 .. horizon), returns tau_k,
 // which is held while the plant advances by RK4 with `plant_substeps`
-// substeps. The control time is the wall-clock time of Step() alone.
+// substeps. Each step is the controller's real-time split, Prepare(preview)
+// then Feedback(x_k, preview) (controller.h): the control time is the
+// wall-clock time of both, the feedback time that of Feedback() alone.
 //
 //   nmpc::ClosedLoop<nmpc::TwoLinkArm> loop(plant, reference, {});
 //   const nmpc::ClosedLoopResult<nmpc::TwoLinkArm>& run = loop.Run(&controller);
@@ -63,7 +65,8 @@ struct StepRecord {
   ReferenceSample<Model> ref;              // reference at t
   JointVector<Model, double> tau;          // torque held over [t, t + dt)
   StepSummary summary;
-  double control_ms = 0.0;
+  double control_ms = 0.0;   // Prepare + Feedback
+  double feedback_ms = 0.0;  // Feedback alone
 };
 
 template <class Model>
@@ -72,6 +75,7 @@ struct ClosedLoopResult {
   JointVector<Model, double> rmse = JointVector<Model, double>::Zero();
   JointVector<Model, double> max_abs_tau = JointVector<Model, double>::Zero();
   TimingStats control_ms;
+  TimingStats feedback_ms;
   double iterations_mean = 0.0;
   int failures = 0;          // steps whose status IsFailure()
   bool plant_diverged = false;  // the plant state became non-finite; run cut short
@@ -115,9 +119,12 @@ class ClosedLoop {
       rec.x = x;
       rec.ref = preview_[0];
       const auto start = std::chrono::steady_clock::now();
-      rec.summary = controller->Step(x, preview_, &rec.tau);
+      controller->Prepare(preview_);
+      const auto measured = std::chrono::steady_clock::now();
+      rec.summary = controller->Feedback(x, preview_, &rec.tau);
       const auto stop = std::chrono::steady_clock::now();
       rec.control_ms = std::chrono::duration<double, std::milli>(stop - start).count();
+      rec.feedback_ms = std::chrono::duration<double, std::milli>(stop - measured).count();
       const Joints e = rec.ref.q - x.template head<Model::kNq>();
       sq_err += e.cwiseAbs2();
       out.max_abs_tau = out.max_abs_tau.cwiseMax(rec.tau.cwiseAbs());
@@ -137,6 +144,9 @@ class ClosedLoop {
     times_.clear();
     for (const StepRecord<Model>& r : out.steps) times_.push_back(r.control_ms);
     out.control_ms = ComputeTimingStats(times_);
+    times_.clear();
+    for (const StepRecord<Model>& r : out.steps) times_.push_back(r.feedback_ms);
+    out.feedback_ms = ComputeTimingStats(times_);
     out.rmse = (sq_err / static_cast<double>(n)).cwiseSqrt();
     out.iterations_mean = iterations / n;
     return out;

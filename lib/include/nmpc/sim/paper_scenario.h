@@ -36,7 +36,8 @@ ClosedLoopOptions<TwoLinkArm> ScenarioLoopOptions(const std::string& scenario);
 Eigen::VectorXd ScenarioTorqueLimit(const std::string& scenario);
 
 // "pd_id", "mpc", "nmpc", "gp_id", "gp_mpc", "gp_nmpc" (the paper's six),
-// then "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse".
+// then "gp_id_sparse", "gp_mpc_sparse", "gp_nmpc_sparse", then the
+// real-time iterations "nmpc_rti", "gp_nmpc_rti".
 const std::vector<std::string>& ArmControllerNames();
 // True for names that need GP models.
 bool NeedsGps(const std::string& name);
