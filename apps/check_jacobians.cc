@@ -9,12 +9,13 @@
 // 0 all within --tol, 1 some function exceeds it, 2 bad command line or file.
 // Functions: f, Phi (RK4 and Euler) of the arm (true and 30 % mismatched
 // parameters) and the pendulum, split into d/dx and d/du; the Gauss-Newton
-// NMPC's condensed sensitivity dr/dU of its residual over the horizon; a
+// NMPC's condensed sensitivity dr/dU of its residual over the horizon and
+// its initial-value sensitivity dr/dx (the real-time iteration's); a
 // trained GP's mean gradient by Jets and by the analytic path (and the two
 // against each other); the GP-NMPC's condensed sensitivity. The GP mean
 // carries rounding noise (about 1e-9 relative) that small steps amplify, so
 // GP rows use larger central-difference steps: 1e-4 for the mean gradient,
-// 1e-3 for the GP-NMPC sensitivity (torques of tens of N m).
+// 4e-3 with one Richardson extrapolation for the GP-NMPC sensitivities.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -43,6 +44,7 @@ struct Check {
   std::function<bool(const Eigen::VectorXd&, Eigen::VectorXd*, Eigen::MatrixXd*)> eval;
   std::vector<std::pair<std::string, int>> blocks;  // suffix, column count
   double fd_step = 1e-6;  // relative central-difference step
+  bool extrapolate = false;  // Richardson-extrapolated differences
   // When set, the exact Jacobian is compared with this one instead of with
   // finite differences (e.g. the GP's analytic gradient against its Jet path).
   std::function<bool(const Eigen::VectorXd&, Eigen::MatrixXd*)> reference;
@@ -161,7 +163,7 @@ void AddGpChecks(const nmpc::ArmGpModels& gps, std::vector<Check>* checks) {
 }
 
 // The Gauss-Newton NMPC's condensed sensitivity dr/dU (its residual's
-// Jacobian through the whole prediction), at random states, integral states,
+// Jacobian through the whole prediction) and dr/dx, at random states, integral states,
 // reference times and torque sequences; with the GP forward correction when
 // `gps` is given.
 void AddNmpcCheck(double delta, const nmpc::ArmGpModels* gps, std::vector<Check>* checks) {
@@ -182,8 +184,11 @@ void AddNmpcCheck(double delta, const nmpc::ArmGpModels* gps, std::vector<Check>
   Check c;
   c.name = std::string(gps ? "gp_nmpc_" : "nmpc_") + std::to_string(delta).substr(0, 3) +
            ".condensed_sensitivity";
-  if (gps != nullptr) c.fd_step = 1e-3;
-  c.input_size = nu;
+  if (gps != nullptr) {
+    c.fd_step = 4e-3;
+    c.extrapolate = true;
+  }
+  c.input_size = nu + 4;
   c.output_size = nr;
   c.sample = [ctx, nu, p](std::mt19937* rng, Eigen::VectorXd* U) {
     std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-3, 3), torque(-20, 20),
@@ -193,15 +198,25 @@ void AddNmpcCheck(double delta, const nmpc::ArmGpModels* gps, std::vector<Check>
     const auto ref = nmpc::PaperReference();
     const double t0 = time(*rng);
     for (int j = 0; j <= p; ++j) ctx->preview[j] = ref.Sample(t0 + 0.01 * j);
-    U->resize(nu);
+    U->resize(nu + 4);
     for (int i = 0; i < nu; ++i) (*U)[i] = torque(*rng);
+    U->tail<4>() = ctx->x;
   };
-  c.eval = [ctx, nr, nu](const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
+  // p = (U, x): dr/dU and the initial-value sensitivity dr/dx of the
+  // real-time iteration.
+  c.eval = [ctx, nr, nu](const Eigen::VectorXd& p, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
     r->resize(nr);
-    if (J != nullptr) J->resize(nr, nu);
-    return ctx->nmpc.Residual(ctx->x, ctx->zeta, ctx->preview, U, r, J);
+    const Eigen::Vector4d x = p.tail<4>();
+    const Eigen::VectorXd U = p.head(nu);
+    if (J == nullptr) return ctx->nmpc.Residual(x, ctx->zeta, ctx->preview, U, r, nullptr);
+    Eigen::MatrixXd Ju(nr, nu);
+    nmpc::TrackingResidual<nmpc::TwoLinkArm>::StateJacobian Jx(nr, 4);
+    if (!ctx->nmpc.Residual(x, ctx->zeta, ctx->preview, U, r, &Ju, &Jx)) return false;
+    J->resize(nr, nu + 4);
+    *J << Ju, Jx;
+    return true;
   };
-  c.blocks = {{"_u", nu}};
+  c.blocks = {{"_u", nu}, {"_x", 4}};
   checks->push_back(c);
 }
 
@@ -219,9 +234,11 @@ std::vector<Row> RunChecks(const std::vector<Check>& checks, int samples,
       const nmpc::VectorFunction f = [&c](const Eigen::VectorXd& q, Eigen::VectorXd* out) {
         return c.eval(q, out, nullptr);
       };
-      const bool ok = c.reference ? c.reference(p, &approx)
-                                  : nmpc::CentralDifference(f, p, c.output_size, &approx,
-                                                            c.fd_step);
+      const bool ok =
+          c.reference     ? c.reference(p, &approx)
+          : c.extrapolate ? nmpc::ExtrapolatedCentralDifference(f, p, c.output_size, &approx,
+                                                                c.fd_step)
+                          : nmpc::CentralDifference(f, p, c.output_size, &approx, c.fd_step);
       if (!c.eval(p, &y, &exact) || !ok) {
         failed_eval = true;
         continue;

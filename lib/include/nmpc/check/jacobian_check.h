@@ -40,6 +40,21 @@ inline bool CentralDifference(const VectorFunction& f, const Eigen::VectorXd& x,
   return true;
 }
 
+// One Richardson extrapolation of the central difference:
+//   J = (4 D(h / 2) - D(h)) / 3,
+// whose truncation error is O(h^4) instead of O(h^2). For functions with
+// rounding noise (a GP mean), where small steps are too noisy and large
+// ones too coarse.
+inline bool ExtrapolatedCentralDifference(const VectorFunction& f, const Eigen::VectorXd& x,
+                                          int output_size, Eigen::MatrixXd* jacobian,
+                                          double step) {
+  Eigen::MatrixXd coarse;
+  if (!CentralDifference(f, x, output_size, &coarse, step)) return false;
+  if (!CentralDifference(f, x, output_size, jacobian, 0.5 * step)) return false;
+  *jacobian = (4.0 * *jacobian - coarse) / 3.0;
+  return true;
+}
+
 struct JacobianComparison {
   double max_abs_err = 0.0;
   double max_rel_err = 0.0;

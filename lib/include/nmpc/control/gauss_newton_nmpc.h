@@ -126,10 +126,12 @@ class GaussNewtonNmpc : public Controller<Model> {
   // zeta_k that the next step uses (sum of the measured position errors).
   const Joints& integral_state() const { return zeta_; }
 
-  // r(U) and, if J != nullptr, dr/dU (tracking_residual.h).
+  // r(U) and, if J != nullptr, dr/dU, and if Jx != nullptr too, dr/dx
+  // (tracking_residual.h).
   bool Residual(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
-                const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J) {
-    return residual_.Evaluate(x, zeta, preview, U, r, J);
+                const Eigen::VectorXd& U, Eigen::VectorXd* r, Eigen::MatrixXd* J,
+                typename TrackingResidual<Model>::StateJacobian* Jx = nullptr) {
+    return residual_.Evaluate(x, zeta, preview, U, r, J, Jx);
   }
 
   // One real-time iteration on a fixed problem: linearises at (x, *U) and
