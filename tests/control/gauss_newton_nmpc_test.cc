@@ -138,6 +138,7 @@ TEST(GaussNewtonNmpc, BadInputAndOptions) {
       {[](GaussNewtonNmpcOptions* o) { o->max_iterations = 0; }, "max_iterations"},
       {[](GaussNewtonNmpcOptions* o) { o->step_tolerance = 0; }, "step_tolerance"},
       {[](GaussNewtonNmpcOptions* o) { o->armijo = 0.7; }, "armijo"},
+      {[](GaussNewtonNmpcOptions* o) { o->cost_resolution = -1; }, "cost_resolution"},
       {[](GaussNewtonNmpcOptions* o) { o->discretization.dt = 0; }, "dt"},
       {[](GaussNewtonNmpcOptions* o) { o->weights.state[2] = -1; }, "Q(2)"},
       {[](GaussNewtonNmpcOptions* o) { o->weights.input[0] = 0; }, "R(0)"},
@@ -169,6 +170,7 @@ TEST(RealTimeIteration, IteratedOnAFixedProblemItReachesTheConvergedPlan) {
   for (const Eigen::VectorXd& limit : {Eigen::VectorXd(), Eigen::VectorXd(TorqueLimits())}) {
     GaussNewtonNmpcOptions o;
     o.torque_limit = limit;
+    o.cost_resolution = 0.0;  // converged to the step tolerance alone
     Nmpc converged(nominal, o);
     Nmpc rti(nominal, RtiOptions(limit));
     EXPECT_EQ(rti.name(), "nmpc_rti");

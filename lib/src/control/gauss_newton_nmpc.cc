@@ -15,6 +15,10 @@ bool GaussNewtonNmpcOptions::IsValid(int joints, std::string* why) const {
                          " must be >= 0");
   }
   if (!internal::CheckPositive("step_tolerance", step_tolerance, why)) return false;
+  if (!(cost_resolution >= 0.0 && cost_resolution < 1e-3)) {
+    return Fail(why, internal::Describe("cost_resolution", cost_resolution) +
+                         " must be in [0, 1e-3)");
+  }
   if (!(armijo > 0.0 && armijo < 0.5)) {
     return Fail(why, internal::Describe("armijo", armijo) + " must be in (0, 0.5)");
   }

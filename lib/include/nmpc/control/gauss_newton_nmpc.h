@@ -6,7 +6,8 @@
 // sensitivity through the whole prediction, from ceres::Jet. Each iteration
 // solves the Gauss-Newton system (J'J) dU = -J'r by Cholesky (J'J >= R > 0),
 // then backtracks (Armijo) until the cost decreases, and stops when
-// |alpha dU|_inf <= step_tolerance (converged) or at max_iterations. The next
+// |alpha dU|_inf <= step_tolerance or the predicted decrease is below the
+// cost's resolution (converged), or at max_iterations. The next
 // step warm-starts from the solution shifted by one interval, last entry
 // repeated; the very first from gravity compensation at the measured q.
 //
@@ -56,6 +57,10 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   double step_tolerance = 1e-8;   // N m: converged when |alpha dU|_inf <= this
   int max_line_search_steps = 10; // halvings of the step before giving up
   double armijo = 1e-4;           // sufficient-decrease constant, in (0, 0.5)
+  // Also converged when the predicted decrease -2 g'dU is at most this times
+  // the cost: below the cost's resolution (about 1e-11 relative with a GP in
+  // the prediction), a line search only sees rounding.
+  double cost_resolution = 1e-10;
   // One Gauss-Newton step per control step, prepared before the state is
   // known (real-time iteration; max_iterations and the line search unused).
   bool real_time_iteration = false;
@@ -234,16 +239,17 @@ class GaussNewtonNmpc : public Controller<Model> {
         return Fail(x, preview, tau, s);
       }
       const double step = dU_.template lpNorm<Eigen::Infinity>();
-      if (step <= options_.step_tolerance) {
-        // Below the tolerance the step changes the cost by less than its
-        // rounding: take it without a line search and stop.
+      // d cost / d alpha at alpha = 0 is 2 g' dU < 0.
+      const double slope = 2.0 * g_.dot(dU_);
+      if (step <= options_.step_tolerance || -slope <= options_.cost_resolution * cost) {
+        // A step below the tolerance, or whose predicted decrease is below
+        // what the cost resolves (a GP mean's rounding noise makes a line
+        // search fail there): take it without a line search and stop.
         U_ += dU_;
         s.status = Status::kConverged;
         break;
       }
-      // d cost / d alpha at alpha = 0 is 2 g' dU < 0; a few ulps of slack so
-      // that rounding alone never rejects a step.
-      const double slope = 2.0 * g_.dot(dU_);
+      // A few ulps of slack so that rounding alone never rejects a step.
       const double slack = 8.0 * std::numeric_limits<double>::epsilon() * cost;
       double alpha = 1.0;
       bool accepted = false;
