@@ -24,6 +24,7 @@ add_executable(nmpc_tests
   sim/paper_scenario_test.cc
 )
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
+target_include_directories(nmpc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 # A cache of trained GPs shared by the test processes of one ctest run.
 set(NMPC_TEST_CACHE_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_cache)
 target_compile_definitions(nmpc_tests PRIVATE NMPC_TEST_CACHE_DIR="${NMPC_TEST_CACHE_DIR}")
@@ -40,6 +41,7 @@ gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
 if(NMPC_WITH_IPOPT)
   add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc)
   target_link_libraries(nmpc_ipopt_tests PRIVATE nmpc::ipopt GTest::gtest_main)
+  target_include_directories(nmpc_ipopt_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(nmpc_ipopt_tests DISCOVERY_MODE PRE_TEST)
 endif()
 
@@ -103,6 +105,7 @@ if(NMPC_BUILD_BENCHMARKS)
   nmpc_require(Catch2_FOUND "Catch2 v2" catch2)
   add_executable(nmpc_bench bench/controllers_bench.cc)
   target_link_libraries(nmpc_bench PRIVATE nmpc::nmpc Catch2::Catch2)
+  target_include_directories(nmpc_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   if(NMPC_WITH_IPOPT)
     target_link_libraries(nmpc_bench PRIVATE nmpc::ipopt)
     target_compile_definitions(nmpc_bench PRIVATE NMPC_HAVE_IPOPT)

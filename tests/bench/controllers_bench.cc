@@ -20,8 +20,13 @@
 #include <thread>
 #include <vector>
 
+#include <chrono>
+
+#include "common/recorded_qps.h"
+#include "nmpc/control/box_qp.h"
 #include "nmpc/sim/paper_scenario.h"
 #ifdef NMPC_HAVE_IPOPT
+#include "common/quadratic_problem.h"
 #include "nmpc/ipopt/ipopt_nmpc.h"
 #endif
 
@@ -159,4 +164,54 @@ TEST_CASE("closed loop", "[controllers]") {
       }
     }
   }
+}
+
+namespace {
+
+double Median(std::vector<double> v) {
+  std::sort(v.begin(), v.end());
+  return v[v.size() / 2];
+}
+
+}  // namespace
+
+TEST_CASE("torque-constrained QP", "[qp]") {
+  // The hybrid MPC's QPs in torque coordinates (20 variables, box bounds)
+  // from a torque-limited run at 30 % mismatch, each solved cold by the
+  // box QP and by Ipopt (MUMPS, exact Hessian, tol 1e-8).
+  const std::vector<nmpc::testing::RecordedQp> qps = nmpc::testing::RecordHybridMpcQps(0.3);
+  using Clock = std::chrono::steady_clock;
+  std::vector<double> box_us, ipopt_us;
+  double worst_value = 0.0;
+  nmpc::BoxQp box(static_cast<int>(qps[0].g.size()));
+#ifdef NMPC_HAVE_IPOPT
+  nmpc::IpoptOptions o;
+  o.warm_start = false;
+  nmpc::IpoptSolver ipopt(static_cast<int>(qps[0].g.size()), o);
+#endif
+  for (const auto& qp : qps) {
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(qp.g.size());
+    const auto t0 = Clock::now();
+    box.Solve(qp.H, qp.g, qp.lo, qp.hi, &d);
+    box_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t0).count());
+#ifdef NMPC_HAVE_IPOPT
+    nmpc::testing::QuadraticProblem problem(&qp);
+    Eigen::VectorXd e = Eigen::VectorXd::Zero(qp.g.size());
+    const auto t1 = Clock::now();
+    ipopt.Solve(&problem, qp.lo, qp.hi, &e);
+    ipopt_us.push_back(std::chrono::duration<double, std::micro>(Clock::now() - t1).count());
+    double fb = 0.0, fi = 0.0;
+    problem.Evaluate(d, &fb, nullptr, nullptr);
+    problem.Evaluate(e, &fi, nullptr, nullptr);
+    worst_value = std::max(worst_value, (fb - fi) / (1.0 + std::abs(fb)));
+#endif
+  }
+  std::printf("\nhybrid MPC torque-constrained QPs (%zu, 20 variables), median per solve:\n",
+              qps.size());
+  std::printf("  box QP (projected Newton)  %9.2f us\n", Median(box_us));
+  if (!ipopt_us.empty()) {
+    std::printf("  Ipopt 3.11 + MUMPS         %9.2f us  (box QP value - Ipopt's <= %.1e relative)\n",
+                Median(ipopt_us), worst_value);
+  }
+  CHECK(!qps.empty());
 }

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/recorded_qps.h"
 #include "nmpc/sim/paper_scenario.h"
 
 namespace nmpc {
@@ -128,6 +129,75 @@ TEST(HybridMpc, BadInputAndOptions) {
   o = HybridMpcOptions{};
   o.discretization.dt = -0.01;
   EXPECT_THROW(HybridMpc<TwoLinkArm>(TwoLinkArm(), o), std::invalid_argument);
+}
+
+TEST(HybridMpcTorqueLimits, KeepsTheArmWhereSaturationAloneLosesIt) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(),
+                              ScenarioLoopOptions("torque_limited"));
+  HybridMpcOptions o;
+  o.torque_limit = TorqueLimits();
+  HybridMpc<TwoLinkArm> constrained(nominal, o);
+  const auto& run = loop.Run(&constrained);
+  EXPECT_EQ(run.failures, 0);
+  EXPECT_LE(run.max_abs_tau[0], 25.0);
+  EXPECT_LE(run.max_abs_tau[1], 7.0);
+  EXPECT_LT(run.rmse.maxCoeff(), 0.5) << run.rmse.transpose();
+  EXPECT_GT(run.iterations_mean, 0.0);  // the QP was active
+  // The unconstrained MPC with its output clipped (what the plant does to
+  // it) loses the arm in the transient.
+  HybridMpc<TwoLinkArm> clipped(nominal, HybridMpcOptions{});
+  EXPECT_GT(loop.Run(&clipped).rmse[0], 1.0);
+}
+
+TEST(HybridMpcTorqueLimits, InactiveLimitsChangeNothing) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), PaperLoopOptions());
+  HybridMpcOptions o;
+  HybridMpc<TwoLinkArm> free(nominal, o);
+  o.torque_limit = Eigen::Vector2d(1e4, 1e4);
+  HybridMpc<TwoLinkArm> limited(nominal, o);
+  const Eigen::Vector2d a = loop.Run(&free).rmse;
+  const auto& run = loop.Run(&limited);
+  EXPECT_EQ(run.rmse, a);
+  EXPECT_EQ(run.iterations_mean, 0.0);
+}
+
+TEST(HybridMpcTorqueLimits, EveryRecordedQpSolutionSatisfiesTheKktConditions) {
+  const std::vector<testing::RecordedQp> qps = testing::RecordHybridMpcQps(0.3);
+  ASSERT_GT(qps.size(), 20u);
+  for (size_t k = 0; k < qps.size(); ++k) {
+    const testing::RecordedQp& qp = qps[k];
+    const Eigen::VectorXd grad = qp.H * qp.solution + qp.g;
+    const double scale = 1.0 + qp.g.cwiseAbs().maxCoeff();
+    int active = 0;
+    for (int i = 0; i < grad.size(); ++i) {
+      const double w = qp.solution[i];
+      ASSERT_GE(w, qp.lo[i]);
+      ASSERT_LE(w, qp.hi[i]);
+      if (w <= qp.lo[i]) {
+        EXPECT_GE(grad[i], -1e-9 * scale) << "qp " << k << " entry " << i;  // multiplier >= 0
+        ++active;
+      } else if (w >= qp.hi[i]) {
+        EXPECT_LE(grad[i], 1e-9 * scale) << "qp " << k << " entry " << i;
+        ++active;
+      } else {
+        EXPECT_LT(std::abs(grad[i]), 1e-9 * scale) << "qp " << k << " entry " << i;
+      }
+    }
+    EXPECT_GT(active, 0) << "qp " << k;
+  }
+}
+
+TEST(HybridMpcTorqueLimits, RejectsBadQpOptions) {
+  HybridMpcOptions o;
+  o.max_qp_iterations = 0;
+  try {
+    HybridMpc<TwoLinkArm> bad(TwoLinkArm(), o);
+    ADD_FAILURE() << "max_qp_iterations = 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("max_qp_iterations"), std::string::npos) << e.what();
+  }
 }
 
 }  // namespace

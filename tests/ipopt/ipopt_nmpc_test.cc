@@ -5,6 +5,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/quadratic_problem.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/sim/paper_scenario.h"
 
@@ -232,6 +233,35 @@ TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
   const StepSummary s = c.Step(Eigen::Vector4d(0.5, 0.0, 0.0, 0.0), Preview(0.0), &tau);
   EXPECT_EQ(s.status, Status::kSolverFailure) << s.message;
   EXPECT_TRUE(tau.allFinite());
+}
+
+TEST(HybridMpcQp, IpoptFindsNoBetterPointThanTheBoxQp) {
+  // The hybrid MPC's torque-constrained QPs of a torque-limited run (every
+  // fourth, to keep the sanitizer build quick), solved again by Ipopt.
+  const std::vector<testing::RecordedQp> qps = testing::RecordHybridMpcQps(0.3);
+  ASSERT_GT(qps.size(), 100u);
+  IpoptOptions o;
+  o.tolerance = 1e-10;
+  o.warm_start = false;
+  IpoptSolver solver(static_cast<int>(qps[0].g.size()), o);
+  double worst_value = 0.0, worst_point = 0.0;
+  for (size_t k = 0; k < qps.size(); k += 4) {
+    const testing::RecordedQp& qp = qps[k];
+    testing::QuadraticProblem problem(&qp);
+    Eigen::VectorXd d = Eigen::VectorXd::Zero(qp.g.size());
+    const IpoptSolver::Result r = solver.Solve(&problem, qp.lo, qp.hi, &d);
+    ASSERT_EQ(r.status, Status::kConverged) << r.message;
+    double f_ipopt = 0.0, f_box = 0.0;
+    ASSERT_TRUE(problem.Evaluate(d, &f_ipopt, nullptr, nullptr));
+    ASSERT_TRUE(problem.Evaluate(qp.solution, &f_box, nullptr, nullptr));
+    // The box QP's value is never above Ipopt's (beyond rounding).
+    worst_value = std::max(worst_value, (f_box - f_ipopt) / (1.0 + std::abs(f_box)));
+    worst_point = std::max(worst_point, (d - qp.solution).cwiseAbs().maxCoeff());
+  }
+  EXPECT_LT(worst_value, 1e-12);
+  // The points agree but along nearly flat directions of H (measured: up to
+  // 2e-4 N m once in 771 QPs, with equal values to 1e-12).
+  EXPECT_LT(worst_point, 1e-3);
 }
 
 }  // namespace

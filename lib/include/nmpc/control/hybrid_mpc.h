@@ -22,6 +22,17 @@
 // (The paper's L dz_k term moves its prediction to the new state; this
 // prediction starts from the measured state, so it needs no such term.)
 //
+// Torque limits (options.torque_limit). Along the prediction the torque is
+// affine in the commanded acceleration, tau_j = M^(q^_j) v_j + c_j, with
+// M^ and c_j frozen at the predicted states (c_j = tau^_j - M^_j v^_j). If the
+// unconstrained optimum V* keeps every |tau_j| within the limits it is the
+// answer; otherwise the QP is solved in torque coordinates W = T V + c
+// (T = blockdiag(M^_j)), where the limits are a box:
+//   min_W 1/2 W' T^-T H T^-1 W - (T^-T H (T^-1 c + V^ + dV*))' W,  -L <= W <= L,
+// H = M'QM + R, by the projected-Newton box QP of box_qp.h, and
+// V = T^-1 (W - c). The applied torque is then clipped to the limits (the
+// linearisation is exact at j = 0 but for the GP's dependence on v).
+//
 // GP-MPC (paper V-C): a learned forward correction is added to every
 // predicted step (eq. 36), and the applied torque uses a learned inverse
 // correction, a = v*_k - eta_ID(x_k, v*_k) (eq. 34). Either may be absent.
@@ -34,7 +45,9 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/LU>
 
+#include "nmpc/control/box_qp.h"
 #include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/fallback.h"
@@ -50,8 +63,11 @@ struct HybridMpcOptions : PredictionOptions {
   // accelerations into torques, as the applied torque is (true), or predict
   // with the nominal conversion as the paper's Algorithm 1 writes (false).
   bool inverse_in_prediction = true;
-  // torque_limit: for now the applied torque saturates (the linearised
-  // torque constraint in the QP is not implemented).
+  // torque_limit: the torque along the prediction, linearised, is a box
+  // constraint of the QP (see above); the applied torque is also clipped.
+  int max_qp_iterations = 50;  // projected-Newton iterations of that QP
+
+  bool IsValid(int joints, std::string* why) const;
 };
 
 template <class Model>
@@ -74,7 +90,21 @@ class HybridMpc : public Controller<Model> {
     if (!options.IsValid(kNq, &why)) throw std::invalid_argument("HybridMpcOptions: " + why);
     p_ = options.horizon;
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
+    constrained_ = options.torque_limit.size() != 0;
     BuildGains();
+    if (constrained_) {
+      const int nu = kNq * p_;
+      T_.setZero(kNq, nu);
+      Tinv_.setZero(kNq, nu);
+      c_.setZero(nu);
+      e_.setZero(nu);
+      he_.setZero(nu);
+      gw_.setZero(nu);
+      lo_.setZero(nu);
+      hi_.setZero(nu);
+      W_.setZero(nu);
+      Hw_.setZero(nu, nu);
+    }
     Z_.setZero(kNz * p_);
     V_.setZero(kNq * p_);
     dV_.setZero(kNq * p_);
@@ -100,8 +130,12 @@ class HybridMpc : public Controller<Model> {
   // The nonlinear prediction Z (kNz p) of the error state for the commanded
   // accelerations V (kNq p), from x and the integral state zeta. False when
   // the nominal model fails or gives a non-finite value.
+  // With T and c: also the torque along the prediction, affine in V,
+  // tau_j = T_j v_j + c_j (T: kNq x kNq p, c: kNq p).
   bool Predict(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview,
-               const Eigen::VectorXd& V, Eigen::VectorXd* Z) const {
+               const Eigen::VectorXd& V, Eigen::VectorXd* Z,
+               Eigen::Matrix<double, kNq, Eigen::Dynamic>* T = nullptr,
+               Eigen::VectorXd* c = nullptr) const {
     State xj = x, next;
     Joints zj = zeta, tau;
     for (int j = 0; j < p_; ++j) {
@@ -113,6 +147,12 @@ class HybridMpc : public Controller<Model> {
         a -= eta;
       }
       tau = TorqueFromAcceleration<Model, double>(nominal_, q, dq, a);
+      if (T != nullptr && c != nullptr) {
+        // tau_j = M^_j v_j + c_j along the prediction (c_j = tau^_j - M^_j v^_j).
+        const Eigen::Matrix<double, kNq, kNq> Mj = nominal_.MassMatrix(q);
+        T->template middleCols<kNq>(j * kNq) = Mj;
+        c->template segment<kNq>(j * kNq) = tau - Mj * V.template segment<kNq>(j * kNq);
+      }
       if (!Discretize(nominal_, options_.discretization, xj.data(), tau.data(), next.data()) ||
           !next.allFinite()) {
         return false;
@@ -136,12 +176,20 @@ class HybridMpc : public Controller<Model> {
     if (!IsFiniteInput(x, preview, p_ + 1)) {
       s.status = Status::kInvalidInput;
       s.message = "non-finite state or reference, or preview too short";
-    } else if (!Predict(x, zeta_, preview, V_, &Z_)) {
+    } else if (!Predict(x, zeta_, preview, V_, &Z_, constrained_ ? &T_ : nullptr, &c_)) {
       s.status = Status::kModelFailure;
       s.message = "nominal prediction failed or is not finite";
     } else {
       dV_.noalias() = gain_z_ * Z_;
       dV_.noalias() += gain_v_ * V_;
+      if (constrained_ && !WithinLimits()) {
+        if (!SolveConstrained()) {
+          s.status = Status::kSolverFailure;
+          s.message = "torque-constrained QP failed";
+          return Fail(x, preview, tau, s);
+        }
+        s.iterations = box_qp_.iterations();
+      }
       V_ += dV_;
       Joints a = V_.template head<kNq>(), eta = Joints::Zero();
       if (inverse_ && !inverse_->Evaluate(x, a, &eta)) eta.setConstant(NAN);
@@ -162,15 +210,84 @@ class HybridMpc : public Controller<Model> {
       s.status = Status::kModelFailure;
       s.message = "nominal inverse dynamics is not finite";
     }
+    return Fail(x, preview, tau, s);
+  }
+
+  // The last torque-constrained QP (in torque coordinates) and its solution,
+  // for tests and benchmarks; qp_active() is false when the unconstrained
+  // optimum kept the limits.
+  bool qp_active() const { return qp_active_; }
+  const Eigen::MatrixXd& qp_hessian() const { return Hw_; }
+  const Eigen::VectorXd& qp_gradient() const { return gw_; }
+  const Eigen::VectorXd& qp_lower() const { return lo_; }
+  const Eigen::VectorXd& qp_upper() const { return hi_; }
+  const Eigen::VectorXd& qp_solution() const { return W_; }
+
+ private:
+  StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
+                   const StepSummary& s) {
     V_.setZero();
     AccumulateError(x, preview, &zeta_);
-    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
+    *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
+                          has_previous_ ? &previous_ : nullptr)
                .cwiseMax(-limit_)
                .cwiseMin(limit_);
     return s;
   }
 
- private:
+  // True when the torques of V_ + dV_ along the prediction are within the
+  // limits; also sets W_ to them.
+  bool WithinLimits() {
+    qp_active_ = false;
+    bool ok = true;
+    for (int j = 0; j < p_; ++j) {
+      const int c = j * kNq;
+      const Joints w = T_.template middleCols<kNq>(c) *
+                           (V_.template segment<kNq>(c) + dV_.template segment<kNq>(c)) +
+                       c_.template segment<kNq>(c);
+      W_.template segment<kNq>(c) = w;
+      ok = ok && (w.array().abs() <= limit_.array()).all();
+    }
+    return ok;
+  }
+
+  // The QP in torque coordinates, started from the clipped unconstrained
+  // torques W_; leaves dV_ = T^-1 (W - c) - V_.
+  bool SolveConstrained() {
+    qp_active_ = true;
+    for (int j = 0; j < p_; ++j) {
+      const Eigen::Matrix<double, kNq, kNq> Mj = T_.template middleCols<kNq>(j * kNq);
+      const Eigen::Matrix<double, kNq, kNq> inv = Mj.inverse();
+      if (!inv.allFinite()) return false;
+      Tinv_.template middleCols<kNq>(j * kNq) = inv;
+      // e = T^-1 c + V^ + dV*: what the unconstrained optimum's torque maps back to.
+      e_.template segment<kNq>(j * kNq) = inv * c_.template segment<kNq>(j * kNq) +
+                                          V_.template segment<kNq>(j * kNq) +
+                                          dV_.template segment<kNq>(j * kNq);
+    }
+    // Hw = T^-T H T^-1 and gw = -T^-T H e, block by block.
+    he_.noalias() = H_ * e_;
+    for (int a = 0; a < p_; ++a) {
+      const auto ia = Tinv_.template middleCols<kNq>(a * kNq);
+      gw_.template segment<kNq>(a * kNq) = -(ia.transpose() * he_.template segment<kNq>(a * kNq));
+      for (int b = 0; b < p_; ++b) {
+        Hw_.template block<kNq, kNq>(a * kNq, b * kNq) =
+            ia.transpose() * H_.template block<kNq, kNq>(a * kNq, b * kNq) *
+            Tinv_.template middleCols<kNq>(b * kNq);
+      }
+    }
+    lo_ = -limit_.replicate(p_, 1);
+    hi_ = limit_.replicate(p_, 1);
+    if (!box_qp_.Solve(Hw_, gw_, lo_, hi_, &W_) || !W_.allFinite()) return false;
+    for (int j = 0; j < p_; ++j) {
+      const int c = j * kNq;
+      dV_.template segment<kNq>(c) =
+          Tinv_.template middleCols<kNq>(c) * (W_.template segment<kNq>(c) - c_.template segment<kNq>(c)) -
+          V_.template segment<kNq>(c);
+    }
+    return true;
+  }
+
   void BuildGains() {
     const double dt = options_.discretization.dt;
     using Mat = Eigen::Matrix<double, kNz, kNz>;
@@ -198,6 +315,7 @@ class HybridMpc : public Controller<Model> {
     const Eigen::MatrixXd MtQ = M_.transpose() * q_diag_.asDiagonal();
     Eigen::MatrixXd H = MtQ * M_;
     H.diagonal() += r_diag_;
+    H_ = H;
     const Eigen::LLT<Eigen::MatrixXd> llt(H);  // H is positive definite: R > 0
     gain_z_ = -llt.solve(MtQ);
     gain_v_ = -llt.solve(Eigen::MatrixXd(r_diag_.asDiagonal()));
@@ -209,7 +327,14 @@ class HybridMpc : public Controller<Model> {
   std::shared_ptr<const AccelerationCorrection<Model>> inverse_;
   int p_ = 0;
   Joints limit_;
-  Eigen::MatrixXd M_, gain_z_, gain_v_;
+  Eigen::MatrixXd M_, gain_z_, gain_v_, H_;
+  // The torque-constrained QP (sized only with limits).
+  bool constrained_ = false, qp_active_ = false;
+  Eigen::Matrix<double, kNq, Eigen::Dynamic> T_, Tinv_;
+  Eigen::VectorXd c_, e_, he_, gw_, lo_, hi_, W_;
+  Eigen::MatrixXd Hw_;
+  BoxQp box_qp_{options_.torque_limit.size() != 0 ? kNq * options_.horizon : 1,
+                options_.max_qp_iterations};
   Eigen::VectorXd q_diag_, r_diag_;
   Eigen::VectorXd Z_, V_, dV_, Z_lin_;
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
