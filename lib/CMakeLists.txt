@@ -9,6 +9,7 @@ add_library(nmpc
   src/control/pd_id.cc
   src/gp/gaussian_process.cc
   src/gp/gp_file.cc
+  src/gp/kernel_sums.cc
   src/model/autodiff_dynamics.cc
   src/model/integrator.cc
   src/model/pendulum.cc
@@ -18,6 +19,15 @@ add_library(nmpc
   src/sim/paper_scenario.cc
 )
 add_library(nmpc::nmpc ALIAS nmpc)
+# The GP kernel sums again for AVX2 + FMA, chosen at run time when the CPU
+# has them (src/gp/kernel_sums.h). Off: the baseline build only.
+option(NMPC_GP_AVX2 "Build the AVX2 variant of the GP kernel sums (x86-64)" ON)
+if(NMPC_GP_AVX2 AND CMAKE_SYSTEM_PROCESSOR MATCHES "x86_64|AMD64|amd64"
+   AND CMAKE_CXX_COMPILER_ID MATCHES "GNU|Clang")
+  target_sources(nmpc PRIVATE src/gp/kernel_sums_avx2.cc)
+  set_source_files_properties(src/gp/kernel_sums_avx2.cc PROPERTIES COMPILE_OPTIONS "-mavx2;-mfma")
+  set_source_files_properties(src/gp/kernel_sums.cc PROPERTIES COMPILE_DEFINITIONS NMPC_HAVE_AVX2_KERNEL)
+endif()
 target_compile_features(nmpc PUBLIC cxx_std_17)
 target_include_directories(nmpc
   PUBLIC $<BUILD_INTERFACE:${CMAKE_CURRENT_SOURCE_DIR}/include>

@@ -13,6 +13,7 @@ add_executable(nmpc_tests
   control/pd_id_test.cc
   control/tracking_residual_test.cc
   gp/gaussian_process_test.cc
+  gp/kernel_sums_test.cc
   model/autodiff_dynamics_test.cc
   model/integrator_test.cc
   model/manipulator_test.cc
@@ -24,7 +25,9 @@ add_executable(nmpc_tests
   sim/paper_scenario_test.cc
 )
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
-target_include_directories(nmpc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+# tests/ for the shared test helpers, lib/src for the library's private parts.
+target_include_directories(nmpc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
+                                              ${PROJECT_SOURCE_DIR}/lib/src)
 # A cache of trained GPs shared by the test processes of one ctest run.
 set(NMPC_TEST_CACHE_DIR ${CMAKE_CURRENT_BINARY_DIR}/test_cache)
 target_compile_definitions(nmpc_tests PRIVATE NMPC_TEST_CACHE_DIR="${NMPC_TEST_CACHE_DIR}")

@@ -1,5 +1,7 @@
 #include "nmpc/gp/gaussian_process.h"
 
+#include "gp/kernel_sums.h"
+
 #include <algorithm>
 #include <cmath>
 #include <numeric>
@@ -13,7 +15,7 @@
 namespace nmpc {
 namespace {
 
-constexpr int kMaxInputDim = 32;
+constexpr int kMaxInputDim = internal::kKernelSumsMaxDim;
 
 std::string RowCol(int row, int col) {
   return "row " + std::to_string(row) + ", column " + std::to_string(col);
@@ -300,8 +302,6 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
     }
   }
   weights_ = (output_std_ * sf2) * llt_.solve(ys);
-  k_.resize(n);
-  wk_.resize(n);
   xq_.resize(d);
 }
 
@@ -342,20 +342,13 @@ double GaussianProcess::Mean(const Eigen::Ref<const Eigen::VectorXd>& x) const {
 void GaussianProcess::MeanAndGradient(const double* x, double* mean, double* gradient) const {
   const int d = input_dim();
   xq_ = (Eigen::Map<const Eigen::VectorXd>(x, d) - input_mean_).cwiseProduct(in_scale_);
-  k_.noalias() = xs_ * xq_;
-  const double xq2 = xq_.squaredNorm();
-  // |xq - xs_i|^2 = |xq|^2 + |xs_i|^2 - 2 xq.xs_i, clamped against rounding.
-  k_ = ((xs_sqnorm_.array() - 2.0 * k_.array() + xq2).cwiseMax(0.0) * -0.5).exp().matrix();
-  if (gradient == nullptr) {
-    *mean = output_mean_ + weights_.dot(k_);
-    return;
-  }
-  wk_ = weights_.cwiseProduct(k_);
-  const double sum = wk_.sum();
-  *mean = output_mean_ + sum;
-  // d/dxq sum_i w_i k_i = sum_i w_i k_i (xs_i - xq), then chain through the scaling.
   Eigen::Matrix<double, Eigen::Dynamic, 1, 0, kMaxInputDim, 1> g(d);
-  g.noalias() = xs_.transpose() * wk_;
+  double sum = 0.0;
+  internal::KernelSums()(xs_.data(), xs_sqnorm_.data(), weights_.data(), size(), d, xq_.data(),
+                         &sum, gradient != nullptr ? g.data() : nullptr);
+  *mean = output_mean_ + sum;
+  if (gradient == nullptr) return;
+  // d/dxq sum_i w_i k_i = sum_i w_i k_i (xs_i - xq), then chain through the scaling.
   g -= sum * xq_;
   Eigen::Map<Eigen::VectorXd>(gradient, d) = g.cwiseProduct(in_scale_);
 }

@@ -159,7 +159,7 @@ class GaussianProcess {
   Eigen::VectorXd weights_;      // sigma_y sf^2 alpha
   Eigen::LLT<Eigen::MatrixXd> llt_;  // of K + sn^2 I (standardised)
   // Scratch for Mean / MeanAndGradient (sized at conditioning).
-  mutable Eigen::VectorXd k_, wk_, xq_;
+  mutable Eigen::VectorXd xq_;
 };
 
 }  // namespace nmpc
