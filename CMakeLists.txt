@@ -9,6 +9,7 @@ option(NMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
 option(NMPC_BUILD_BENCHMARKS "Build the Catch2 benchmarks" ON)
 option(NMPC_BUILD_APPS "Build the programs in apps/" ON)
 option(NMPC_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
+option(NMPC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang++)" OFF)
 
 # Each dependency is a Debian 12 package; say which one when it is missing.
 function(nmpc_require found what package)
@@ -43,9 +44,19 @@ if(NMPC_SANITIZE)
   add_link_options(-fsanitize=address,undefined)
 endif()
 
+if(NMPC_BUILD_FUZZERS)
+  if(NOT CMAKE_CXX_COMPILER_ID MATCHES "Clang")
+    message(FATAL_ERROR "NMPC_BUILD_FUZZERS needs clang++ (CXX=clang++; Debian packages "
+                        "clang and libclang-rt-14-dev): scripts/fuzz.sh sets it up")
+  endif()
+  add_compile_options(-fsanitize=fuzzer-no-link,address,undefined -fno-omit-frame-pointer
+                      -fno-sanitize-recover=all)
+  add_link_options(-fsanitize=address,undefined)
+endif()
+
 add_subdirectory(lib)
 
-if(NMPC_BUILD_APPS)
+if(NMPC_BUILD_APPS OR NMPC_BUILD_FUZZERS)
   find_package(CLI11 QUIET CONFIG)
   if(NOT CLI11_FOUND)
     find_path(CLI11_INCLUDE_DIR CLI/CLI.hpp)
@@ -53,7 +64,12 @@ if(NMPC_BUILD_APPS)
     add_library(CLI11::CLI11 INTERFACE IMPORTED)
     target_include_directories(CLI11::CLI11 INTERFACE ${CLI11_INCLUDE_DIR})
   endif()
+endif()
+if(NMPC_BUILD_APPS)
   add_subdirectory(apps)
+endif()
+if(NMPC_BUILD_FUZZERS)
+  add_subdirectory(tests/fuzz)
 endif()
 
 if(NMPC_BUILD_TESTS OR NMPC_BUILD_BENCHMARKS)

@@ -30,6 +30,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/compare_flags.h"
 #include "nmpc/sim/paper_scenario.h"
 #ifdef NMPC_HAVE_IPOPT
 #include "nmpc/ipopt/ipopt_nmpc.h"
@@ -203,46 +204,25 @@ bool WritePlotScript(const std::string& out, const std::string& scenario,
 int main(int argc, char** argv) {
   CLI::App app{"Runs the paper's controllers on the paper scenario and compares them.",
                "nmpc_compare"};
+  nmpc::apps::CompareFlags flags;
   // All but gp_ipopt_nmpc (about 60 ms a step: ask for it by name).
-  std::vector<std::string> controllers = ControllerNames();
-  controllers.erase(std::remove(controllers.begin(), controllers.end(), "gp_ipopt_nmpc"),
-                    controllers.end());
-  std::vector<double> mismatches = {0.1, 0.2, 0.3};
-  std::string out = "results";
-  std::vector<std::string> scenarios = {"paper", "torque_limited"};
-  double duration = 10.0;
-  bool no_plots = false;
-  app.add_option("--controllers", controllers, "comma list of controllers")
-      ->delimiter(',')
-      ->check(CLI::IsMember(ControllerNames()))
-      ->capture_default_str();
-  app.add_option("--mismatch", mismatches, "comma list of model mismatch delta (> -1)")
-      ->delimiter(',')
-      ->check(CLI::Range(-0.9, 10.0))
-      ->capture_default_str();
-  app.add_option("--out", out, "output folder")->capture_default_str();
-  app.add_option("--scenario", scenarios, "comma list of scenarios")
-      ->delimiter(',')
-      ->check(CLI::IsMember({"paper", "torque_limited"}))
-      ->capture_default_str();
-  app.add_option("--duration", duration, "simulated seconds per run")
-      ->check(CLI::Range(0.01, 3600.0))
-      ->capture_default_str();
-  app.add_flag("--no-plots", no_plots, "write the CSVs only");
-  std::string gp_dir;
-  unsigned gp_seed = 1;
-  int sparse_points = 150;
-  bool retrain = false;
-  app.add_option("--gp-dir", gp_dir, "folder of saved GP models (default <out>/gp_models)");
-  app.add_option("--gp-seed", gp_seed, "seed of the GP excitation run")->capture_default_str();
-  app.add_option("--sparse-points", sparse_points, "points of the *_sparse GPs")
-      ->check(CLI::Range(3, 1000))
-      ->capture_default_str();
-  app.add_flag("--retrain", retrain, "train the GPs even when saved ones exist");
-  nmpc::GpOptions gp_options = nmpc::PaperGpOptions();
-  app.add_flag("--ard,!--isotropic", gp_options.ard,
-               "one length scale per GP input (default) or one for all (the paper's)");
+  flags.controllers = ControllerNames();
+  flags.controllers.erase(
+      std::remove(flags.controllers.begin(), flags.controllers.end(), "gp_ipopt_nmpc"),
+      flags.controllers.end());
+  nmpc::apps::AddCompareFlags(app, ControllerNames(), &flags);
   if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
+  const std::vector<std::string>& controllers = flags.controllers;
+  const std::vector<double>& mismatches = flags.mismatches;
+  const std::string& out = flags.out;
+  const std::vector<std::string>& scenarios = flags.scenarios;
+  const double duration = flags.duration;
+  const bool no_plots = flags.no_plots, retrain = flags.retrain;
+  std::string gp_dir = flags.gp_dir;
+  const unsigned gp_seed = flags.gp_seed;
+  const int sparse_points = flags.sparse_points;
+  nmpc::GpOptions gp_options = nmpc::PaperGpOptions();
+  gp_options.ard = flags.ard;
   std::string why;
   if (out.empty() || !MakeDirectory(out, &why)) {
     std::fprintf(stderr, "nmpc_compare: %s\n", out.empty() ? "--out is empty" : why.c_str());

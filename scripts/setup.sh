@@ -13,6 +13,7 @@ packages=(
   catch2                         # Catch2 v2: benchmarks
   libcli11-dev                   # CLI11: command lines
   gnuplot-nox                    # plots of the comparison (PNG, no X needed)
+  clang libclang-rt-14-dev       # libFuzzer targets (scripts/fuzz.sh)
 )
 
 missing=()

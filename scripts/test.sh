@@ -1,8 +1,9 @@
 #!/usr/bin/env bash
 # The test command: installs what is missing, builds, and runs every test,
 # first in a Release build (build/), then with AddressSanitizer and
-# UndefinedBehaviorSanitizer (build-asan/). `scripts/test.sh --no-sanitize`
-# skips the second build.
+# UndefinedBehaviorSanitizer (build-asan/), then runs each libFuzzer target
+# for 30 s (scripts/fuzz.sh, build-fuzz/). `scripts/test.sh --no-sanitize`
+# skips the last two.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh
@@ -26,5 +27,7 @@ if [ $sanitize = yes ]; then
   ASAN_OPTIONS=detect_leaks=1:abort_on_error=1 UBSAN_OPTIONS=print_stacktrace=1 \
     run_suite build-asan -DCMAKE_BUILD_TYPE=RelWithDebInfo -DNMPC_SANITIZE=ON \
       -DNMPC_BUILD_BENCHMARKS=OFF
+  echo "== libFuzzer targets, 30 s each (build-fuzz/)"
+  scripts/fuzz.sh 30
 fi
 echo "== all tests passed in $(( $(date +%s) - start )) s"

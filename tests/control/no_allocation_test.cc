@@ -16,6 +16,8 @@ long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
     if (!(x)) ++g_eigen_violations; \
   } while (false)
 
+#include <algorithm>
+#include <cstdio>
 #include <cstdlib>
 #include <new>
 
@@ -166,6 +168,54 @@ TEST(NoAllocation, GpControllers) {
     g_eigen_violations = 0;
     EXPECT_EQ(CountAllocations(c.get(), 200), 0) << name;
     EXPECT_EQ(g_eigen_violations, 0) << name;
+  }
+}
+
+// Soak: pd_id, mpc and nmpc on the paper's (periodic) reference for many
+// control steps, 20 % mismatch. No step allocates, every torque is finite
+// and bounded, the tracking error stays bounded. NMPC_SOAK_STEPS sets the
+// length: 20000 by default (ctest), 1000000 by scripts/soak.sh.
+TEST(Soak, PdIdMpcNmpcRunLongWithoutAllocatingOrDrifting) {
+  long steps = 20000;
+  if (const char* env = std::getenv("NMPC_SOAK_STEPS")) steps = std::atol(env);
+  ASSERT_GT(steps, 1000) << "NMPC_SOAK_STEPS";
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  const SinusoidReference<TwoLinkArm> ref = PaperReference();
+  const TwoLinkArm plant;
+  const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
+  for (const char* name : {"pd_id", "mpc", "nmpc"}) {
+    auto c = MakeArmController(name, nominal, nullptr);
+    ReferencePreview<TwoLinkArm> preview(c->horizon() + 1);
+    Eigen::Vector4d x = PaperLoopOptions().x0, next;
+    Eigen::Vector2d tau;
+    long allocations = 0, failures = 0, bad_torques = 0;
+    double max_error = 0.0, max_torque = 0.0;
+    for (long k = 0; k < steps; ++k) {
+      for (size_t j = 0; j < preview.size(); ++j) {
+        preview[j] = ref.Sample(0.01 * static_cast<double>(k + static_cast<long>(j)));
+      }
+      g_allocations = 0;
+      g_counting = k >= 2;
+      c->Prepare(preview);
+      const StepSummary s = c->Feedback(x, preview, &tau);
+      g_counting = false;
+      allocations += g_allocations;
+      if (IsFailure(s.status)) ++failures;
+      if (!tau.allFinite() || tau.cwiseAbs().maxCoeff() > 1e3) ++bad_torques;
+      max_torque = std::max(max_torque, tau.cwiseAbs().maxCoeff());
+      if (k >= 500) max_error = std::max(max_error, (preview[0].q - x.head<2>()).cwiseAbs().maxCoeff());
+      ASSERT_TRUE(Discretize(plant, plant_d, x.data(), tau.data(), next.data()));
+      ASSERT_TRUE(next.allFinite()) << name << " step " << k;
+      x = next;
+    }
+    EXPECT_EQ(allocations, 0) << name;
+    EXPECT_EQ(failures, 0) << name;
+    EXPECT_EQ(bad_torques, 0) << name;
+    // After the first 5 s, within 1 rad of the reference for the whole run
+    // (measured at 20 % mismatch: pd_id 0.87 rad, mpc 0.03, nmpc 0.16).
+    EXPECT_LT(max_error, 1.0) << name;
+    std::printf("soak %-6s %ld steps: max |e| %.3f rad after 5 s, max |tau| %.1f N m\n", name,
+                steps, max_error, max_torque);
   }
 }
 

@@ -2,6 +2,7 @@
 #include <cmath>
 #include <cstdio>
 #include <fstream>
+#include <istream>
 #include <limits>
 #include <sstream>
 #include <stdexcept>
@@ -14,13 +15,13 @@ namespace nmpc {
 namespace {
 
 constexpr int kFormatVersion = 1;
-constexpr int kMaxPoints = 1000000;
+// Conditioning factors an N x N matrix (O(N^3)): more points than this would
+// take minutes and gigabytes, so a file claiming them is rejected.
+constexpr int kMaxPoints = 5000;
 
 class Reader {
  public:
-  explicit Reader(const std::string& path) : path_(path), in_(path) {
-    if (!in_) throw std::runtime_error(path + ": cannot open GP file");
-  }
+  Reader(std::istream& in, const std::string& name) : path_(name), in_(in) {}
 
   [[noreturn]] void Fail(const std::string& what) const {
     throw std::runtime_error(path_ + ":" + std::to_string(line_no_) + ": " + what);
@@ -87,7 +88,7 @@ class Reader {
 
  private:
   std::string path_;
-  std::ifstream in_;
+  std::istream& in_;
   int line_no_ = 0;
 };
 
@@ -125,7 +126,13 @@ void GaussianProcess::Save(const std::string& path) const {
 }
 
 GaussianProcess GaussianProcess::Load(const std::string& path) {
-  Reader r(path);
+  std::ifstream in(path);
+  if (!in) throw std::runtime_error(path + ": cannot open GP file");
+  return Parse(in, path);
+}
+
+GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name) {
+  Reader r(in, name);
   {
     const std::vector<std::string> w = r.Next("header");
     if (w.size() != 2 || w[0] != "nmpc_gp") r.Fail("not an nmpc GP file (header 'nmpc_gp 1')");
@@ -151,17 +158,21 @@ GaussianProcess GaussianProcess::Load(const std::string& path) {
   const double max_jitter = r.Field("max_jitter", 1)[0];
   if (!(max_jitter >= 0.0)) r.Fail("max_jitter must be >= 0");
   if (const auto w = r.Next("'data'"); w.size() != 1 || w[0] != "data") r.Fail("expected 'data'");
-  Eigen::MatrixXd X(n, d);
-  Eigen::VectorXd y(n);
+  // Rows are read before anything of size n is allocated: a short file
+  // that claims many points fails at its end, cheaply.
+  std::vector<double> values;
   for (int i = 0; i < n; ++i) {
     const std::vector<std::string> w = r.Next("a data row");
     if (static_cast<int>(w.size()) != d + 1) {
       r.Fail("data row " + std::to_string(i) + ": expected " + std::to_string(d + 1) +
              " values, found " + std::to_string(w.size()));
     }
-    for (int j = 0; j < d; ++j) X(i, j) = r.Number(w[j], "data");
-    y[i] = r.Number(w[d], "data");
+    for (const std::string& word : w) values.push_back(r.Number(word, "data"));
   }
+  const Eigen::Map<const Eigen::Matrix<double, Eigen::Dynamic, Eigen::Dynamic, Eigen::RowMajor>>
+      rows(values.data(), n, d + 1);
+  const Eigen::MatrixXd X = rows.leftCols(d);
+  const Eigen::VectorXd y = rows.col(d);
   if (const auto w = r.Next("'end'"); w.size() != 1 || w[0] != "end") {
     r.Fail("expected 'end' after " + std::to_string(n) + " data rows");
   }

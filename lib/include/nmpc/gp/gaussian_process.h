@@ -25,6 +25,7 @@
 #define NMPC_GP_GAUSSIAN_PROCESS_H_
 
 #include <cmath>
+#include <iosfwd>
 #include <string>
 
 #include <Eigen/Cholesky>
@@ -132,6 +133,8 @@ class GaussianProcess {
   // throws std::runtime_error naming the file, line and problem.
   void Save(const std::string& path) const;
   static GaussianProcess Load(const std::string& path);
+  // The same from a stream; `name` stands for the file in messages.
+  static GaussianProcess Parse(std::istream& in, const std::string& name);
 
   // Raw parts, for the file format and tests.
   const Eigen::VectorXd& input_mean() const { return input_mean_; }
