@@ -10,6 +10,7 @@ add_executable(nmpc_tests
   control/box_qp_test.cc
   control/gauss_newton_nmpc_test.cc
   control/hybrid_mpc_test.cc
+  control/fault_injection_test.cc
   control/pd_id_test.cc
   control/tracking_residual_test.cc
   gp/gaussian_process_test.cc

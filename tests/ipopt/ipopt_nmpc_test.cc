@@ -196,6 +196,28 @@ TEST(IpoptNmpc, IterationCapGivesMaxIterationsAndAUsableTorque) {
   EXPECT_LE(std::abs(tau[1]), 7.0);
 }
 
+TEST(IpoptNmpc, TinyCpuTimeGivesAStatusAndABoundedTorqueInTheLoop) {
+  // A CPU-time cap no solve can meet, through a whole closed loop: every
+  // step reports the cap (or a failure) and still commands a finite torque
+  // within the limits, and the loop runs to the end.
+  IpoptNmpcOptions o;
+  o.ipopt.max_cpu_time = 1e-9;
+  o.torque_limit = TorqueLimits();
+  IpoptNmpc<TwoLinkArm> c(kNominal, o);
+  ClosedLoopOptions<TwoLinkArm> lo = ScenarioLoopOptions("torque_limited");
+  lo.steps = 50;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), lo);
+  const auto& run = loop.Run(&c);
+  ASSERT_EQ(run.steps.size(), 50u);
+  EXPECT_FALSE(run.plant_diverged);
+  for (const auto& s : run.steps) {
+    EXPECT_NE(s.summary.status, Status::kConverged) << s.summary.message;
+    EXPECT_TRUE(s.tau.allFinite());
+    EXPECT_LE(std::abs(s.tau[0]), 25.0);
+    EXPECT_LE(std::abs(s.tau[1]), 7.0);
+  }
+}
+
 TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
   IpoptNmpcOptions o;
   o.ipopt.hessian = "limited-memory";

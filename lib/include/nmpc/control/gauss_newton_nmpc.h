@@ -23,7 +23,8 @@
 //   Feedback(x, preview, &tau): dx = x_k - x^_k, dU from the law (with limits:
 //     the box QP with gradient g^ + K dx), U += dU, tau = u_k.
 // Step() is Prepare() then Feedback(), bit for bit. A step with nothing
-// prepared (the first, or after a failure) linearises at the measured x.
+// prepared (the first, after a failure, or when the preparation's
+// prediction failed: then its message says so) linearises at the measured x.
 //
 // GP-NMPC (paper V-B): a learned forward correction eta_FD is added to each
 // predicted step (eq. 36) and its Jacobian to A_j, B_j (eqs. 37-38).
@@ -154,7 +155,9 @@ class GaussNewtonNmpc : public Controller<Model> {
 
   void Prepare(const ReferencePreview<Model>& preview) override {
     prepared_ = false;
+    prepare_failed_ = false;
     if (!options_.real_time_iteration || !has_warm_start_ || !has_previous_) return;
+    prepare_failed_ = true;  // until it succeeds
     // x^_k from the last measured state and command, by the prediction model.
     if (!predictor_.Discrete(last_x_, previous_, &x_hat_)) return;
     if (forward_) {
@@ -164,6 +167,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     }
     if (!x_hat_.allFinite() || !IsFiniteInput(x_hat_, preview, p_ + 1)) return;
     prepared_ = Linearize(x_hat_, zeta_, preview);
+    prepare_failed_ = !prepared_;
   }
 
   StepSummary Feedback(const State& x, const ReferencePreview<Model>& preview,
@@ -180,6 +184,10 @@ class GaussNewtonNmpc : public Controller<Model> {
     if (!has_warm_start_) GravityPlan(nominal_, Joints(x.template head<kNq>()), limit_, &U_);
     if (!prepared_) {
       // Nothing prepared: linearise at the measured state (dx = 0).
+      if (prepare_failed_) {
+        s.message = "preparation failed (prediction not finite): linearised at the measured state";
+        ++s.evaluations;
+      }
       x_hat_ = x;
       if (!Linearize(x, zeta_, preview)) {
         s.status = Status::kModelFailure;
@@ -381,6 +389,7 @@ class GaussNewtonNmpc : public Controller<Model> {
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
   State last_x_ = State::Zero(), x_hat_ = State::Zero();
   bool has_warm_start_ = false, has_previous_ = false, prepared_ = false;
+  bool prepare_failed_ = false;
 };
 
 }  // namespace nmpc
