@@ -43,10 +43,14 @@ gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
                      PROPERTIES FIXTURES_REQUIRED test_cache)
 
 if(NMPC_WITH_IPOPT)
-  add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc)
+  add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc ipopt/constraint_example_test.cc)
   target_link_libraries(nmpc_ipopt_tests PRIVATE nmpc::ipopt GTest::gtest_main)
   target_include_directories(nmpc_ipopt_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(nmpc_ipopt_tests DISCOVERY_MODE PRE_TEST)
+  add_test(NAME readme.constraint_example
+           COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
+                   -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/ipopt/constraint_example_test.cc
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_example.cmake)
 endif()
 
 add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)

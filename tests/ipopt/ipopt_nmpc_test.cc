@@ -140,7 +140,7 @@ TEST(IpoptNmpc, FailuresGiveTheDocumentedStatusAndAFallbackWithinLimits) {
   }
   Eigen::Vector2d tau;
   ASSERT_FALSE(IsFailure(c.Step(x, preview, &tau).status));
-  const Eigen::Vector2d expected = c.plan().head<2>();  // the shifted plan's first torque
+  const Eigen::Vector2d expected = c.warm_start().head<2>();  // the shifted plan's first torque
   fail = true;
   const StepSummary s = c.Step(x, preview, &tau);
   EXPECT_EQ(s.status, Status::kModelFailure) << s.message;

@@ -40,23 +40,37 @@ class BoxTnlp : public Ipopt::TNLP {
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
     n = n_;
-    m = 0;
-    nnz_jac_g = 0;
+    m = m_ = problem->constraint_count();
+    nnz_jac_g = m_ * n_;
+    c_.setZero(m_);
+    c_jacobian_.setZero(m_, n_);
+    c_lower_.setZero(m_);
+    c_upper_.setZero(m_);
+    if (lambda_.size() != m_) {
+      lambda_.setZero(m_);
+      have_multipliers = false;
+    }
     nnz_h_lag = exact_hessian_ ? n_ * (n_ + 1) / 2 : 0;
     index_style = C_STYLE;
     return true;
   }
 
-  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index, Number*, Number*) override {
+  bool get_bounds_info(Index n, Number* x_l, Number* x_u, Index m, Number* g_l,
+                       Number* g_u) override {
     for (Index i = 0; i < n; ++i) {
       x_l[i] = std::isfinite((*lower)[i]) ? (*lower)[i] : -kInfinity;
       x_u[i] = std::isfinite((*upper)[i]) ? (*upper)[i] : kInfinity;
+    }
+    if (m > 0) problem->ConstraintBounds(&c_lower_, &c_upper_);
+    for (Index i = 0; i < m; ++i) {
+      g_l[i] = std::isfinite(c_lower_[i]) ? c_lower_[i] : -kInfinity;
+      g_u[i] = std::isfinite(c_upper_[i]) ? c_upper_[i] : kInfinity;
     }
     return true;
   }
 
   bool get_starting_point(Index n, bool init_x, Number* x, bool init_z, Number* z_L,
-                          Number* z_U, Index, bool init_lambda, Number*) override {
+                          Number* z_U, Index m, bool init_lambda, Number* lambda) override {
     if (init_x) {
       for (Index i = 0; i < n; ++i) x[i] = start[i];
     }
@@ -67,7 +81,10 @@ class BoxTnlp : public Ipopt::TNLP {
         z_U[i] = z_upper_[i];
       }
     }
-    (void)init_lambda;  // m = 0: there are no constraint multipliers
+    if (init_lambda) {
+      if (!have_multipliers) return false;
+      for (Index i = 0; i < m; ++i) lambda[i] = lambda_[i];
+    }
     return true;
   }
 
@@ -81,8 +98,28 @@ class BoxTnlp : public Ipopt::TNLP {
     for (Index i = 0; i < n; ++i) grad_f[i] = gradient_[i];
     return true;
   }
-  bool eval_g(Index, const Number*, bool, Index, Number*) override { return true; }
-  bool eval_jac_g(Index, const Number*, bool, Index, Index, Index*, Index*, Number*) override {
+  bool eval_g(Index n, const Number* x, bool new_x, Index m, Number* g) override {
+    if (!EvaluateConstraints(n, x, new_x, false)) return false;
+    for (Index i = 0; i < m; ++i) g[i] = c_[i];
+    return true;
+  }
+  bool eval_jac_g(Index n, const Number* x, bool new_x, Index m, Index, Index* iRow,
+                  Index* jCol, Number* values) override {
+    if (values == nullptr) {  // structure: dense, row by row
+      Index k = 0;
+      for (Index i = 0; i < m; ++i) {
+        for (Index j = 0; j < n; ++j, ++k) {
+          iRow[k] = i;
+          jCol[k] = j;
+        }
+      }
+      return true;
+    }
+    if (!EvaluateConstraints(n, x, new_x, true)) return false;
+    Index k = 0;
+    for (Index i = 0; i < m; ++i) {
+      for (Index j = 0; j < n; ++j, ++k) values[k] = c_jacobian_(i, j);
+    }
     return true;
   }
   bool eval_h(Index n, const Number* x, bool new_x, Number obj_factor, Index, const Number*,
@@ -106,13 +143,15 @@ class BoxTnlp : public Ipopt::TNLP {
   }
 
   void finalize_solution(Ipopt::SolverReturn, Index n, const Number* x, const Number* z_L,
-                         const Number* z_U, Index, const Number*, const Number*, Number obj_value,
-                         const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities*) override {
+                         const Number* z_U, Index m, const Number*, const Number* lambda,
+                         Number obj_value, const Ipopt::IpoptData*,
+                         Ipopt::IpoptCalculatedQuantities*) override {
     solution = Eigen::Map<const Eigen::VectorXd>(x, n);
     solution_cost = obj_value;
     z_lower_ = Eigen::Map<const Eigen::VectorXd>(z_L, n);
     z_upper_ = Eigen::Map<const Eigen::VectorXd>(z_U, n);
-    have_multipliers = z_lower_.allFinite() && z_upper_.allFinite();
+    if (m > 0) lambda_ = Eigen::Map<const Eigen::VectorXd>(lambda, m);
+    have_multipliers = z_lower_.allFinite() && z_upper_.allFinite() && lambda_.allFinite();
   }
 
   bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
@@ -128,7 +167,7 @@ class BoxTnlp : public Ipopt::TNLP {
   // The value alone at trial points of the line search; value, gradient and
   // Hessian together once Ipopt asks for a derivative at that x.
   bool Evaluate(Index n, const Number* x, bool new_x, bool derivatives) {
-    if (new_x) have_value_ = have_derivatives_ = false;
+    if (new_x) have_value_ = have_derivatives_ = have_c_ = have_c_jacobian_ = false;
     if (have_derivatives_ || (have_value_ && !derivatives)) return true;
     U_ = Eigen::Map<const Eigen::VectorXd>(x, n);
     bool ok = derivatives ? problem->Evaluate(U_, &cost_, &gradient_,
@@ -145,9 +184,28 @@ class BoxTnlp : public Ipopt::TNLP {
     return true;
   }
 
-  int n_;
+  // c(U) and, with jacobian, dc/dU, cached per x as the value is.
+  bool EvaluateConstraints(Index n, const Number* x, bool new_x, bool jacobian) {
+    if (new_x) have_value_ = have_derivatives_ = have_c_ = have_c_jacobian_ = false;
+    if (have_c_jacobian_ || (have_c_ && !jacobian)) return true;
+    U_ = Eigen::Map<const Eigen::VectorXd>(x, n);
+    const bool ok = problem->Constraints(U_, &c_, jacobian ? &c_jacobian_ : nullptr) &&
+                    c_.allFinite() && (!jacobian || c_jacobian_.allFinite());
+    if (!ok) {
+      evaluation_failed = true;
+      return false;
+    }
+    have_c_ = true;
+    have_c_jacobian_ = jacobian;
+    return true;
+  }
+
+  int n_, m_ = 0;
   bool exact_hessian_;
   bool have_value_ = false, have_derivatives_ = false;
+  bool have_c_ = false, have_c_jacobian_ = false;
+  Eigen::VectorXd c_, c_lower_, c_upper_, lambda_;
+  Eigen::MatrixXd c_jacobian_;
   double cost_ = 0.0;
   Eigen::VectorXd U_, gradient_, z_lower_, z_upper_;
   Eigen::MatrixXd hessian_;
@@ -184,6 +242,24 @@ class IpoptSolver::Impl {
     opt.SetStringValue("linear_solver", o.linear_solver);
     opt.SetStringValue("hessian_approximation",
                        o.hessian == "gauss-newton" ? "exact" : "limited-memory");
+    for (const auto& [name, value] : o.string_options) {
+      if (!opt.SetStringValue(name, value)) {
+        throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
+                                    value + "'");
+      }
+    }
+    for (const auto& [name, value] : o.numeric_options) {
+      if (!opt.SetNumericValue(name, value)) {
+        throw std::invalid_argument("IpoptOptions: Ipopt rejects numeric option " + name +
+                                    " = " + std::to_string(value));
+      }
+    }
+    for (const auto& [name, value] : o.integer_options) {
+      if (!opt.SetIntegerValue(name, value)) {
+        throw std::invalid_argument("IpoptOptions: Ipopt rejects integer option " + name +
+                                    " = " + std::to_string(value));
+      }
+    }
     if (app->Initialize() != Ipopt::Solve_Succeeded) {
       throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
                                o.linear_solver + "'?)");

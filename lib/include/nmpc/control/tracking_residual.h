@@ -58,6 +58,14 @@ class TrackingResidual {
   int residual_size() const { return (kNz + kNq) * p_; }
   // x_{k+j}, j = 0 .. p, of the last Evaluate.
   const State& predicted_state(int j) const { return states_[j]; }
+  // With keep = true, each Evaluate with J also stores dx_{k+j+1}/dU for
+  // j = 0 .. p-1 as block rows (kNx p x kNq p): for constraints on the
+  // predicted states (IpoptNmpc::AddStageConstraint).
+  void KeepStateSensitivities(bool keep) {
+    keep_ = keep;
+    if (keep) state_sensitivities_.setZero(kNx * p_, kNq * p_);
+  }
+  const Eigen::MatrixXd& state_sensitivities() const { return state_sensitivities_; }
 
   // r(U) and, if J != nullptr, dr/dU, from the state x and integral state
   // zeta; if Jx != nullptr also dr/dx (the initial-value sensitivity of the
@@ -90,6 +98,8 @@ class TrackingResidual {
   int p_;
   Eigen::Matrix<double, kNz, 1> sqrt_q_;
   Eigen::VectorXd sqrt_r_;
+  bool keep_ = false;
+  Eigen::MatrixXd state_sensitivities_;
   Eigen::MatrixXd S_, Sz_;              // dx_j/dU, dzeta_j/dU
   StateMatrix X_;                       // dx_j/dx_0
   Eigen::Matrix<double, kNq, kNx> Zx_;  // dzeta_j/dx_0
@@ -154,6 +164,9 @@ bool TrackingResidual<Model>::Evaluate(const typename TrackingResidual<Model>::S
         s = a_s;
       }
       S_.template block<kNx, kNq>(0, j * kNq) = B;
+      if (keep_) {
+        state_sensitivities_.block(j * kNx, 0, kNx, (j + 1) * kNq) = S_.leftCols((j + 1) * kNq);
+      }
       if (with_x) {
         Zx_ -= X_.template topRows<kNq>();
         const StateMatrix a_x = A * X_;

@@ -16,14 +16,30 @@
 // fallback: the shifted previous solution's first torque clipped to the
 // limits, else gravity compensation clipped to the limits.
 //
+// Constraints of your own on the predicted trajectory, written once as a
+// functor templated on the scalar (its Jacobian comes from ceres::Jet):
+//
+//   nmpc::IpoptNmpc<nmpc::TwoLinkArm> c(nominal, options);
+//   c.AddStageConstraint<2>(  // |dq_i| <= 2 rad/s at every predicted state
+//       [](const auto* x, const auto* u, auto* g) { g[0] = x[2]; g[1] = x[3]; },
+//       Eigen::Vector2d(-2, -2), Eigen::Vector2d(2, 2));
+//
+// Each is lower <= g(x_{k+j}, u_{k+j-1}) <= upper for j = 1 .. p, a general
+// constraint of the NLP (dense Jacobian dg/dx S_j + dg/du; the Hessian stays
+// the Gauss-Newton one, without the constraints' curvature).
+//
 // Ipopt allocates inside every solve: this controller, unlike the others,
 // makes no no-allocation promise.
 #ifndef NMPC_IPOPT_IPOPT_NMPC_H_
 #define NMPC_IPOPT_IPOPT_NMPC_H_
 
+#include <functional>
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <vector>
+
+#include <ceres/jet.h>
 
 #include <Eigen/Core>
 
@@ -63,6 +79,7 @@ class IpoptNmpc : public Controller<Model> {
     upper_ = limit_.replicate(p_, 1);
     lower_ = -upper_;
     U_.setZero(nu);
+    plan_.setZero(nu);
     Reset();
   }
 
@@ -72,8 +89,42 @@ class IpoptNmpc : public Controller<Model> {
     has_warm_start_ = false;
     solver_.ResetWarmStart();
   }
-  const Eigen::VectorXd& plan() const { return U_; }
+  // The solved torque sequence of the last step (before shifting), and what
+  // the next step starts from (the shifted plan).
+  const Eigen::VectorXd& plan() const { return plan_; }
+  const Eigen::VectorXd& warm_start() const { return U_; }
   const Joints& integral_state() const { return zeta_; }
+
+  // Adds lower <= g(x_{k+j}, u_{k+j-1}) <= upper (kNg values) at every
+  // predicted stage j = 1 .. p. `g` is callable as g(const T* x, const T* u,
+  // T* out) for T = double and ceres::Jet (a generic lambda). Bounds may be
+  // -inf / +inf; lower <= upper. Throws std::invalid_argument otherwise.
+  template <int kNg, class G>
+  void AddStageConstraint(G g, const Eigen::Matrix<double, kNg, 1>& lower,
+                          const Eigen::Matrix<double, kNg, 1>& upper) {
+    if (!(lower.array() <= upper.array()).all() || lower.hasNaN() || upper.hasNaN()) {
+      throw std::invalid_argument("AddStageConstraint: needs lower <= upper, no NaN");
+    }
+    problem_.Add(StageConstraint{
+        kNg, lower, upper,
+        [g](const State& x, const Joints& u, double* out, double* jac) {
+          using Jet = ceres::Jet<double, kNx + kNq>;
+          if (jac == nullptr) {
+            g(x.data(), u.data(), out);
+            return true;
+          }
+          Jet xj[kNx], uj[kNq], gj[kNg];
+          for (int i = 0; i < kNx; ++i) xj[i] = Jet(x[i], i);
+          for (int i = 0; i < kNq; ++i) uj[i] = Jet(u[i], kNx + i);
+          g(static_cast<const Jet*>(xj), static_cast<const Jet*>(uj), gj);
+          for (int r = 0; r < kNg; ++r) {
+            out[r] = gj[r].a;
+            for (int c = 0; c < kNx + kNq; ++c) jac[r * (kNx + kNq) + c] = gj[r].v[c];
+          }
+          return true;
+        }});
+    solver_.ResetWarmStart();  // the multipliers' count changed
+  }
 
   StepSummary Step(const State& x, const ReferencePreview<Model>& preview,
                    Joints* tau) override {
@@ -95,13 +146,24 @@ class IpoptNmpc : public Controller<Model> {
     if (IsFailure(r.status)) return Fail(x, preview, tau, s);
     *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
     zeta_ += preview[0].q - q;
+    plan_ = U_;
     ShiftPlan<kNq>(&U_);
     has_warm_start_ = true;
     return s;
   }
 
  private:
-  // |r(U)|^2 with gradient 2 J'r and Gauss-Newton Hessian 2 J'J.
+  static constexpr int kNx = Model::kNx;
+
+  struct StageConstraint {
+    int size;
+    Eigen::VectorXd lower, upper;
+    // out (size) = g(x, u) and, if jac != null, [dg/dx dg/du] row-major.
+    std::function<bool(const State&, const Joints&, double*, double*)> eval;
+  };
+
+  // |r(U)|^2 with gradient 2 J'r and Gauss-Newton Hessian 2 J'J, and the
+  // user's stage constraints.
   class Problem : public BoxConstrainedProblem {
    public:
     Problem(const Model& nominal, int horizon, const Discretization& d, const StageWeights& w,
@@ -129,6 +191,50 @@ class IpoptNmpc : public Controller<Model> {
       return true;
     }
 
+    void Add(StageConstraint c) {
+      residual_.KeepStateSensitivities(true);
+      per_stage_ += c.size;
+      constraints_.push_back(std::move(c));
+    }
+    int constraint_count() const override { return per_stage_ * residual_.horizon(); }
+    void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const override {
+      int row = 0;
+      for (int j = 0; j < residual_.horizon(); ++j) {
+        for (const StageConstraint& c : constraints_) {
+          lower->segment(row, c.size) = c.lower;
+          upper->segment(row, c.size) = c.upper;
+          row += c.size;
+        }
+      }
+    }
+    bool Constraints(const Eigen::VectorXd& U, Eigen::VectorXd* out,
+                     Eigen::MatrixXd* jacobian) override {
+      // The prediction (with its state sensitivities if asked) at U.
+      if (!residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, jacobian ? &J_ : nullptr)) {
+        return false;
+      }
+      constexpr int kIn = kNx + kNq;
+      Eigen::Matrix<double, Eigen::Dynamic, kIn, Eigen::RowMajor> dg;
+      int row = 0;
+      for (int j = 0; j < residual_.horizon(); ++j) {
+        const State& x = residual_.predicted_state(j + 1);
+        const Joints u = U.template segment<kNq>(j * kNq);
+        for (const StageConstraint& c : constraints_) {
+          dg.resize(c.size, kIn);
+          if (!c.eval(x, u, out->data() + row, jacobian ? dg.data() : nullptr)) return false;
+          if (jacobian != nullptr) {
+            // dg/dU = dg/dx dx_{j+1}/dU + dg/du du_j/dU.
+            jacobian->middleRows(row, c.size).noalias() =
+                dg.leftCols(kNx) *
+                residual_.state_sensitivities().middleRows(j * kNx, kNx);
+            jacobian->block(row, j * kNq, c.size, kNq) += dg.rightCols(kNq);
+          }
+          row += c.size;
+        }
+      }
+      return out->allFinite();
+    }
+
    private:
     TrackingResidual<Model> residual_;
     const State* x_ = nullptr;
@@ -137,6 +243,8 @@ class IpoptNmpc : public Controller<Model> {
     Eigen::VectorXd r_;
     Eigen::MatrixXd J_;
     int evaluations_ = 0;
+    std::vector<StageConstraint> constraints_;
+    int per_stage_ = 0;
   };
 
   static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
@@ -165,7 +273,7 @@ class IpoptNmpc : public Controller<Model> {
   IpoptSolver solver_;
   int p_ = 0;
   Joints limit_;
-  Eigen::VectorXd lower_, upper_, U_;
+  Eigen::VectorXd lower_, upper_, U_, plan_;
   Joints zeta_ = Joints::Zero();
   bool has_warm_start_ = false;
 };

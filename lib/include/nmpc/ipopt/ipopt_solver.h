@@ -9,6 +9,7 @@
 #ifndef NMPC_IPOPT_IPOPT_SOLVER_H_
 #define NMPC_IPOPT_IPOPT_SOLVER_H_
 
+#include <map>
 #include <memory>
 #include <string>
 
@@ -30,11 +31,21 @@ struct IpoptOptions {
   // Start from the given U and the previous solve's bound multipliers
   // ("warm_start_init_point yes"); false: Ipopt's default start from U.
   bool warm_start = true;
+  // Any further Ipopt option by its name (Ipopt's documentation), applied
+  // after the ones above; an unknown name or a bad value makes the
+  // IpoptSolver constructor throw std::invalid_argument naming it.
+  std::map<std::string, std::string> string_options;
+  std::map<std::string, double> numeric_options;
+  std::map<std::string, int> integer_options;
 
   bool IsValid(std::string* why) const;
 };
 
-// The problem Ipopt solves: f(U), its gradient and (if asked) its Hessian.
+// The problem Ipopt solves: f(U), its gradient and (if asked) its Hessian,
+// within box bounds on U, and optionally general constraints
+// lo_c <= c(U) <= hi_c with their Jacobian (dense). The Hessian passed to
+// Ipopt is the problem's alone: for the NMPC the Gauss-Newton 2 J'J,
+// without the constraints' curvature (a Gauss-Newton SQP's approximation).
 class BoxConstrainedProblem {
  public:
   virtual ~BoxConstrainedProblem() = default;
@@ -42,6 +53,20 @@ class BoxConstrainedProblem {
   // null (the value alone, e.g. at line-search trial points).
   virtual bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* gradient,
                         Eigen::MatrixXd* hessian) = 0;
+  // General constraints: how many (0: bounds only), their bounds, and
+  // c(U) with (if jacobian != null) dc/dU, constraint_count() x n.
+  virtual int constraint_count() const { return 0; }
+  virtual void ConstraintBounds(Eigen::VectorXd* lower, Eigen::VectorXd* upper) const {
+    (void)lower;
+    (void)upper;
+  }
+  virtual bool Constraints(const Eigen::VectorXd& U, Eigen::VectorXd* c,
+                           Eigen::MatrixXd* jacobian) {
+    (void)U;
+    (void)c;
+    (void)jacobian;
+    return true;
+  }
 };
 
 class IpoptSolver {
