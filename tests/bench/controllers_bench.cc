@@ -143,6 +143,7 @@ TEST_CASE("closed loop", "[controllers]") {
         std::vector<double> medians, feedback;
         nmpc::TimingStats worst;
         double mean = 0.0, iters = 0.0;
+        int failures = 0;
         auto c = Make(name, nmpc::ScenarioTorqueLimit(scenario));
         nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(),
                                           nmpc::ScenarioLoopOptions(scenario));
@@ -152,6 +153,7 @@ TEST_CASE("closed loop", "[controllers]") {
           feedback.push_back(run.feedback_ms.median);
           mean += run.control_ms.mean / 5;
           iters = run.iterations_mean;
+          failures += run.failures;
           worst.p99 = std::max(worst.p99, run.control_ms.p99);
           worst.max = std::max(worst.max, run.control_ms.max);
         }
@@ -160,7 +162,7 @@ TEST_CASE("closed loop", "[controllers]") {
         std::printf("%-15s %-22s %9.2f %9.2f %9.2f %9.2f %9.2f %7.2f\n", scenario.c_str(),
                     name.c_str(), 1e3 * medians[2], 1e3 * mean, 1e3 * worst.p99,
                     1e3 * worst.max, 1e3 * feedback[2], iters);
-        CHECK(iters > 0.0);
+        CHECK(failures == 0);
       }
     }
   }

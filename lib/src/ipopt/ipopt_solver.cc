@@ -222,6 +222,13 @@ bool IpoptOptions::IsValid(std::string* why) const {
   if (max_iterations < 0) return fail("max_iterations must be >= 0");
   if (!(max_cpu_time > 0.0)) return fail("max_cpu_time must be > 0");
   if (print_level < 0 || print_level > 12) return fail("print_level must be in 0 .. 12");
+  if (!(warm_start_push > 0.0 && warm_start_push < 0.5)) {
+    return fail("warm_start_push must be in (0, 0.5)");
+  }
+  if (!(warm_start_mu > 0.0) || !std::isfinite(warm_start_mu)) {
+    return fail("warm_start_mu must be > 0");
+  }
+  if (min_refinement_steps < 0) return fail("min_refinement_steps must be >= 0");
   if (hessian != "gauss-newton" && hessian != "limited-memory") {
     return fail("hessian = '" + hessian + "' must be 'gauss-newton' or 'limited-memory'");
   }
@@ -242,6 +249,9 @@ class IpoptSolver::Impl {
     opt.SetStringValue("linear_solver", o.linear_solver);
     opt.SetStringValue("hessian_approximation",
                        o.hessian == "gauss-newton" ? "exact" : "limited-memory");
+    opt.SetIntegerValue("min_refinement_steps", o.min_refinement_steps);
+    opt.SetNumericValue("warm_start_bound_push", o.warm_start_push);
+    opt.SetNumericValue("warm_start_mult_bound_push", o.warm_start_push);
     for (const auto& [name, value] : o.string_options) {
       if (!opt.SetStringValue(name, value)) {
         throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
@@ -296,6 +306,7 @@ IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
   t.solution.resize(0);
   const bool warm = impl_->options.warm_start && t.have_multipliers;
   impl_->app->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
+  impl_->app->Options()->SetNumericValue("mu_init", warm ? impl_->options.warm_start_mu : 0.1);
   Ipopt::ApplicationReturnStatus s = Ipopt::Internal_Error;
   try {
     s = impl_->app->OptimizeTNLP(impl_->tnlp);
