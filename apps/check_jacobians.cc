@@ -296,6 +296,7 @@ int main(int argc, char** argv) {
   unsigned seed = 1;
   std::string json;
   app.add_option("--tol", tol, "pass when max |ad - fd| / max(1, |fd|) <= tol")
+      ->check(nmpc::apps::Finite())
       ->check(CLI::PositiveNumber)
       ->capture_default_str();
   app.add_option("--samples", samples, "random points per function")

@@ -68,7 +68,7 @@ if(NMPC_BUILD_APPS)
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/jacobians.json
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/check_jacobians_json.cmake)
-  foreach(bad "--tol;-1" "--tol;abc" "--samples;0" "--no-such-flag")
+  foreach(bad "--tol;-1" "--tol;abc" "--tol;nan" "--samples;0" "--no-such-flag")
     string(REPLACE ";" "_" name "${bad}")
     add_test(NAME app.check_jacobians.bad_flag${name}
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
@@ -88,8 +88,9 @@ if(NMPC_BUILD_APPS)
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_gp_out
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_gp.cmake)
   foreach(bad "--controllers;lqr" "--mismatch;-1" "--mismatch;x" "--duration;0"
+              "--mismatch;nan" "--mismatch=0.1,nan" "--duration;nan"
               "--scenario;moon" "--out;/proc/nope/x" "--bogus")
-    string(REGEX REPLACE "[;/]" "_" name "${bad}")
+    string(REGEX REPLACE "[;/=,]" "_" name "${bad}")
     add_test(NAME app.compare.bad_flag${name}
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                      "-DARGS=${bad};--no-plots;--duration;0.05" -DSTATUS=2

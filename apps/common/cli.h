@@ -4,12 +4,33 @@
 #ifndef NMPC_APPS_COMMON_CLI_H_
 #define NMPC_APPS_COMMON_CLI_H_
 
+#include <cmath>
 #include <cstdio>
+#include <exception>
+#include <string>
 #include <optional>
 
 #include <CLI/CLI.hpp>
 
 namespace nmpc::apps {
+
+// A check for floating-point flags: CLI11's Range lets NaN through (every
+// comparison with NaN is false), so real-valued flags also carry this one.
+// Found by the command-line fuzz target (--mismatch=nan).
+inline const CLI::Validator& Finite() {
+  static const CLI::Validator v(
+      [](std::string& text) -> std::string {
+        try {
+          size_t used = 0;
+          const double value = std::stod(text, &used);
+          if (used == text.size() && std::isfinite(value)) return "";
+        } catch (const std::exception&) {
+        }
+        return "'" + text + "' is not a finite number";
+      },
+      "FINITE", "Finite");
+  return v;
+}
 
 // Empty when parsing succeeded; otherwise the exit status to return.
 inline std::optional<int> Parse(CLI::App& app, int argc, char** argv) {

@@ -8,6 +8,8 @@
 
 #include <CLI/CLI.hpp>
 
+#include "cli.h"
+
 namespace nmpc::apps {
 
 struct CompareFlags {
@@ -34,6 +36,7 @@ inline void AddCompareFlags(CLI::App& app, const std::vector<std::string>& known
       ->capture_default_str();
   app.add_option("--mismatch", f->mismatches, "comma list of model mismatch delta (> -1)")
       ->delimiter(',')
+      ->check(Finite())
       ->check(CLI::Range(-0.9, 10.0))
       ->capture_default_str();
   app.add_option("--out", f->out, "output folder")->capture_default_str();
@@ -42,6 +45,7 @@ inline void AddCompareFlags(CLI::App& app, const std::vector<std::string>& known
       ->check(CLI::IsMember({"paper", "torque_limited"}))
       ->capture_default_str();
   app.add_option("--duration", f->duration, "simulated seconds per run")
+      ->check(Finite())
       ->check(CLI::Range(0.01, 3600.0))
       ->capture_default_str();
   app.add_flag("--no-plots", f->no_plots, "write the CSVs only");

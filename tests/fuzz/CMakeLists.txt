@@ -4,6 +4,7 @@
 foreach(target gp_file cli)
   add_executable(nmpc_fuzz_${target} ${target}_fuzz.cc)
   target_link_options(nmpc_fuzz_${target} PRIVATE -fsanitize=fuzzer)
+  target_compile_features(nmpc_fuzz_${target} PRIVATE cxx_std_17)
 endforeach()
 target_link_libraries(nmpc_fuzz_gp_file PRIVATE nmpc::nmpc)
 target_link_libraries(nmpc_fuzz_cli PRIVATE CLI11::CLI11)
