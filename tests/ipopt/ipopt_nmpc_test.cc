@@ -1,6 +1,7 @@
 #include "nmpc/ipopt/ipopt_nmpc.h"
 
 #include <cmath>
+#include <cstdio>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
@@ -222,12 +223,16 @@ TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
   IpoptNmpcOptions o;
   o.ipopt.hessian = "limited-memory";
   o.ipopt.max_iterations = 500;
+  // About 40 iterations from a cold start: 0.08 s in Release, over the
+  // 1 s default cap under AddressSanitizer. This test is about convergence.
+  o.ipopt.max_cpu_time = 60.0;
   IpoptNmpc<TwoLinkArm> c(kNominal, o);
   GaussNewtonNmpc<TwoLinkArm> gn(kNominal, GaussNewtonNmpcOptions{});
   Eigen::Vector2d a, b;
   const Eigen::Vector4d x(0.6, -0.1, 0.4, 0.2);
   const StepSummary s = c.Step(x, Preview(1.5), &a);
   ASSERT_EQ(s.status, Status::kConverged) << s.message;
+  std::printf("L-BFGS: %d Ipopt iterations\n", s.iterations);
   gn.Step(x, Preview(1.5), &b);
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3);
 }
