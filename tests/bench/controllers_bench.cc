@@ -168,15 +168,6 @@ TEST_CASE("closed loop", "[controllers]") {
   }
 }
 
-namespace {
-
-double Median(std::vector<double> v) {
-  std::sort(v.begin(), v.end());
-  return v[v.size() / 2];
-}
-
-}  // namespace
-
 TEST_CASE("torque-constrained QP", "[qp]") {
   // The hybrid MPC's QPs in torque coordinates (20 variables, box bounds)
   // from a torque-limited run at 30 % mismatch, each solved cold by the
@@ -210,10 +201,10 @@ TEST_CASE("torque-constrained QP", "[qp]") {
   }
   std::printf("\nhybrid MPC torque-constrained QPs (%zu, 20 variables), median per solve:\n",
               qps.size());
-  std::printf("  box QP (projected Newton)  %9.2f us\n", Median(box_us));
+  std::printf("  box QP (projected Newton)  %9.2f us\n", nmpc::ComputeTimingStats(box_us).median);
   if (!ipopt_us.empty()) {
     std::printf("  Ipopt 3.11 + MUMPS         %9.2f us  (box QP value - Ipopt's <= %.1e relative)\n",
-                Median(ipopt_us), worst_value);
+                nmpc::ComputeTimingStats(ipopt_us).median, worst_value);
   }
   CHECK(!qps.empty());
 }

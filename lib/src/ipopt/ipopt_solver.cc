@@ -16,6 +16,24 @@ using Ipopt::Number;
 // Ipopt's own "infinite" bound.
 constexpr double kInfinity = 1e19;
 
+// The sparsity pattern of a dense rows x cols matrix, row by row (only its
+// lower triangle when `lower`), and the matching values of m times scale.
+void DensePattern(Index rows, Index cols, bool lower, Index* iRow, Index* jCol) {
+  Index k = 0;
+  for (Index i = 0; i < rows; ++i) {
+    for (Index j = 0; j < (lower ? i + 1 : cols); ++j, ++k) {
+      iRow[k] = i;
+      jCol[k] = j;
+    }
+  }
+}
+void DenseValues(const Eigen::MatrixXd& m, bool lower, double scale, Number* values) {
+  Index k = 0;
+  for (Index i = 0; i < m.rows(); ++i) {
+    for (Index j = 0; j < (lower ? i + 1 : m.cols()); ++j, ++k) values[k] = scale * m(i, j);
+  }
+}
+
 class BoxTnlp : public Ipopt::TNLP {
  public:
   BoxTnlp(int n, bool exact_hessian) : n_(n), exact_hessian_(exact_hessian) {
@@ -105,40 +123,22 @@ class BoxTnlp : public Ipopt::TNLP {
   }
   bool eval_jac_g(Index n, const Number* x, bool new_x, Index m, Index, Index* iRow,
                   Index* jCol, Number* values) override {
-    if (values == nullptr) {  // structure: dense, row by row
-      Index k = 0;
-      for (Index i = 0; i < m; ++i) {
-        for (Index j = 0; j < n; ++j, ++k) {
-          iRow[k] = i;
-          jCol[k] = j;
-        }
-      }
+    if (values == nullptr) {
+      DensePattern(m, n, /*lower=*/false, iRow, jCol);
       return true;
     }
     if (!EvaluateConstraints(n, x, new_x, true)) return false;
-    Index k = 0;
-    for (Index i = 0; i < m; ++i) {
-      for (Index j = 0; j < n; ++j, ++k) values[k] = c_jacobian_(i, j);
-    }
+    DenseValues(c_jacobian_, /*lower=*/false, 1.0, values);
     return true;
   }
   bool eval_h(Index n, const Number* x, bool new_x, Number obj_factor, Index, const Number*,
               bool, Index, Index* iRow, Index* jCol, Number* values) override {
-    if (values == nullptr) {  // structure: dense lower triangle, row by row
-      Index k = 0;
-      for (Index i = 0; i < n; ++i) {
-        for (Index j = 0; j <= i; ++j, ++k) {
-          iRow[k] = i;
-          jCol[k] = j;
-        }
-      }
+    if (values == nullptr) {
+      DensePattern(n, n, /*lower=*/true, iRow, jCol);
       return true;
     }
     if (!Evaluate(n, x, new_x, true)) return false;
-    Index k = 0;
-    for (Index i = 0; i < n; ++i) {
-      for (Index j = 0; j <= i; ++j, ++k) values[k] = obj_factor * hessian_(i, j);
-    }
+    DenseValues(hessian_, /*lower=*/true, obj_factor, values);
     return true;
   }
 

@@ -120,7 +120,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     zeta_.setZero();
     has_warm_start_ = false;
     has_previous_ = false;
-    prepared_ = false;
+    preparation_ = Preparation::kNone;
   }
 
   const GaussNewtonNmpcOptions& options() const { return options_; }
@@ -149,15 +149,14 @@ class GaussNewtonNmpc : public Controller<Model> {
     U_.swap(*U);
     const bool ok = Linearize(x, zeta, preview) && FeedbackStep(State::Zero()) == nullptr;
     U_.swap(*U);
-    prepared_ = false;
+    preparation_ = Preparation::kNone;
     return ok;
   }
 
   void Prepare(const ReferencePreview<Model>& preview) override {
-    prepared_ = false;
-    prepare_failed_ = false;
+    preparation_ = Preparation::kNone;
     if (!options_.real_time_iteration || !has_warm_start_ || !has_previous_) return;
-    prepare_failed_ = true;  // until it succeeds
+    preparation_ = Preparation::kFailed;  // until it succeeds
     // x^_k from the last measured state and command, by the prediction model.
     if (!predictor_.Discrete(last_x_, previous_, &x_hat_)) return;
     if (forward_) {
@@ -166,8 +165,7 @@ class GaussNewtonNmpc : public Controller<Model> {
       x_hat_.template tail<kNq>() += eta;
     }
     if (!x_hat_.allFinite() || !IsFiniteInput(x_hat_, preview, p_ + 1)) return;
-    prepared_ = Linearize(x_hat_, zeta_, preview);
-    prepare_failed_ = !prepared_;
+    if (Linearize(x_hat_, zeta_, preview)) preparation_ = Preparation::kReady;
   }
 
   StepSummary Feedback(const State& x, const ReferencePreview<Model>& preview,
@@ -182,9 +180,9 @@ class GaussNewtonNmpc : public Controller<Model> {
       return Fail(x, preview, tau, s);
     }
     if (!has_warm_start_) GravityPlan(nominal_, Joints(x.template head<kNq>()), limit_, &U_);
-    if (!prepared_) {
+    if (preparation_ != Preparation::kReady) {
       // Nothing prepared: linearise at the measured state (dx = 0).
-      if (prepare_failed_) {
+      if (preparation_ == Preparation::kFailed) {
         s.message = "preparation failed (prediction not finite): linearised at the measured state";
         ++s.evaluations;
       }
@@ -195,7 +193,7 @@ class GaussNewtonNmpc : public Controller<Model> {
         return Fail(x, preview, tau, s);
       }
     }
-    prepared_ = false;
+    preparation_ = Preparation::kNone;
     s.cost = r_.squaredNorm();
     if (const char* why = FeedbackStep(x - x_hat_)) {
       s.status = Status::kSolverFailure;
@@ -288,20 +286,20 @@ class GaussNewtonNmpc : public Controller<Model> {
     return Accept(x, preview, tau, s);
   }
 
-  // r, J, H = J'J, g = J'r at (x, U_); with the real-time iteration also
-  // Jx, K = J'Jx and, without limits, the feedback law.
+  // r, J, Jx = dr/dx, H = J'J, g = J'r and K = J'Jx at (x, U_) and,
+  // without limits, the feedback law (with limits the feedback phase solves
+  // the box QP, which factors H itself).
   bool Linearize(const State& x, const Joints& zeta, const ReferencePreview<Model>& preview) {
     if (!residual_.Evaluate(x, zeta, preview, U_, &r_, &J_, &Jx_)) return false;
     residual_.NormalEquations(J_, r_, &H_, &g_);
     residual_.CrossTerm(J_, Jx_, &K_);
+    if (constrained_) return true;
     llt_.compute(H_);
     if (llt_.info() != Eigen::Success) return false;
-    if (!constrained_) {
-      law_offset_ = -g_;
-      llt_.solveInPlace(law_offset_);
-      law_gain_ = -K_;
-      llt_.solveInPlace(law_gain_);
-    }
+    law_offset_ = -g_;
+    llt_.solveInPlace(law_offset_);
+    law_gain_ = -K_;
+    llt_.solveInPlace(law_gain_);
     return true;
   }
 
@@ -311,7 +309,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     if (constrained_) {
       g_dx_.noalias() = K_ * dx;
       g_dx_ += g_;
-      if (const char* why = SolveStep(g_dx_, /*factored=*/true)) return why;
+      if (const char* why = SolveStep(g_dx_)) return why;
     } else {
       dU_.noalias() = law_gain_ * dx;
       dU_ += law_offset_;
@@ -320,22 +318,21 @@ class GaussNewtonNmpc : public Controller<Model> {
     return nullptr;
   }
 
-  // dU_ from H_ dU = -g (within the limits around U_). Null on success.
-  const char* SolveStep(const Eigen::VectorXd& g, bool factored = false) {
-    if (!factored) {
-      llt_.compute(H_);
-      if (llt_.info() != Eigen::Success) return "Gauss-Newton matrix is not positive definite";
-    }
+  // dU_ from H_ dU = -g, or with limits the box QP within
+  // -limit <= U + dU <= limit (which rejects an H that is not positive
+  // definite on its free variables). Null on success.
+  const char* SolveStep(const Eigen::VectorXd& g) {
     if (constrained_) {
-      // The Gauss-Newton QP within -limit <= U + dU <= limit.
       lo_ = -upper_ - U_;
       hi_ = upper_ - U_;
       dU_.setZero();
       if (!box_qp_.Solve(H_, g, lo_, hi_, &dU_)) return "box-constrained Gauss-Newton QP failed";
-    } else {
-      dU_ = -g;
-      llt_.solveInPlace(dU_);
+      return nullptr;
     }
+    llt_.compute(H_);
+    if (llt_.info() != Eigen::Success) return "Gauss-Newton matrix is not positive definite";
+    dU_ = -g;
+    llt_.solveInPlace(dU_);
     return nullptr;
   }
 
@@ -362,7 +359,7 @@ class GaussNewtonNmpc : public Controller<Model> {
                    const StepSummary& s) {
     AccumulateError(x, preview, &zeta_);
     has_warm_start_ = false;
-    prepared_ = false;
+    preparation_ = Preparation::kNone;
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
                           has_previous_ ? &previous_ : nullptr)
                .cwiseMax(-limit_)
@@ -388,8 +385,11 @@ class GaussNewtonNmpc : public Controller<Model> {
   Eigen::LLT<Eigen::MatrixXd> llt_;
   Joints zeta_ = Joints::Zero(), previous_ = Joints::Zero();
   State last_x_ = State::Zero(), x_hat_ = State::Zero();
-  bool has_warm_start_ = false, has_previous_ = false, prepared_ = false;
-  bool prepare_failed_ = false;
+  bool has_warm_start_ = false, has_previous_ = false;
+  // What Prepare() left for the next Feedback(): nothing (not a real-time
+  // iteration, no warm start yet, or already used), a linearisation about
+  // x^, or a failed attempt (then Feedback linearises at x and says so).
+  enum class Preparation { kNone, kReady, kFailed } preparation_ = Preparation::kNone;
 };
 
 }  // namespace nmpc

@@ -100,8 +100,8 @@ class HybridMpc : public Controller<Model> {
       e_.setZero(nu);
       he_.setZero(nu);
       gw_.setZero(nu);
-      lo_.setZero(nu);
-      hi_.setZero(nu);
+      lo_ = -limit_.replicate(p_, 1);  // the box in torque coordinates
+      hi_ = limit_.replicate(p_, 1);
       W_.setZero(nu);
       Hw_.setZero(nu, nu);
     }
@@ -276,8 +276,6 @@ class HybridMpc : public Controller<Model> {
             Tinv_.template middleCols<kNq>(b * kNq);
       }
     }
-    lo_ = -limit_.replicate(p_, 1);
-    hi_ = limit_.replicate(p_, 1);
     if (!box_qp_.Solve(Hw_, gw_, lo_, hi_, &W_) || !W_.allFinite()) return false;
     for (int j = 0; j < p_; ++j) {
       const int c = j * kNq;

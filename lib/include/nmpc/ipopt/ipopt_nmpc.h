@@ -171,18 +171,19 @@ class IpoptNmpc : public Controller<Model> {
         : residual_(nominal, horizon, d, w, std::move(forward)) {
       r_.setZero(residual_.residual_size());
       J_.setZero(residual_.residual_size(), residual_.input_size());
+      last_U_.setZero(residual_.input_size());
     }
     void Bind(const State* x, const Joints* zeta, const ReferencePreview<Model>* preview) {
       x_ = x;
       zeta_ = zeta;
       preview_ = preview;
       evaluations_ = 0;
+      have_prediction_ = false;
     }
     int evaluations() const { return evaluations_; }
     bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
                   Eigen::MatrixXd* H) override {
-      ++evaluations_;
-      if (!residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, g ? &J_ : nullptr)) return false;
+      if (!Predict(U, g != nullptr)) return false;
       *f = r_.squaredNorm();
       if (g == nullptr) return true;
       residual_.NormalEquations(J_, r_, H, g);
@@ -209,10 +210,7 @@ class IpoptNmpc : public Controller<Model> {
     }
     bool Constraints(const Eigen::VectorXd& U, Eigen::VectorXd* out,
                      Eigen::MatrixXd* jacobian) override {
-      // The prediction (with its state sensitivities if asked) at U.
-      if (!residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, jacobian ? &J_ : nullptr)) {
-        return false;
-      }
+      if (!Predict(U, jacobian != nullptr)) return false;
       constexpr int kIn = kNx + kNq;
       Eigen::Matrix<double, Eigen::Dynamic, kIn, Eigen::RowMajor> dg;
       int row = 0;
@@ -236,12 +234,26 @@ class IpoptNmpc : public Controller<Model> {
     }
 
    private:
+    // The prediction at U (r_, the predicted states and, if asked, J_ and
+    // the state sensitivities). Ipopt asks for the cost and the constraints
+    // at the same point: the second call reuses the first's prediction.
+    bool Predict(const Eigen::VectorXd& U, bool with_jacobian) {
+      if (have_prediction_ && (have_jacobian_ || !with_jacobian) && U == last_U_) return true;
+      ++evaluations_;
+      have_prediction_ =
+          residual_.Evaluate(*x_, *zeta_, *preview_, U, &r_, with_jacobian ? &J_ : nullptr);
+      have_jacobian_ = with_jacobian;
+      last_U_ = U;
+      return have_prediction_;
+    }
+
     TrackingResidual<Model> residual_;
     const State* x_ = nullptr;
     const Joints* zeta_ = nullptr;
     const ReferencePreview<Model>* preview_ = nullptr;
-    Eigen::VectorXd r_;
+    Eigen::VectorXd r_, last_U_;
     Eigen::MatrixXd J_;
+    bool have_prediction_ = false, have_jacobian_ = false;
     int evaluations_ = 0;
     std::vector<StageConstraint> constraints_;
     int per_stage_ = 0;
