@@ -1,8 +1,14 @@
 add_executable(nmpc_check_jacobians check_jacobians.cc)
 target_link_libraries(nmpc_check_jacobians PRIVATE nmpc::nmpc CLI11::CLI11)
 
-add_executable(nmpc_compare compare.cc)
-target_link_libraries(nmpc_compare PRIVATE nmpc::nmpc CLI11::CLI11)
+find_package(TBB QUIET CONFIG)
+nmpc_require(TBB_FOUND "oneTBB" libtbb-dev)
+add_executable(nmpc_compare compare.cc sweep.cc common/experiment.cc)
+target_include_directories(nmpc_compare PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(nmpc_compare PRIVATE nmpc::scenario CLI11::CLI11 TBB::tbb)
+# The shipped scenario files (scenarios/): --scenario <name> reads <dir>/<name>.yaml.
+target_compile_definitions(nmpc_compare PRIVATE
+                           NMPC_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 if(NMPC_WITH_IPOPT)
   target_link_libraries(nmpc_compare PRIVATE nmpc::ipopt)
   target_compile_definitions(nmpc_compare PRIVATE NMPC_HAVE_IPOPT)

@@ -1,29 +1,39 @@
-// nmpc_compare: the solver comparison on the paper scenario and the
-// torque-limited one (SCENARIO.md).
+// nmpc_compare: the solver comparison on scenario files (scenarios/; the
+// paper scenario and the torque-limited one of SCENARIO.md by default), and
+// Monte-Carlo sweeps over random model mismatch (apps/sweep.h).
 //
-//   nmpc_compare [--controllers pd_id,mpc,nmpc,gp_id,...] [--mismatch 0.1,0.2,0.3]
-//                [--out results] [--scenario paper,torque_limited] [--duration 10]
-//                [--no-plots]
+//   nmpc_compare [--scenario paper,torque_limited | --scenario my.yaml]
+//                [--controllers pd_id,mpc,nmpc,gp_id,...] [--mismatch 0.1,0.2,0.3]
+//                [--out results] [--duration 10] [--no-plots]
 //                [--gp-dir DIR] [--gp-seed 1] [--sparse-points 150] [--retrain]
+//   nmpc_compare --sweep 100 --seed 1 [--threads 0] [--shard I/N] ...
+//   nmpc_compare merge --out DIR SHARD_DIR...
 //
-// The gp_* controllers need the four GPs of each mismatch: they are loaded
-// from --gp-dir (default <out>/gp_models) when saved there under the key
-// paper_delta<delta>_seed<seed>, else collected, trained and saved there.
+// Each scenario file gives the plant, the trials (model mismatch), the
+// reference, timing, limits and every controller's options; --mismatch,
+// --duration, --gp-seed, --sparse-points and --ard/--isotropic override the
+// files' values when given. The gp_* controllers need the four GPs of each
+// trial: loaded from --gp-dir (default <out>/gp_models) when saved there
+// under the key <trial>_<hash of plant, nominal, excitation and GP options>,
+// else collected, trained and saved there.
 //
-// Runs each controller at each model mismatch, prints a table like the
-// paper's Table II / Fig. 4, and writes to --out:
+// Runs each controller at each trial, prints a table like the paper's
+// Table II / Fig. 4, and writes to --out:
 //   summary.csv                        one row per run (columns below)
-//   trajectory_<controller>_<delta>.csv per run: t, q, q_ref, dq, tau, ms, status
-//   (torque_limited_trajectory_... for the torque-limited scenario)
+//   trajectory_<controller>_<trial>.csv per run: t, q, q_ref, dq, tau, ms, status
+//   (<scenario>_trajectory_... for scenarios other than paper)
 //   rmse.png, tracking.png             gnuplot plots (when gnuplot is installed)
-// Exit status: 0 done, 1 a run diverged, 2 bad command line or output folder.
+// Exit status: 0 done, 1 a run diverged, 2 bad command line, scenario file
+// or output folder.
 #include <algorithm>
-#include <exception>
 #include <cerrno>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <cstring>
+#include <exception>
 #include <fstream>
+#include <map>
 #include <memory>
 #include <sstream>
 #include <string>
@@ -32,57 +42,24 @@
 
 #include "common/cli.h"
 #include "common/compare_flags.h"
-#include "nmpc/sim/paper_scenario.h"
-#ifdef NMPC_HAVE_IPOPT
-#include "nmpc/ipopt/ipopt_nmpc.h"
-#endif
+#include "common/experiment.h"
+#include "sweep.h"
 
 namespace {
 
 using nmpc::TwoLinkArm;
-
-// The library's controllers, and with Ipopt also ipopt_nmpc and gp_ipopt_nmpc.
-std::vector<std::string> ControllerNames() {
-  std::vector<std::string> names = nmpc::ArmControllerNames();
-#ifdef NMPC_HAVE_IPOPT
-  names.push_back("ipopt_nmpc");
-  names.push_back("gp_ipopt_nmpc");
-#endif
-  return names;
-}
-
-std::unique_ptr<nmpc::Controller<TwoLinkArm>> MakeController(const std::string& name,
-                                                             const TwoLinkArm& nominal,
-                                                             const nmpc::ArmGpModels* gps,
-                                                             const Eigen::VectorXd& limit) {
-#ifdef NMPC_HAVE_IPOPT
-  if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
-    nmpc::IpoptNmpcOptions o;
-    o.torque_limit = limit;
-    // The GP mean's rounding noise (about 1e-11 relative) keeps Ipopt from
-    // its tol of 1e-8 for many iterations: stop at the first iterate within
-    // Ipopt's acceptable_tol (1e-6) instead. Measured: 35 ms -> 4 ms a step,
-    // the closed loop unchanged to 6 digits (and equal to gp_nmpc's).
-    if (name == "gp_ipopt_nmpc") o.ipopt.integer_options["acceptable_iter"] = 1;
-    return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(
-        nominal, o, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
-  }
-#endif
-  return nmpc::MakeArmController(name, nominal, gps, limit);
-}
+using nmpc::apps::FormatNumber;
 
 struct RunRow {
   std::string scenario;
   std::string controller;
-  double mismatch = 0.0;
+  std::string trial;  // the mismatch trial's label
   nmpc::ClosedLoopResult<TwoLinkArm> result;
 };
 
-std::string FormatDelta(double d) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", d);
-  return buf;
-}
+}  // namespace
+
+namespace nmpc::apps {
 
 bool MakeDirectory(const std::string& path, std::string* why) {
   std::string partial;
@@ -104,6 +81,12 @@ bool MakeDirectory(const std::string& path, std::string* why) {
   }
   return true;
 }
+
+}  // namespace nmpc::apps
+
+namespace {
+
+using nmpc::apps::MakeDirectory;
 
 bool WriteTrajectory(const std::string& path, const nmpc::ClosedLoopResult<TwoLinkArm>& r) {
   std::FILE* f = std::fopen(path.c_str(), "w");
@@ -132,7 +115,7 @@ bool WriteSummary(const std::string& path, const std::vector<RunRow>& rows) {
   for (const RunRow& row : rows) {
     const auto& r = row.result;
     std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d,%.6f\n",
-                 row.scenario.c_str(), row.controller.c_str(), FormatDelta(row.mismatch).c_str(),
+                 row.scenario.c_str(), row.controller.c_str(), row.trial.c_str(),
                  r.rmse[0], r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
                  r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.iterations_mean,
                  r.failures, r.feedback_ms.median);
@@ -140,20 +123,28 @@ bool WriteSummary(const std::string& path, const std::vector<RunRow>& rows) {
   return std::fclose(f) == 0;
 }
 
-// Gnuplot input: one block per mismatch of "controller rmse_q1 rmse_q2", and
+// A trial's title in the plots: "20% nominal model mismatch" for a uniform
+// delta, else "mismatch <label>".
+std::string TrialTitle(const nmpc::MismatchTrial& t) {
+  if (std::isnan(t.delta)) return "mismatch " + t.label;
+  return std::to_string(static_cast<int>(std::lround(t.delta * 100))) + "% nominal model mismatch";
+}
+
+// Gnuplot input: one block per trial of "controller rmse_q1 rmse_q2", and
 // the script that draws <prefix>rmse.png (like the paper's Fig. 4) and
 // <prefix>tracking.png for one scenario.
-bool WritePlotScript(const std::string& out, const std::string& scenario,
-                     const std::vector<std::string>& controllers,
-                     const std::vector<double>& mismatches, const std::vector<RunRow>& rows,
+bool WritePlotScript(const std::string& out, const nmpc::ArmScenario& s,
+                     const std::vector<std::string>& controllers, const std::vector<RunRow>& rows,
                      std::ofstream& gp) {
+  const std::string& scenario = s.name;
   const std::string pre = Prefix(scenario);
+  const size_t trials = s.trials.size();
   {
     std::ofstream dat(out + "/" + pre + "rmse.dat");
-    for (double m : mismatches) {
-      dat << "# mismatch " << FormatDelta(m) << "\n";
+    for (const nmpc::MismatchTrial& t : s.trials) {
+      dat << "# mismatch " << t.label << "\n";
       for (const RunRow& r : rows) {
-        if (r.mismatch == m && r.scenario == scenario) {
+        if (r.trial == t.label && r.scenario == scenario) {
           dat << r.controller << " " << r.result.rmse[0] << " " << r.result.rmse[1] << "\n";
         }
       }
@@ -161,26 +152,25 @@ bool WritePlotScript(const std::string& out, const std::string& scenario,
     }
     if (!dat) return false;
   }
-  gp << "reset\nset terminal pngcairo size " << 420 * mismatches.size() << ",420 font 'sans,10'\n"
+  gp << "reset\nset terminal pngcairo size " << 420 * trials << ",420 font 'sans,10'\n"
      << "set termoption noenhanced\nset output '" << pre << "rmse.png'\n"
      << "set style data histograms\nset style histogram clustered gap 1\n"
      << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset grid ytics\n"
      << "set ylabel 'RMSE (rad)'\nset yrange [0:*]\nset xtics rotate by -30\n"
-     << "set multiplot layout 1," << mismatches.size() << "\n";
-  for (size_t i = 0; i < mismatches.size(); ++i) {
-    gp << "set title '" << scenario << ": " << static_cast<int>(mismatches[i] * 100 + 0.5)
-       << "% nominal model mismatch'\n"
+     << "set multiplot layout 1," << trials << "\n";
+  for (size_t i = 0; i < trials; ++i) {
+    gp << "set title '" << scenario << ": " << TrialTitle(s.trials[i]) << "'\n"
        << "plot '" << pre << "rmse.dat' index " << i << " using 2:xtic(1) title 'q1', '' index " << i
        << " using 3 title 'q2'\n";
   }
   gp << "unset multiplot\n";
-  const std::string m = FormatDelta(mismatches.back());
+  const std::string m = s.trials.back().label;
   gp << "set terminal pngcairo size 1200,800 font 'sans,10'\nset termoption noenhanced\n"
      << "set output '" << pre << "tracking.png'\n"
      << "set datafile separator ','\nset style data lines\nunset xtics\nset xtics\n"
      << "set xlabel 't (s)'\nset yrange [*:*]\nset key outside right\n"
      << "set multiplot layout 2,2 title '" << scenario << ": tracking at "
-     << static_cast<int>(mismatches.back() * 100 + 0.5) << "% mismatch'\n";
+     << TrialTitle(s.trials.back()) << "'\n";
   // Thirteen distinguishable colours, one per controller in every panel.
   static const char* const kColors[] = {"#1f77b4", "#ff7f0e", "#2ca02c", "#d62728",
                                         "#9467bd", "#8c564b", "#e377c2", "#7f7f7f",
@@ -206,95 +196,132 @@ bool WritePlotScript(const std::string& out, const std::string& scenario,
   return static_cast<bool>(gp);
 }
 
+// The scenario files, with the flags that override them applied.
+std::vector<nmpc::ArmScenario> LoadScenarios(const CLI::App& app,
+                                             const nmpc::apps::CompareFlags& flags) {
+  using nmpc::apps::Given;
+  std::vector<nmpc::ArmScenario> scenarios;
+  for (const std::string& name : flags.scenarios) {
+    nmpc::ArmScenario s = nmpc::apps::ResolveScenario(name, flags.scenario_dir);
+    for (const nmpc::ArmScenario& other : scenarios) {
+      if (other.name == s.name) {
+        throw nmpc::ScenarioError(name + ": a second scenario named '" + s.name + "'");
+      }
+    }
+    if (Given(app, "--mismatch")) {
+      s.trials.clear();
+      for (double delta : flags.mismatches) {
+        s.trials.push_back({FormatNumber(delta), s.plant.Scaled(delta), delta});
+        for (size_t i = 0; i + 1 < s.trials.size(); ++i) {
+          if (s.trials[i].label == s.trials.back().label) {
+            throw std::invalid_argument("--mismatch " + FormatNumber(delta) + " given twice");
+          }
+        }
+      }
+    }
+    if (Given(app, "--duration")) {
+      s.loop.steps = std::max(1, static_cast<int>(std::lround(flags.duration / s.loop.dt)));
+    }
+    if (Given(app, "--gp-seed")) s.excitation.seed = flags.gp_seed;
+    if (Given(app, "--sparse-points")) s.sparse_points = flags.sparse_points;
+    if (Given(app, "--ard") || Given(app, "--isotropic")) s.gp.ard = flags.ard;
+    if (s.sparse_points > s.excitation.steps) {
+      throw std::invalid_argument("--sparse-points " + std::to_string(s.sparse_points) +
+                                  " is more than scenario " + s.name + "'s " +
+                                  std::to_string(s.excitation.steps) + " GP points");
+    }
+    scenarios.push_back(std::move(s));
+  }
+  return scenarios;
+}
+
 }  // namespace
 
 int Run(int argc, char** argv) {
-  CLI::App app{"Runs the paper's controllers on the paper scenario and compares them.",
+  CLI::App app{"Runs the paper's controllers on scenario files and compares them.",
                "nmpc_compare"};
   nmpc::apps::CompareFlags flags;
-  flags.controllers = ControllerNames();  // all of them
-  nmpc::apps::AddCompareFlags(app, ControllerNames(), &flags);
+  flags.controllers = nmpc::apps::ControllerNames();  // all of them
+  flags.scenario_dir = NMPC_SCENARIO_DIR;
+  nmpc::apps::AddCompareFlags(app, nmpc::apps::ControllerNames(), &flags);
   if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
+  if (app.got_subcommand("merge")) {
+    return nmpc::apps::MergeSweeps(flags.merge_inputs, flags.merge_out, !flags.no_plots);
+  }
   const std::vector<std::string>& controllers = flags.controllers;
-  const std::vector<double>& mismatches = flags.mismatches;
   const std::string& out = flags.out;
-  const std::vector<std::string>& scenarios = flags.scenarios;
-  const double duration = flags.duration;
   const bool no_plots = flags.no_plots, retrain = flags.retrain;
   std::string gp_dir = flags.gp_dir;
-  const unsigned gp_seed = flags.gp_seed;
-  const int sparse_points = flags.sparse_points;
-  nmpc::GpOptions gp_options = nmpc::PaperGpOptions();
-  gp_options.ard = flags.ard;
   std::string why;
   if (out.empty() || !MakeDirectory(out, &why)) {
     std::fprintf(stderr, "nmpc_compare: %s\n", out.empty() ? "--out is empty" : why.c_str());
     return 2;
   }
+  const std::vector<nmpc::ArmScenario> scenarios = LoadScenarios(app, flags);
+  if (flags.sweep > 0) {
+    nmpc::apps::SweepOptions o;
+    o.draws = flags.sweep;
+    o.seed = flags.seed;
+    o.threads = flags.threads;
+    nmpc::apps::ParseShard(flags.shard, &o.shard_index, &o.shard_count);
+    o.out = out;
+    o.plots = !no_plots;
+    o.controllers = controllers;
+    return nmpc::apps::RunSweep(scenarios, o);
+  }
 
   if (gp_dir.empty()) gp_dir = out + "/gp_models";
-  bool need_gps = false, need_sparse = false;
-  for (const std::string& c : controllers) {
-    need_gps = need_gps || nmpc::NeedsGps(c);
-    need_sparse = need_sparse || nmpc::IsSparse(c);
-  }
+  const bool need_gps = nmpc::apps::AnyNeedsGps(controllers);
+  const bool need_sparse = nmpc::apps::AnySparse(controllers);
   if (need_gps && !MakeDirectory(gp_dir, &why)) {
     std::fprintf(stderr, "nmpc_compare: %s\n", why.c_str());
     return 2;
   }
 
-  const int steps = std::max(1, static_cast<int>(std::lround(duration / 0.01)));
   std::vector<RunRow> rows;
   bool diverged = false;
-  const size_t total = scenarios.size() * controllers.size() * mismatches.size();
-  // The four GPs (and their subsets) of each mismatch, shared by the scenarios.
-  std::vector<nmpc::ArmGpModels> gps(mismatches.size()), sparse(mismatches.size());
-  for (size_t i = 0; i < mismatches.size() && need_gps; ++i) {
-    const double m = mismatches[i];
-    const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
-    const std::string key = "paper_delta" + FormatDelta(m) + "_seed" + std::to_string(gp_seed);
-    try {
-      if (!retrain && nmpc::ArmGpFilesExist(gp_dir, key)) {
-        gps[i] = nmpc::LoadArmGps(gp_dir, key);
-        std::fprintf(stderr, "loaded the 4 GPs for %g%% mismatch from %s/%s_*.gp\n", m * 100,
-                     gp_dir.c_str(), key.c_str());
-      } else {
-        nmpc::ExcitationOptions ex;
-        ex.seed = gp_seed;
-        gps[i] = nmpc::TrainArmGps(nmpc::CollectArmTrainingData(TwoLinkArm(), nominal, ex),
-                                   gp_options);
-        nmpc::SaveArmGps(gps[i], gp_dir, key);
-        std::fprintf(stderr,
-                     "trained the 4 GPs (1000 points each) for %g%% mismatch in %.2f s, "
-                     "saved as %s/%s_*.gp\n",
-                     m * 100, gps[i].training_seconds, gp_dir.c_str(), key.c_str());
+  size_t total = 0;
+  for (const nmpc::ArmScenario& s : scenarios) total += controllers.size() * s.trials.size();
+  // The four GPs (and their subsets) of each trial, by key: shared by the
+  // scenarios whose plant, trial and GP settings agree.
+  std::map<std::string, std::pair<nmpc::ArmGpModels, nmpc::ArmGpModels>> models;
+  for (const nmpc::ArmScenario& s : scenarios) {
+    nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(s.plant), s.reference, s.loop);
+    for (const nmpc::MismatchTrial& trial : s.trials) {
+      const TwoLinkArm nominal(trial.nominal);
+      const std::string label = std::isnan(trial.delta) ? trial.label : "delta" + trial.label;
+      const std::string key = nmpc::apps::GpKey(s, trial.nominal, label);
+      if (need_gps && models.count(key) == 0) {
+        auto& m = models[key];
+        if (!retrain && nmpc::ArmGpFilesExist(gp_dir, key)) {
+          m.first = nmpc::LoadArmGps(gp_dir, key);
+          std::fprintf(stderr, "loaded the 4 GPs for mismatch %s from %s/%s_*.gp\n",
+                       trial.label.c_str(), gp_dir.c_str(), key.c_str());
+        } else {
+          m.first = nmpc::apps::TrainGps(s, trial.nominal);
+          nmpc::SaveArmGps(m.first, gp_dir, key);
+          std::fprintf(stderr,
+                       "trained the 4 GPs (%d points each) for mismatch %s in %.2f s, "
+                       "saved as %s/%s_*.gp\n",
+                       s.excitation.steps, trial.label.c_str(), m.first.training_seconds,
+                       gp_dir.c_str(), key.c_str());
+        }
+        if (need_sparse) m.second = m.first.Sparse(s.sparse_points);
       }
-      if (need_sparse) sparse[i] = gps[i].Sparse(sparse_points);
-    } catch (const std::exception& e) {
-      std::fprintf(stderr, "nmpc_compare: %s\n", e.what());
-      return 2;
-    }
-  }
-  for (const std::string& scenario : scenarios) {
-    nmpc::ClosedLoopOptions<TwoLinkArm> loop_options = nmpc::ScenarioLoopOptions(scenario);
-    loop_options.steps = steps;
-    const Eigen::VectorXd limit = nmpc::ScenarioTorqueLimit(scenario);
-    nmpc::ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), nmpc::PaperReference(), loop_options);
-    for (size_t i = 0; i < mismatches.size(); ++i) {
-      const double m = mismatches[i];
-      const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(m));
+      const auto gps = models.find(key);
       for (const std::string& name : controllers) {
-        std::fprintf(stderr, "[%zu/%zu] %s: %s at %g%% mismatch ...", rows.size() + 1, total,
-                     scenario.c_str(), name.c_str(), m * 100);
-        auto controller =
-            MakeController(name, nominal, nmpc::IsSparse(name) ? &sparse[i] : &gps[i], limit);
-        RunRow row{scenario, name, m, loop.Run(controller.get())};
+        std::fprintf(stderr, "[%zu/%zu] %s: %s at mismatch %s ...", rows.size() + 1, total,
+                     s.name.c_str(), name.c_str(), trial.label.c_str());
+        const nmpc::ArmGpModels* g = nullptr;
+        if (gps != models.end()) g = nmpc::IsSparse(name) ? &gps->second.second : &gps->second.first;
+        auto controller = nmpc::apps::MakeController(name, nominal, g, s);
+        RunRow row{s.name, name, trial.label, loop.Run(controller.get())};
         std::fprintf(stderr, " rmse (%.4g, %.4g) rad, median %.4f ms%s\n", row.result.rmse[0],
                      row.result.rmse[1], row.result.control_ms.median,
                      row.result.plant_diverged ? ", PLANT DIVERGED" : "");
         diverged = diverged || row.result.plant_diverged;
-        const std::string traj = out + "/" + Prefix(scenario) + "trajectory_" + name + "_" +
-                                 FormatDelta(m) + ".csv";
+        const std::string traj = out + "/" + Prefix(s.name) + "trajectory_" + name + "_" +
+                                 trial.label + ".csv";
         if (!WriteTrajectory(traj, row.result)) {
           std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", traj.c_str());
           return 2;
@@ -308,18 +335,22 @@ int Run(int argc, char** argv) {
     return 2;
   }
 
+  std::printf("\n");
+  for (const nmpc::ArmScenario& s : scenarios) {
+    std::printf("%s: %d steps of %g s per run (%s)\n", s.name.c_str(), s.loop.steps, s.loop.dt,
+                s.torque_limit.size() ? "torque limits" : "no torque limits");
+  }
   std::printf(
-      "\n%d steps of 0.01 s per run; control time per step in ms (feedback: median of the\n"
-      "phase after the state is measured; the whole step but for the real-time iterations)\n",
-      steps);
-  std::printf("%-15s %-15s %8s %11s %11s %9s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
+      "control time per step in ms (feedback: median of the phase after the state is\n"
+      "measured; the whole step but for the real-time iterations)\n");
+  std::printf("%-15s %-15s %9s %11s %11s %9s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
               "controller", "mismatch", "rmse_q1", "rmse_q2", "mean", "median", "p99", "max",
               "feedback", "iters", "fail", "max|tau1|", "max|tau2|");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
     std::printf(
-        "%-15s %-15s %7.0f%% %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
-        row.scenario.c_str(), row.controller.c_str(), row.mismatch * 100, r.rmse[0], r.rmse[1],
+        "%-15s %-15s %9s %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
+        row.scenario.c_str(), row.controller.c_str(), row.trial.c_str(), r.rmse[0], r.rmse[1],
         r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
         r.feedback_ms.median, r.iterations_mean, r.failures, r.max_abs_tau[0], r.max_abs_tau[1]);
   }
@@ -329,8 +360,8 @@ int Run(int argc, char** argv) {
     std::ofstream gp(out + "/plots.gp");
     gp << "# Drawn by nmpc_compare; run 'gnuplot plots.gp' in this folder to redraw.\n";
     bool ok = static_cast<bool>(gp);
-    for (const std::string& scenario : scenarios) {
-      ok = ok && WritePlotScript(out, scenario, controllers, mismatches, rows, gp);
+    for (const nmpc::ArmScenario& s : scenarios) {
+      ok = ok && WritePlotScript(out, s, controllers, rows, gp);
     }
     gp.close();
     if (!ok) {
@@ -347,9 +378,9 @@ int Run(int argc, char** argv) {
       if (std::system(cmd.c_str()) != 0) {
         std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/plots.gp\n", out.c_str());
       } else {
-        for (const std::string& scenario : scenarios) {
+        for (const nmpc::ArmScenario& s : scenarios) {
           std::printf("wrote %s/%srmse.png and %s/%stracking.png\n", out.c_str(),
-                      Prefix(scenario).c_str(), out.c_str(), Prefix(scenario).c_str());
+                      Prefix(s.name).c_str(), out.c_str(), Prefix(s.name).c_str());
         }
       }
     }

@@ -50,6 +50,16 @@ else()
 endif()
 set(NMPC_CONFIG_WITH_IPOPT ${NMPC_WITH_IPOPT})
 
+# Scenario files (YAML, nmpc/sim/scenario_file.h): their own target, so that
+# only the programs that read them need yaml-cpp.
+find_package(yaml-cpp QUIET)
+nmpc_require(yaml-cpp_FOUND "yaml-cpp" libyaml-cpp-dev)
+add_library(nmpc_scenario src/sim/scenario_file.cc)
+add_library(nmpc::scenario ALIAS nmpc_scenario)
+target_link_libraries(nmpc_scenario PUBLIC nmpc PRIVATE yaml-cpp)
+set_target_properties(nmpc_scenario PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME scenario)
+list(APPEND _nmpc_targets nmpc_scenario)
+
 include(CMakePackageConfigHelpers)
 install(TARGETS ${_nmpc_targets} EXPORT nmpcTargets
   ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}

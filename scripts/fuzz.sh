@@ -17,7 +17,7 @@ CXX=clang++ CC=clang cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo 
   -DNMPC_BUILD_FUZZERS=ON -DNMPC_BUILD_TESTS=OFF -DNMPC_BUILD_BENCHMARKS=OFF \
   -DNMPC_BUILD_APPS=OFF -DNMPC_WITH_IPOPT=OFF >/dev/null
 cmake --build build-fuzz -j "$jobs"
-for target in gp_file cli; do
+for target in gp_file cli scenario_file; do
   mkdir -p "build-fuzz/corpus/$target"
   echo "== fuzzing $target for $seconds s"
   (cd build-fuzz && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \

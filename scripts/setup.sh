@@ -12,6 +12,8 @@ packages=(
   libgtest-dev                   # GoogleTest: unit tests
   catch2                         # Catch2 v2: benchmarks
   libcli11-dev                   # CLI11: command lines
+  libyaml-cpp-dev                # yaml-cpp: scenario files (scenarios/*.yaml)
+  libtbb-dev                     # oneTBB: the sweeps' thread pool (nmpc_compare --sweep)
   gnuplot-nox                    # plots of the comparison (PNG, no X needed)
   clang libclang-rt-14-dev       # libFuzzer targets (scripts/fuzz.sh)
 )

@@ -24,8 +24,10 @@ add_executable(nmpc_tests
   sim/gp_training_test.cc
   sim/metrics_test.cc
   sim/paper_scenario_test.cc
+  sim/scenario_file_test.cc
 )
-target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc GTest::gtest_main)
+target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc nmpc::scenario GTest::gtest_main)
+target_compile_definitions(nmpc_tests PRIVATE NMPC_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
 # tests/ for the shared test helpers, lib/src for the library's private parts.
 target_include_directories(nmpc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                               ${PROJECT_SOURCE_DIR}/lib/src)
@@ -87,9 +89,33 @@ if(NMPC_BUILD_APPS)
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_gp_out
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_gp.cmake)
+  set(sweep_controllers pd_id,nmpc,gp_id,gp_mpc_sparse)
+  if(NMPC_WITH_IPOPT)
+    string(APPEND sweep_controllers ",ipopt_nmpc")  # MUMPS from two threads
+  endif()
+  add_test(NAME app.compare.sweep
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/sweep
+                   "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep_scenario.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep_scenario_limited.yaml"
+                   "-DCONTROLLERS=${sweep_controllers}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.cmake)
+  add_test(NAME readme.scenario_example
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   -DREADME=${PROJECT_SOURCE_DIR}/README.md
+                   -DOUT=${CMAKE_CURRENT_BINARY_DIR}/readme_scenario
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_scenario.cmake)
+  # A scenario file with an error: exit 2, the file, line and key named.
+  add_test(NAME app.compare.bad_scenario_file
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   "-DARGS=--scenario;${CMAKE_CURRENT_SOURCE_DIR}/apps/bad_scenario.yaml;--no-plots;--out;${CMAKE_CURRENT_BINARY_DIR}/bad_scenario"
+                   -DSTATUS=2
+                   "-DMESSAGE=bad_scenario.yaml:6:18: controllers.nmpc.horizon: 0 is out of range"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
   foreach(bad "--controllers;lqr" "--mismatch;-1" "--mismatch;x" "--duration;0"
               "--mismatch;nan" "--mismatch=0.1,nan" "--duration;nan"
-              "--scenario;moon" "--out;/proc/nope/x" "--bogus")
+              "--scenario;moon" "--scenario;/no/such.yaml" "--out;/proc/nope/x" "--bogus"
+              "--shard;2/2" "--shard;1" "--shard;-1/2" "--sweep;-3" "--threads;x"
+              "--mismatch;0.1,0.1")
     string(REGEX REPLACE "[;/=,]" "_" name "${bad}")
     add_test(NAME app.compare.bad_flag${name}
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>

@@ -39,8 +39,10 @@ extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   for (double m : flags.mismatches) {
     if (!(m >= -0.9 && m <= 10.0)) std::abort();
   }
-  for (const std::string& s : flags.scenarios) {
-    if (s != "paper" && s != "torque_limited") std::abort();
+  int index = -1, count = 0;
+  if (!nmpc::apps::ParseShard(flags.shard, &index, &count) || index < 0 || index >= count) {
+    std::abort();
   }
+  if (flags.sweep < 0 || flags.threads < 0 || flags.threads > 1024) std::abort();
   return 0;
 }

@@ -2,6 +2,7 @@
 #include "nmpc/ipopt/ipopt_solver.h"
 
 #include <cmath>
+#include <mutex>
 #include <stdexcept>
 
 #include <IpIpoptApplication.hpp>
@@ -235,6 +236,16 @@ bool IpoptOptions::IsValid(std::string* why) const {
   return true;
 }
 
+// MUMPS, Debian's (and Ipopt 3.11's only free) linear solver, is not
+// thread-safe: two solves at once in one process crash in its set-up
+// (seen: "PB allocation in DMUMPS_LOAD_INIT"). Every call that can reach it
+// (initialisation, a solve, destruction) holds this lock, as Ipopt 3.14
+// itself does; IpoptSolvers in parallel threads then solve one at a time.
+std::mutex& MumpsLock() {
+  static std::mutex lock;
+  return lock;
+}
+
 class IpoptSolver::Impl {
  public:
   Impl(int n, const IpoptOptions& o)
@@ -270,6 +281,7 @@ class IpoptSolver::Impl {
                                     " = " + std::to_string(value));
       }
     }
+    std::lock_guard<std::mutex> lock(MumpsLock());
     if (app->Initialize() != Ipopt::Solve_Succeeded) {
       throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
                                o.linear_solver + "'?)");
@@ -288,7 +300,10 @@ IpoptSolver::IpoptSolver(int n, const IpoptOptions& options) {
   impl_ = std::make_unique<Impl>(n, options);
 }
 
-IpoptSolver::~IpoptSolver() = default;
+IpoptSolver::~IpoptSolver() {
+  std::lock_guard<std::mutex> lock(MumpsLock());
+  impl_.reset();
+}
 
 void IpoptSolver::ResetWarmStart() { impl_->tnlp->ForgetMultipliers(); }
 
@@ -309,6 +324,7 @@ IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
   impl_->app->Options()->SetNumericValue("mu_init", warm ? impl_->options.warm_start_mu : 0.1);
   Ipopt::ApplicationReturnStatus s = Ipopt::Internal_Error;
   try {
+    std::lock_guard<std::mutex> lock(MumpsLock());
     s = impl_->app->OptimizeTNLP(impl_->tnlp);
   } catch (...) {
     s = Ipopt::NonIpopt_Exception_Thrown;

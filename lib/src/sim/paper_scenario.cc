@@ -4,9 +4,6 @@
 #include <cmath>
 #include <stdexcept>
 
-#include "nmpc/control/gauss_newton_nmpc.h"
-#include "nmpc/control/hybrid_mpc.h"
-#include "nmpc/control/pd_id.h"
 
 namespace nmpc {
 
@@ -72,10 +69,25 @@ bool StripSuffix(std::string* name, const std::string& suffix) {
 
 bool IsSparse(const std::string& name) { return EndsWith(name, "_sparse"); }
 
+void ArmControllerOptions::SetTorqueLimit(const Eigen::VectorXd& limit) {
+  pd_id.torque_limit = limit;
+  mpc.torque_limit = limit;
+  nmpc.torque_limit = limit;
+}
+
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
                                                           const TwoLinkArm& nominal,
                                                           const ArmGpModels* gps,
                                                           const Eigen::VectorXd& torque_limit) {
+  ArmControllerOptions options;
+  options.SetTorqueLimit(torque_limit);
+  return MakeArmController(name, nominal, gps, options);
+}
+
+std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
+                                                          const TwoLinkArm& nominal,
+                                                          const ArmGpModels* gps,
+                                                          const ArmControllerOptions& options) {
   const std::vector<std::string>& names = ArmControllerNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string known;
@@ -88,13 +100,10 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
   if (NeedsGps(base) && gps == nullptr) {
     throw std::invalid_argument("controller '" + name + "' needs GP models");
   }
-  PdIdOptions pd;
-  pd.torque_limit = torque_limit;
-  HybridMpcOptions mpc;
-  mpc.torque_limit = torque_limit;
-  GaussNewtonNmpcOptions gn;
-  gn.torque_limit = torque_limit;
-  gn.real_time_iteration = rti;
+  const PdIdOptions& pd = options.pd_id;
+  const HybridMpcOptions& mpc = options.mpc;
+  GaussNewtonNmpcOptions gn = options.nmpc;
+  gn.real_time_iteration = rti;  // the name says which
   std::unique_ptr<Controller<TwoLinkArm>> c;
   if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd);
   if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc);

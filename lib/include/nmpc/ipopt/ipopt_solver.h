@@ -79,6 +79,11 @@ class BoxConstrainedProblem {
   }
 };
 
+// Threads: MUMPS is not thread-safe, so every IpoptSolver of the process
+// takes one shared lock around its calls into Ipopt; solvers in parallel
+// threads give the same results as alone, one solve at a time. (Ipopt's
+// max_cpu_time counts the CPU time of the whole process, other threads'
+// included.)
 class IpoptSolver {
  public:
   struct Result {

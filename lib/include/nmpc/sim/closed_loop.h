@@ -87,7 +87,7 @@ class ClosedLoop {
   using State = Eigen::Matrix<double, Model::kNx, 1>;
   using Joints = JointVector<Model, double>;
 
-  ClosedLoop(const Model& plant, const SinusoidReference<Model>& reference,
+  ClosedLoop(const Model& plant, const SumOfSinesReference<Model>& reference,
              const ClosedLoopOptions<Model>& options)
       : plant_(plant), reference_(reference), options_(options) {
     std::string why;
@@ -154,7 +154,7 @@ class ClosedLoop {
 
  private:
   Model plant_;
-  SinusoidReference<Model> reference_;
+  SumOfSinesReference<Model> reference_;
   ClosedLoopOptions<Model> options_;
   ReferencePreview<Model> preview_;
   ClosedLoopResult<Model> result_;

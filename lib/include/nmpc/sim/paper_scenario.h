@@ -16,6 +16,9 @@
 #include <vector>
 
 #include "nmpc/control/controller.h"
+#include "nmpc/control/gauss_newton_nmpc.h"
+#include "nmpc/control/hybrid_mpc.h"
+#include "nmpc/control/pd_id.h"
 #include "nmpc/model/two_link_arm.h"
 #include "nmpc/sim/closed_loop.h"
 #include "nmpc/sim/gp_training.h"
@@ -42,6 +45,24 @@ const std::vector<std::string>& ArmControllerNames();
 // True for names that need GP models.
 bool NeedsGps(const std::string& name);
 bool IsSparse(const std::string& name);
+
+// The options of the controller families: pd_id (and gp_id), mpc (gp_mpc),
+// nmpc (gp_nmpc, the *_rti variants with real_time_iteration set). Defaults:
+// the paper's tuning, no torque limits.
+struct ArmControllerOptions {
+  PdIdOptions pd_id;
+  HybridMpcOptions mpc;
+  GaussNewtonNmpcOptions nmpc;
+
+  // The same limits in each family (empty: none).
+  void SetTorqueLimit(const Eigen::VectorXd& limit);
+};
+
+// The controller `name` with the given options for the nominal model.
+std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
+                                                          const TwoLinkArm& nominal,
+                                                          const ArmGpModels* gps,
+                                                          const ArmControllerOptions& options);
 
 // A controller with the paper's tuning for the given nominal model. The gp_*
 // controllers use `gps` (pass the sparse models for *_sparse names). Throws

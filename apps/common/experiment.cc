@@ -1,0 +1,120 @@
+#include "common/experiment.h"
+
+#include <cinttypes>
+#include <cstdio>
+
+#ifdef NMPC_HAVE_IPOPT
+#include "nmpc/ipopt/ipopt_nmpc.h"
+#endif
+
+namespace nmpc::apps {
+
+std::vector<std::string> ControllerNames() {
+  std::vector<std::string> names = ArmControllerNames();
+#ifdef NMPC_HAVE_IPOPT
+  names.push_back("ipopt_nmpc");
+  names.push_back("gp_ipopt_nmpc");
+#endif
+  return names;
+}
+
+ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir) {
+  const bool path = name_or_path.find('/') != std::string::npos ||
+                    (name_or_path.size() > 5 &&
+                     name_or_path.compare(name_or_path.size() - 5, 5, ".yaml") == 0);
+  return LoadArmScenario(path ? name_or_path : dir + "/" + name_or_path + ".yaml");
+}
+
+std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
+                                                       const TwoLinkArm& nominal,
+                                                       const ArmGpModels* gps,
+                                                       const ArmScenario& scenario) {
+#ifdef NMPC_HAVE_IPOPT
+  if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
+    IpoptNmpcOptions o = scenario.ipopt_nmpc;
+    // The GP mean's rounding noise (about 1e-11 relative) keeps Ipopt from
+    // its tol of 1e-8 for many iterations: stop at the first iterate within
+    // Ipopt's acceptable_tol (1e-6) instead, unless the scenario says
+    // otherwise. Measured: 35 ms -> 4 ms a step, the closed loop unchanged
+    // to 6 digits (and equal to gp_nmpc's).
+    if (name == "gp_ipopt_nmpc") o.ipopt.integer_options.emplace("acceptable_iter", 1);
+    return std::make_unique<IpoptNmpc<TwoLinkArm>>(
+        nominal, o, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
+  }
+#endif
+  return MakeArmController(name, nominal, gps, scenario.controllers);
+}
+
+namespace {
+
+// FNV-1a, 64 bits, over the text form of the values.
+struct Hash {
+  std::uint64_t h = 1469598103934665603ull;
+  void Add(const std::string& s) {
+    for (unsigned char c : s) {
+      h ^= c;
+      h *= 1099511628211ull;
+    }
+    h ^= 0xff;  // separator
+    h *= 1099511628211ull;
+  }
+  void Add(double v) {
+    char buf[40];
+    std::snprintf(buf, sizeof buf, "%.17g", v);
+    Add(std::string(buf));
+  }
+};
+
+}  // namespace
+
+std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
+                  const std::string& label) {
+  Hash h;
+  h.Add("nmpc GP key v1");
+  for (const TwoLinkArmParameters* p : {&s.plant, &nominal}) {
+    for (int i = 0; i < kArmParameters; ++i) h.Add(ArmParameter(*p, i));
+    h.Add(p->g);
+  }
+  h.Add(s.excitation.seed);
+  h.Add(s.excitation.steps);
+  h.Add(s.excitation.dt);
+  h.Add(s.excitation.torque_noise_std);
+  h.Add(s.gp.ard);
+  h.Add(s.gp.optimize);
+  h.Add(s.gp.max_iterations);
+  h.Add(s.gp.hyperparameter_points);
+  h.Add(s.gp.min_noise_std);
+  h.Add(s.gp.max_signal_std);
+  h.Add(s.gp.max_length_scale);
+  h.Add(s.gp.max_jitter);
+  char buf[20];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, h.h);
+  return label + "_" + buf;
+}
+
+ArmGpModels TrainGps(const ArmScenario& s, const TwoLinkArmParameters& nominal) {
+  return TrainArmGps(CollectArmTrainingData(TwoLinkArm(s.plant), TwoLinkArm(nominal), s.excitation),
+                     s.gp);
+}
+
+std::string FormatNumber(double v) {
+  char buf[32];
+  std::snprintf(buf, sizeof buf, "%g", v);
+  return buf;
+}
+
+bool AnyNeedsGps(const std::vector<std::string>& controllers) {
+  for (const std::string& c : controllers) {
+    if (NeedsGps(c)) return true;
+  }
+  return false;
+}
+
+bool AnySparse(const std::vector<std::string>& controllers) {
+  for (const std::string& c : controllers) {
+    if (IsSparse(c)) return true;
+  }
+  return false;
+}
+
+}  // namespace nmpc::apps

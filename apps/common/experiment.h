@@ -1,0 +1,42 @@
+// What nmpc_compare's two modes share (apps/compare.cc runs a scenario's
+// trials, apps/sweep.cc its random draws): scenario files by name, the
+// controllers by name with a scenario's options, and the GPs of a nominal
+// model.
+#ifndef NMPC_APPS_COMMON_EXPERIMENT_H_
+#define NMPC_APPS_COMMON_EXPERIMENT_H_
+
+#include <memory>
+#include <string>
+#include <vector>
+
+#include "nmpc/sim/scenario_file.h"
+
+namespace nmpc::apps {
+
+// The library's controllers, and with Ipopt also ipopt_nmpc and gp_ipopt_nmpc.
+std::vector<std::string> ControllerNames();
+
+// `name_or_path`: a path (it has a '/' or ends in .yaml) or the name of a
+// file <dir>/<name>.yaml. Throws ScenarioError naming the file.
+ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir);
+
+std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
+                                                       const TwoLinkArm& nominal,
+                                                       const ArmGpModels* gps,
+                                                       const ArmScenario& scenario);
+
+// The GPs learn the plant against the nominal model from the scenario's
+// excitation run: a key of everything they depend on (plant, nominal,
+// excitation, GP options), "<label>_<16 hex digits>", for the saved files.
+std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
+                  const std::string& label);
+// Collects the excitation data on the scenario's plant and trains the four GPs.
+ArmGpModels TrainGps(const ArmScenario& s, const TwoLinkArmParameters& nominal);
+
+std::string FormatNumber(double v);  // %g
+bool AnyNeedsGps(const std::vector<std::string>& controllers);
+bool AnySparse(const std::vector<std::string>& controllers);
+
+}  // namespace nmpc::apps
+
+#endif  // NMPC_APPS_COMMON_EXPERIMENT_H_

@@ -1,0 +1,10 @@
+# A short scenario for the sweep tests: the torque-limited one for 0.5 s, the
+# GPs on 200 excitation points.
+name: short_limited
+duration: 0.5
+torque_limit: [25, 7]
+sweep: {low: -0.2, high: 0.4}
+gp:
+  excitation: {points: 200}
+  hyperparameter_points: 100
+  sparse_points: 40
