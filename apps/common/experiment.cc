@@ -1,7 +1,9 @@
 #include "common/experiment.h"
 
+#include <algorithm>
 #include <cinttypes>
 #include <cstdio>
+#include <filesystem>
 
 #ifdef NMPC_HAVE_IPOPT
 #include "nmpc/ipopt/ipopt_nmpc.h"
@@ -22,7 +24,21 @@ ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& 
   const bool path = name_or_path.find('/') != std::string::npos ||
                     (name_or_path.size() > 5 &&
                      name_or_path.compare(name_or_path.size() - 5, 5, ".yaml") == 0);
-  return LoadArmScenario(path ? name_or_path : dir + "/" + name_or_path + ".yaml");
+  const std::string file = path ? name_or_path : dir + "/" + name_or_path + ".yaml";
+  if (!path && !std::filesystem::exists(file)) {
+    std::vector<std::string> shipped;
+    std::error_code error;
+    for (const auto& entry : std::filesystem::directory_iterator(dir, error)) {
+      if (entry.path().extension() == ".yaml") shipped.push_back(entry.path().stem().string());
+    }
+    std::sort(shipped.begin(), shipped.end());
+    std::string known;
+    for (const std::string& s : shipped) known += (known.empty() ? "" : ", ") + s;
+    throw ScenarioError("unknown scenario '" + name_or_path + "': no file " + file +
+                        " (scenarios there: " + (known.empty() ? "none" : known) +
+                        "; or give a path to a .yaml file)");
+  }
+  return LoadArmScenario(file);
 }
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
