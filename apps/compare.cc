@@ -248,6 +248,14 @@ int Run(int argc, char** argv) {
   if (app.got_subcommand("merge")) {
     return nmpc::apps::MergeSweeps(flags.merge_inputs, flags.merge_out, !flags.no_plots);
   }
+  if (flags.sweep == 0) {
+    for (const char* flag : {"--seed", "--threads", "--shard"}) {
+      if (nmpc::apps::Given(app, flag)) {
+        std::fprintf(stderr, "nmpc_compare: %s is for sweeps: give --sweep N too\n", flag);
+        return 2;
+      }
+    }
+  }
   const std::vector<std::string>& controllers = flags.controllers;
   const std::string& out = flags.out;
   const bool no_plots = flags.no_plots, retrain = flags.retrain;

@@ -115,6 +115,7 @@ if(NMPC_BUILD_APPS)
               "--mismatch;nan" "--mismatch=0.1,nan" "--duration;nan"
               "--scenario;moon" "--scenario;/no/such.yaml" "--out;/proc/nope/x" "--bogus"
               "--shard;2/2" "--shard;1" "--shard;-1/2" "--sweep;-3" "--threads;x"
+              "--shard;0/2" "--seed;3"
               "--mismatch;0.1,0.1")
     string(REGEX REPLACE "[;/=,]" "_" name "${bad}")
     add_test(NAME app.compare.bad_flag${name}
