@@ -26,18 +26,13 @@
 // Exit status: 0 done, 1 a run diverged, 2 bad command line, scenario file
 // or output folder.
 #include <algorithm>
-#include <cerrno>
 #include <cmath>
 #include <cstdio>
-#include <cstdlib>
-#include <cstring>
 #include <exception>
 #include <fstream>
 #include <map>
 #include <memory>
-#include <sstream>
 #include <string>
-#include <sys/stat.h>
 #include <vector>
 
 #include "common/cli.h"
@@ -48,7 +43,6 @@
 namespace {
 
 using nmpc::TwoLinkArm;
-using nmpc::apps::FormatNumber;
 
 struct RunRow {
   std::string scenario;
@@ -56,35 +50,6 @@ struct RunRow {
   std::string trial;  // the mismatch trial's label
   nmpc::ClosedLoopResult<TwoLinkArm> result;
 };
-
-}  // namespace
-
-namespace nmpc::apps {
-
-bool MakeDirectory(const std::string& path, std::string* why) {
-  std::string partial;
-  std::stringstream parts(path);
-  std::string piece;
-  if (!path.empty() && path[0] == '/') partial = "/";
-  while (std::getline(parts, piece, '/')) {
-    if (piece.empty()) continue;
-    partial += piece + "/";
-    if (mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
-      *why = "cannot create output folder '" + partial + "': " + std::strerror(errno);
-      return false;
-    }
-  }
-  struct stat st;
-  if (stat(path.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
-    *why = "output path '" + path + "' is not a folder";
-    return false;
-  }
-  return true;
-}
-
-}  // namespace nmpc::apps
-
-namespace {
 
 using nmpc::apps::MakeDirectory;
 
@@ -211,16 +176,18 @@ std::vector<nmpc::ArmScenario> LoadScenarios(const CLI::App& app,
     if (Given(app, "--mismatch")) {
       s.trials.clear();
       for (double delta : flags.mismatches) {
-        s.trials.push_back({FormatNumber(delta), s.plant.Scaled(delta), delta});
+        s.trials.push_back(nmpc::UniformTrial(s.plant, delta));
         for (size_t i = 0; i + 1 < s.trials.size(); ++i) {
           if (s.trials[i].label == s.trials.back().label) {
-            throw std::invalid_argument("--mismatch " + FormatNumber(delta) + " given twice");
+            throw std::invalid_argument("--mismatch " + s.trials[i].label + " given twice");
           }
         }
       }
     }
-    if (Given(app, "--duration")) {
-      s.loop.steps = std::max(1, static_cast<int>(std::lround(flags.duration / s.loop.dt)));
+    std::string why;
+    if (Given(app, "--duration") && !nmpc::SetDuration(flags.duration, &s, &why)) {
+      throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
+                                  " with scenario " + s.name + "'s dt: " + why);
     }
     if (Given(app, "--gp-seed")) s.excitation.seed = flags.gp_seed;
     if (Given(app, "--sparse-points")) s.sparse_points = flags.sparse_points;
@@ -376,20 +343,10 @@ int Run(int argc, char** argv) {
       std::fprintf(stderr, "nmpc_compare: cannot write the plot script in '%s'\n", out.c_str());
       return 2;
     }
-    if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
-      std::fprintf(stderr,
-                   "nmpc_compare: gnuplot not found, plots skipped (install it with "
-                   "'apt-get install gnuplot-nox', then run 'gnuplot plots.gp' in %s)\n",
-                   out.c_str());
-    } else {
-      const std::string cmd = "cd '" + out + "' && gnuplot plots.gp";
-      if (std::system(cmd.c_str()) != 0) {
-        std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/plots.gp\n", out.c_str());
-      } else {
-        for (const nmpc::ArmScenario& s : scenarios) {
-          std::printf("wrote %s/%srmse.png and %s/%stracking.png\n", out.c_str(),
-                      Prefix(s.name).c_str(), out.c_str(), Prefix(s.name).c_str());
-        }
+    if (nmpc::apps::RunGnuplot(out, "plots.gp")) {
+      for (const nmpc::ArmScenario& s : scenarios) {
+        std::printf("wrote %s/%srmse.png and %s/%stracking.png\n", out.c_str(),
+                    Prefix(s.name).c_str(), out.c_str(), Prefix(s.name).c_str());
       }
     }
   }

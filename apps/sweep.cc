@@ -130,67 +130,64 @@ void SortRows(std::vector<SweepRow>* rows) {
   });
 }
 
+// The summary's metrics, in sweep_summary.csv's order.
+constexpr int kMetrics = 4;
+const char* const kMetricNames[kMetrics] = {"rmse_q1", "rmse_q2", "mean_ms", "median_ms"};
+
+// One scenario and controller over its draws: the statistics of each metric.
 struct Group {
   std::string scenario, controller;
-  std::vector<const SweepRow*> rows;
+  int diverged = 0;
+  SampleStats stats[kMetrics];
 };
 
-std::vector<Group> Groups(const std::vector<SweepRow>& rows) {
+// The groups in the order they first appear in `rows`.
+std::vector<Group> Summarise(const std::vector<SweepRow>& rows) {
   std::vector<Group> groups;
+  std::vector<std::array<std::vector<double>, kMetrics>> samples;
   for (const SweepRow& r : rows) {
-    auto g = std::find_if(groups.begin(), groups.end(), [&](const Group& x) {
-      return x.scenario == r.scenario && x.controller == r.controller;
-    });
-    if (g == groups.end()) {
-      groups.push_back({r.scenario, r.controller, {}});
-      g = groups.end() - 1;
+    size_t g = 0;
+    while (g < groups.size() &&
+           !(groups[g].scenario == r.scenario && groups[g].controller == r.controller)) {
+      ++g;
     }
-    g->rows.push_back(&r);
+    if (g == groups.size()) {
+      groups.push_back({r.scenario, r.controller, 0, {}});
+      samples.emplace_back();
+    }
+    groups[g].diverged += r.diverged;
+    const double values[kMetrics] = {r.rmse_q1, r.rmse_q2, r.mean_ms, r.median_ms};
+    for (int m = 0; m < kMetrics; ++m) samples[g][m].push_back(values[m]);
+  }
+  for (size_t g = 0; g < groups.size(); ++g) {
+    for (int m = 0; m < kMetrics; ++m) groups[g].stats[m] = ComputeSampleStats(samples[g][m]);
   }
   return groups;
 }
 
-const char* const kMetrics[] = {"rmse_q1", "rmse_q2", "mean_ms", "median_ms"};
-
-double Metric(const SweepRow& r, int m) {
-  const double values[] = {r.rmse_q1, r.rmse_q2, r.mean_ms, r.median_ms};
-  return values[m];
-}
-
-bool WriteSummary(const std::string& path, const std::vector<SweepRow>& rows) {
+bool WriteSummary(const std::string& path, const std::vector<Group>& groups) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
   std::fprintf(f, "scenario,controller,metric,runs,diverged,mean,std,p5,p50,p95\n");
-  for (const Group& g : Groups(rows)) {
-    int diverged = 0;
-    for (const SweepRow* r : g.rows) diverged += r->diverged;
-    for (int m = 0; m < 4; ++m) {
-      std::vector<double> x;
-      for (const SweepRow* r : g.rows) x.push_back(Metric(*r, m));
-      const SampleStats s = ComputeSampleStats(x);
+  for (const Group& g : groups) {
+    for (int m = 0; m < kMetrics; ++m) {
+      const SampleStats& s = g.stats[m];
       std::fprintf(f, "%s,%s,%s,%d,%d,%.12g,%.12g,%.12g,%.12g,%.12g\n", g.scenario.c_str(),
-                   g.controller.c_str(), kMetrics[m], s.n, diverged, s.mean, s.std, s.p5, s.p50,
-                   s.p95);
+                   g.controller.c_str(), kMetricNames[m], s.n, g.diverged, s.mean, s.std, s.p5,
+                   s.p50, s.p95);
     }
   }
   return std::fclose(f) == 0;
 }
 
-void PrintSummary(const std::vector<SweepRow>& rows) {
+void PrintSummary(const std::vector<Group>& groups) {
   std::printf("\n%-15s %-15s %5s %4s %23s %23s %20s\n", "scenario", "controller", "runs", "div",
               "rmse_q1 mean [p5, p95]", "rmse_q2 mean [p5, p95]", "ms mean (p50 of med)");
-  for (const Group& g : Groups(rows)) {
-    std::vector<double> x[4];
-    int diverged = 0;
-    for (const SweepRow* r : g.rows) {
-      for (int m = 0; m < 4; ++m) x[m].push_back(Metric(*r, m));
-      diverged += r->diverged;
-    }
-    const SampleStats q1 = ComputeSampleStats(x[0]), q2 = ComputeSampleStats(x[1]);
-    const SampleStats ms = ComputeSampleStats(x[2]), med = ComputeSampleStats(x[3]);
+  for (const Group& g : groups) {
+    const SampleStats &q1 = g.stats[0], &q2 = g.stats[1], &ms = g.stats[2], &med = g.stats[3];
     std::printf("%-15s %-15s %5d %4d %7.4f [%6.4f, %6.4f] %7.4f [%6.4f, %6.4f] %9.4f (%8.4f)\n",
-                g.scenario.c_str(), g.controller.c_str(), q1.n, diverged, q1.mean, q1.p5, q1.p95,
-                q2.mean, q2.p5, q2.p95, ms.mean, med.p50);
+                g.scenario.c_str(), g.controller.c_str(), q1.n, g.diverged, q1.mean, q1.p5,
+                q1.p95, q2.mean, q2.p5, q2.p95, ms.mean, med.p50);
   }
 }
 
@@ -225,8 +222,8 @@ void Plot(const std::string& out, const std::vector<SweepRow>& rows) {
   gp << "# Drawn by nmpc_compare; run 'gnuplot sweep_box.gp' in this folder to redraw.\n"
      << "set terminal pngcairo size 1500," << 380 * scenarios.size() << " font 'sans,9'\n"
      << "set termoption noenhanced\nset output 'sweep_box.png'\n"
-     << "set style fill solid 0.5 border -1\nset style boxplot outliers pointtype 7 "
-        "\nset pointsize 0.4\nset style data boxplot\nset boxwidth 0.6\nset xtics rotate by -35\n"
+     << "set style fill solid 0.5 border -1\nset style boxplot outliers pointtype 7\n"
+     << "set pointsize 0.4\nset style data boxplot\nset boxwidth 0.6\nset xtics rotate by -35\n"
      << "set grid ytics\nset multiplot layout " << scenarios.size() << ",3\n";
   const char* panels[3][3] = {{"2", "RMSE q1 (rad)", "#1f77b4"},
                               {"3", "RMSE q2 (rad)", "#ff7f0e"},
@@ -235,35 +232,27 @@ void Plot(const std::string& out, const std::vector<SweepRow>& rows) {
     gp << "set xrange [0.5:" << controllers[i] + 0.5 << "]\n";
     for (int p = 0; p < 3; ++p) {
       gp << (p == 2 ? "set logscale y\n" : "unset logscale y\n") << "set title '"
-         << scenarios[i] << ": " << panels[p][1] << ", " << draws[i] << " draws'\nplot 'sweep_box.dat' index " << i << " using (1):" << panels[p][0]
+         << scenarios[i] << ": " << panels[p][1] << ", " << draws[i] << " draws'\n"
+         << "plot 'sweep_box.dat' index " << i << " using (1):" << panels[p][0]
          << ":(0.6):1 notitle lc rgb '" << panels[p][2] << "'\n";
     }
   }
   gp << "unset multiplot\n";
   gp.close();
   dat.close();
-  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
-    std::fprintf(stderr, "nmpc_compare: gnuplot not found, sweep_box.png skipped\n");
-    return;
-  }
-  const std::string cmd = "cd '" + out + "' && gnuplot sweep_box.gp";
-  if (std::system(cmd.c_str()) != 0) {
-    std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/sweep_box.gp\n", out.c_str());
-  } else {
-    std::printf("wrote %s/sweep_box.png\n", out.c_str());
-  }
+  if (RunGnuplot(out, "sweep_box.gp")) std::printf("wrote %s/sweep_box.png\n", out.c_str());
 }
 
 int WriteOutputs(const std::string& out, const std::vector<SweepRow>& rows, bool plots) {
-  for (const char* name : {"sweep_runs.csv", "sweep_summary.csv"}) {
-    const std::string path = out + "/" + name;
-    const bool ok = name[6] == 'r' ? WriteRuns(path, rows) : WriteSummary(path, rows);
-    if (!ok) {
-      std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", path.c_str());
-      return 2;
-    }
-  }
-  PrintSummary(rows);
+  const std::vector<Group> groups = Summarise(rows);
+  const std::string runs = out + "/sweep_runs.csv", summary = out + "/sweep_summary.csv";
+  const auto cannot_write = [](const std::string& path) {
+    std::fprintf(stderr, "nmpc_compare: cannot write '%s'\n", path.c_str());
+    return 2;
+  };
+  if (!WriteRuns(runs, rows)) return cannot_write(runs);
+  if (!WriteSummary(summary, groups)) return cannot_write(summary);
+  PrintSummary(groups);
   std::printf("\nwrote %s/sweep_runs.csv (%zu runs) and %s/sweep_summary.csv\n", out.c_str(),
               rows.size(), out.c_str());
   if (plots) Plot(out, rows);
@@ -427,7 +416,7 @@ int MergeSweeps(const std::vector<std::string>& inputs, const std::string& out, 
   SortRows(&rows);
   long max_draw = 0;
   for (const SweepRow& r : rows) max_draw = std::max(max_draw, r.draw);
-  const size_t groups = Groups(rows).size();
+  const size_t groups = Summarise(rows).size();
   if (rows.size() != groups * static_cast<size_t>(max_draw + 1)) {
     std::fprintf(stderr,
                  "nmpc_compare merge: warning: %zu runs, not one per draw 0..%ld of each of the "

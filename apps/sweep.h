@@ -45,9 +45,6 @@ int RunSweep(const std::vector<ArmScenario>& scenarios, const SweepOptions& opti
 // inputs of different seeds.
 int MergeSweeps(const std::vector<std::string>& inputs, const std::string& out, bool plots);
 
-// Creates `path` and its parents; false with a reason otherwise.
-bool MakeDirectory(const std::string& path, std::string* why);
-
 }  // namespace nmpc::apps
 
 #endif  // NMPC_APPS_SWEEP_H_

@@ -111,6 +111,12 @@ if(NMPC_BUILD_APPS)
                    -DSTATUS=2
                    "-DMESSAGE=bad_scenario.yaml:6:18: controllers.nmpc.horizon: 0 is out of range"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  # --duration over a file's tiny dt: too many steps, refused (not an int overflow).
+  add_test(NAME app.compare.duration_overflow
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                   "-DARGS=--scenario;${CMAKE_CURRENT_SOURCE_DIR}/apps/tiny_dt.yaml;--duration;3600;--no-plots;--out;${CMAKE_CURRENT_BINARY_DIR}/tiny_dt"
+                   -DSTATUS=2 "-DMESSAGE=must hold 1 to 1e8 periods of dt"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
   foreach(bad "--controllers;lqr" "--mismatch;-1" "--mismatch;x" "--duration;0"
               "--mismatch;nan" "--mismatch=0.1,nan" "--duration;nan"
               "--scenario;moon" "--scenario;/no/such.yaml" "--out;/proc/nope/x" "--bogus"

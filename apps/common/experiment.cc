@@ -1,9 +1,14 @@
 #include "common/experiment.h"
 
 #include <algorithm>
+#include <cerrno>
 #include <cinttypes>
 #include <cstdio>
+#include <cstdlib>
+#include <cstring>
 #include <filesystem>
+#include <sstream>
+#include <sys/stat.h>
 
 #ifdef NMPC_HAVE_IPOPT
 #include "nmpc/ipopt/ipopt_nmpc.h"
@@ -113,10 +118,42 @@ ArmGpModels TrainGps(const ArmScenario& s, const TwoLinkArmParameters& nominal) 
                      s.gp);
 }
 
-std::string FormatNumber(double v) {
-  char buf[32];
-  std::snprintf(buf, sizeof buf, "%g", v);
-  return buf;
+bool MakeDirectory(const std::string& path, std::string* why) {
+  std::string partial;
+  std::stringstream parts(path);
+  std::string piece;
+  if (!path.empty() && path[0] == '/') partial = "/";
+  while (std::getline(parts, piece, '/')) {
+    if (piece.empty()) continue;
+    partial += piece + "/";
+    if (mkdir(partial.c_str(), 0755) != 0 && errno != EEXIST) {
+      *why = "cannot create output folder '" + partial + "': " + std::strerror(errno);
+      return false;
+    }
+  }
+  struct stat st;
+  if (stat(path.c_str(), &st) != 0 || !S_ISDIR(st.st_mode)) {
+    *why = "output path '" + path + "' is not a folder";
+    return false;
+  }
+  return true;
+}
+
+bool RunGnuplot(const std::string& folder, const std::string& script) {
+  if (std::system("command -v gnuplot >/dev/null 2>&1") != 0) {
+    std::fprintf(stderr,
+                 "nmpc_compare: gnuplot not found, plots skipped (install it with "
+                 "'apt-get install gnuplot-nox', then run 'gnuplot %s' in %s)\n",
+                 script.c_str(), folder.c_str());
+    return false;
+  }
+  const std::string cmd = "cd '" + folder + "' && gnuplot " + script;
+  if (std::system(cmd.c_str()) != 0) {
+    std::fprintf(stderr, "nmpc_compare: gnuplot failed on %s/%s\n", folder.c_str(),
+                 script.c_str());
+    return false;
+  }
+  return true;
 }
 
 bool AnyNeedsGps(const std::vector<std::string>& controllers) {

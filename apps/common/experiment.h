@@ -33,7 +33,11 @@ std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
 // Collects the excitation data on the scenario's plant and trains the four GPs.
 ArmGpModels TrainGps(const ArmScenario& s, const TwoLinkArmParameters& nominal);
 
-std::string FormatNumber(double v);  // %g
+// Creates `path` and its parents; false with a reason otherwise.
+bool MakeDirectory(const std::string& path, std::string* why);
+// Runs `gnuplot <script>` in `folder`; false (saying why on stderr) when
+// gnuplot is missing or fails.
+bool RunGnuplot(const std::string& folder, const std::string& script);
 bool AnyNeedsGps(const std::vector<std::string>& controllers);
 bool AnySparse(const std::vector<std::string>& controllers);
 

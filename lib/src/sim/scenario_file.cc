@@ -59,11 +59,21 @@ std::string FormatNumber(double v) {
   return buf;
 }
 
+}  // namespace
+
 MismatchTrial UniformTrial(const TwoLinkArmParameters& plant, double delta) {
   return MismatchTrial{FormatNumber(delta), plant.Scaled(delta), delta};
 }
 
-}  // namespace
+bool SetDuration(double duration, ArmScenario* s, std::string* why) {
+  const double steps = std::round(duration / s->loop.dt);
+  if (!(steps >= 1 && steps <= 1e8)) {
+    if (why != nullptr) *why = "must hold 1 to 1e8 periods of dt";
+    return false;
+  }
+  s->loop.steps = static_cast<int>(steps);
+  return true;
+}
 
 ArmScenario BuiltInArmScenario(const std::string& name) {
   ArmScenario s;
@@ -533,16 +543,17 @@ void ReadGp(Map& m, ArmScenario* s) {
 }
 
 // The options the controllers would refuse at construction, refused here
-// with the file's position.
-void Validate(const Where& w, const YAML::Node& root, ArmScenario* s) {
+// with the position of the controllers block (of the file, for the loop).
+void Validate(const Where& w, const YAML::Mark& controllers, const YAML::Mark& file,
+              ArmScenario* s) {
   std::string why;
-  const auto check = [&](bool ok, const char* key) {
-    if (!ok) Fail(w, root.Mark(), key, why);
+  const auto check = [&](bool ok, const YAML::Mark& mark, const char* key) {
+    if (!ok) Fail(w, mark, key, why);
   };
-  check(s->controllers.pd_id.IsValid(&why), "controllers.pd_id");
-  check(s->controllers.mpc.IsValid(2, &why), "controllers.mpc");
-  check(s->controllers.nmpc.IsValid(2, &why), "controllers.nmpc");
-  check(s->loop.IsValid(&why), "scenario");
+  check(s->controllers.pd_id.IsValid(&why), controllers, "controllers.pd_id");
+  check(s->controllers.mpc.IsValid(2, &why), controllers, "controllers.mpc");
+  check(s->controllers.nmpc.IsValid(2, &why), controllers, "controllers.nmpc");
+  check(s->loop.IsValid(&why), file, "scenario");
 }
 
 }  // namespace
@@ -590,12 +601,9 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
   double dt = s.loop.dt, duration = s.loop.steps * s.loop.dt;
   top.Real("dt", &dt, Range{0.0, 10.0, true});
   top.Real("duration", &duration, Range{0.0, 1e6, true});
-  const double steps = std::round(duration / dt);
-  if (steps < 1 || steps > 1e8) {
-    Fail(w, root.Mark(), "duration", "must hold 1 to 1e8 periods of dt");
-  }
   s.loop.dt = dt;
-  s.loop.steps = static_cast<int>(steps);
+  std::string why;
+  if (!SetDuration(duration, &s, &why)) Fail(w, root.Mark(), "duration", why);
   top.Integer("plant_substeps", &s.loop.plant_substeps, 1, 10000);
   const YAML::Node limit = top.Get("torque_limit");
   if (limit.IsDefined()) {
@@ -615,7 +623,9 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
     o->discretization.dt = dt;
   }
   s.excitation.dt = dt;
+  YAML::Mark controllers_mark = root.Mark();
   if (SubMap(top, "controllers", &n)) {
+    controllers_mark = n.Mark();
     Map m(w, n, "controllers");
     ReadControllers(m, &s);
   }
@@ -624,7 +634,7 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
     ReadGp(m, &s);
   }
   top.Finish();
-  Validate(w, root, &s);
+  Validate(w, controllers_mark, root.Mark(), &s);
   return s;
 }
 

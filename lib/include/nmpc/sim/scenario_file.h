@@ -45,6 +45,11 @@ struct MismatchTrial {
   double delta = NAN;            // the uniform delta; NaN for the other kinds
 };
 
+// The paper's kind of trial: every parameter of `plant` but g times
+// (1 + delta), labelled "%g" of delta ("0.2"). Throws std::invalid_argument
+// when delta <= -1 or is not finite.
+MismatchTrial UniformTrial(const TwoLinkArmParameters& plant, double delta);
+
 struct MismatchDistribution {
   double low = 0.0, high = 0.3;  // factor 1 + u, u ~ U[low, high], per parameter
 };
@@ -72,6 +77,10 @@ struct ArmScenario {
   GpOptions gp = PaperGpOptions();
   int sparse_points = 150;               // the *_sparse controllers' GPs
 };
+
+// Sets s->loop.steps = round(duration / dt); false (nothing set) unless
+// that is 1 to 1e8 steps.
+bool SetDuration(double duration, ArmScenario* s, std::string* why);
 
 // The paper scenario (name "paper") or the torque-limited one
 // ("torque_limited") as the library builds them without a file: the values
