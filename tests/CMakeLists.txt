@@ -20,6 +20,7 @@ add_executable(nmpc_tests
   model/manipulator_test.cc
   model/pendulum_test.cc
   model/two_link_arm_test.cc
+  ocp/riccati_qp_test.cc
   sim/closed_loop_test.cc
   sim/gp_training_test.cc
   sim/metrics_test.cc

@@ -1,0 +1,651 @@
+// The stage-structured QP of a multiple-shooting SQP step, solved by a
+// Riccati recursion (work linear in the horizon N):
+//
+//   minimise  sum_{k<N} 1/2 [x;u]' [Q S'; S R] [x;u] + q'x + r'u  + 1/2 x_N'Q_N x_N + q_N'x_N
+//   s.t.      x_0 = xbar_0,   x_{k+1} = A_k x_k + B_k u_k + b_k
+//             lo_k <= C_k x_k + D_k u_k <= hi_k   (rows, either side may be infinite)
+//             soft rows: lo - s_lo <= g <= hi + s_hi, s >= 0, cost l1 s + 1/2 l2 s^2
+//
+// Inequalities by a primal-dual interior point (Mehrotra predictor-corrector)
+// in the Riccati structure, as HPIPM does: each side of a row has a slack
+// t >= 0 and a multiplier lam >= 0 (soft rows also s >= 0 and its nu >= 0);
+// eliminating them per row leaves an equality-constrained LQ problem with
+// the Hessian Q + C' W C (W diagonal, per row) and a modified gradient, one
+// backward Riccati factorisation per iteration, two vector passes
+// (predictor, corrector). The LQ solve returns the dynamics multipliers pi
+// directly (pi_{k+1} = P_{k+1} x_{k+1} + p_{k+1}, the value function's
+// gradient). Without inequality rows the QP is one LQ solve.
+//
+// Why an interior point and not an active set: its iteration count hardly
+// depends on how many bounds are active, each iteration is one Riccati pass
+// whatever the active set, and it needs no combinatorial book-keeping
+// inside the recursion; it does not warm-start (an active set would).
+//
+// Fixed sizes per stage (Nx states, Nu inputs, at most Ng rows); buffers
+// sized by the constructor: Solve() does not allocate.
+#ifndef NMPC_OCP_RICCATI_QP_H_
+#define NMPC_OCP_RICCATI_QP_H_
+
+#include <algorithm>
+#include <cmath>
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+#include <Eigen/StdVector>
+
+namespace nmpc {
+
+struct RiccatiQpOptions {
+  int max_iterations = 50;         // interior-point iterations
+  double tolerance = 1e-9;         // on stationarity, equalities and inequalities
+  double complementarity = 1e-10;  // on the mean complementarity mu
+  double fraction_to_boundary = 0.995;
+  // Added to the diagonal of each stage's Hessian (keeps R + B'PB positive
+  // when a residual does not depend on u); changes the steps, never a
+  // converged SQP's solution.
+  double regularization = 0.0;
+
+  bool IsValid(std::string* why) const {
+    auto fail = [why](const char* m) {
+      if (why) *why = m;
+      return false;
+    };
+    if (max_iterations < 1) return fail("qp.max_iterations must be >= 1");
+    if (!(tolerance > 0.0) || !(complementarity > 0.0)) return fail("qp tolerances must be > 0");
+    if (!(fraction_to_boundary > 0.0 && fraction_to_boundary < 1.0)) {
+      return fail("qp.fraction_to_boundary must be in (0, 1)");
+    }
+    if (!(regularization >= 0.0) || !std::isfinite(regularization)) {
+      return fail("qp.regularization must be finite and >= 0");
+    }
+    return true;
+  }
+};
+
+struct RiccatiQpInfo {
+  bool converged = false;
+  int iterations = 0;
+  double stationarity = 0.0, equality = 0.0, inequality = 0.0, complementarity = 0.0;
+  const char* message = "";
+};
+
+template <int Nx, int Nu, int Ng>
+class RiccatiQp {
+ public:
+  using VecX = Eigen::Matrix<double, Nx, 1>;
+  using VecU = Eigen::Matrix<double, Nu, 1>;
+  using VecG = Eigen::Matrix<double, Ng, 1>;
+  using MatXX = Eigen::Matrix<double, Nx, Nx>;
+  using MatXU = Eigen::Matrix<double, Nx, Nu>;
+  using MatUX = Eigen::Matrix<double, Nu, Nx>;
+  using MatUU = Eigen::Matrix<double, Nu, Nu>;
+  using MatGX = Eigen::Matrix<double, Ng, Nx>;
+  using MatGU = Eigen::Matrix<double, Ng, Nu>;
+  using SideG = Eigen::Matrix<double, Ng, 2>;  // column 0: lower side, 1: upper side
+
+  // The data of stage k (k = N: only Q, q, C, lo, hi and the soft fields
+  // are read; its u is absent).
+  struct Stage {
+    MatXX A = MatXX::Zero();
+    MatXU B = MatXU::Zero();
+    VecX b = VecX::Zero();
+    MatXX Q = MatXX::Zero();
+    MatUX S = MatUX::Zero();
+    MatUU R = MatUU::Zero();
+    VecX q = VecX::Zero();
+    VecU r = VecU::Zero();
+    MatGX C = MatGX::Zero();
+    MatGU D = MatGU::Zero();
+    VecG lo = VecG::Constant(-INFINITY), hi = VecG::Constant(INFINITY);
+    Eigen::Matrix<bool, Ng, 1> soft = Eigen::Matrix<bool, Ng, 1>::Constant(false);
+    VecG l1 = VecG::Zero(), l2 = VecG::Zero();
+    EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  };
+
+  explicit RiccatiQp(int horizon) : n_(horizon) {
+    stages_.resize(n_ + 1);
+    work_.resize(n_ + 1);
+    x_.assign(n_ + 1, VecX::Zero());
+    u_.assign(n_ + 1, VecU::Zero());
+    pi_.assign(n_ + 1, VecX::Zero());
+  }
+
+  int horizon() const { return n_; }
+  Stage& stage(int k) { return stages_[k]; }
+  const Stage& stage(int k) const { return stages_[k]; }
+  VecX& initial_state() { return xbar0_; }
+
+  // Solution: x_k, u_k, the multipliers pi_k (k = 0: of x_0 = xbar_0;
+  // k >= 1: of the dynamics of interval k-1), and per row the multipliers
+  // of its lower and upper sides (>= 0) and slacks (soft rows).
+  const VecX& x(int k) const { return x_[k]; }
+  const VecU& u(int k) const { return u_[k]; }
+  const VecX& pi(int k) const { return pi_[k]; }
+  const SideG& multipliers(int k) const { return work_[k].lam; }
+  const SideG& slacks(int k) const { return work_[k].s; }
+
+  RiccatiQpInfo Solve(const RiccatiQpOptions& o) {
+    RiccatiQpInfo info;
+    const int m = Initialize();
+    if (m == 0) {
+      // An equality-constrained LQ problem: one factorisation and solve.
+      info.iterations = 1;
+      if (!BuildAndFactorize(o, /*barrier=*/false)) return Failed(&info, "Riccati factorisation failed");
+      VectorPass(/*barrier=*/false);
+      ForwardPass(/*step=*/1.0, /*delta=*/false);
+      info.converged = true;
+      Residuals(&info);
+      return info;
+    }
+    // Tolerances relative to the data's scale (a cost weighted by 1e4 has
+    // gradients of that size), and a floor on the centring target: driving mu
+    // far below its tolerance only makes the barrier weights lam / t
+    // overflow the Riccati recursion.
+    const double scale = DataScale();
+    const double mu_floor = 0.1 * o.complementarity;
+    for (int it = 0; it < o.max_iterations; ++it) {
+      info.iterations = it + 1;
+      const double mu = Complementarity() / m;
+      if (it > 0) {
+        Residuals(&info);
+        info.complementarity = mu;
+        if (info.stationarity <= o.tolerance * scale && info.equality <= o.tolerance * scale &&
+            info.inequality <= o.tolerance * scale && mu <= o.complementarity) {
+          info.converged = true;
+          info.iterations = it;
+          return info;
+        }
+      }
+      if (!std::isfinite(mu)) return Failed(&info, "QP iterate is not finite");
+      // Predictor (affine scaling, sigma = 0).
+      SetComplementarityTargets(0.0, /*corrector=*/false);
+      if (!BuildAndFactorize(o, /*barrier=*/true)) return Failed(&info, "Riccati factorisation failed");
+      VectorPass(/*barrier=*/true);
+      ForwardPass(1.0, /*delta=*/true);
+      RecoverInequalitySteps();
+      const double alpha_aff = MaxStep(1.0);
+      const double mu_aff = ComplementarityAfter(alpha_aff) / m;
+      const double sigma = std::pow(std::min(1.0, mu_aff / std::max(mu, 1e-300)), 3);
+      // Corrector: centring plus the second-order term, same factorisation.
+      SaveAffine();
+      SetComplementarityTargets(std::max(sigma * mu, mu_floor), /*corrector=*/true);
+      UpdateGradients();
+      VectorPass(/*barrier=*/true);
+      ForwardPass(1.0, /*delta=*/true);
+      RecoverInequalitySteps();
+      const double alpha = std::min(1.0, o.fraction_to_boundary * MaxStep(1.0 / o.fraction_to_boundary));
+      TakeStep(alpha);
+    }
+    Residuals(&info);
+    info.complementarity = Complementarity() / m;
+    info.message = "QP interior point reached its iteration cap (hard constraints infeasible?)";
+    return info;
+  }
+
+  // The LQ split of the real-time iteration (no inequality rows): Factorize()
+  // before x_0 is known (P_k, K_k, and the feedforward k_k), then
+  // FeedbackInput(xbar0) = u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
+  // whole solution. False when R + B'PB is not positive definite.
+  bool Factorize(const RiccatiQpOptions& o) {
+    Initialize();
+    if (!BuildAndFactorize(o, false)) return false;
+    VectorPass(false);
+    return true;
+  }
+  VecU FeedbackInput(const VecX& xbar0) const {
+    return work_[0].K * xbar0 + work_[0].kff;
+  }
+  void Expand(const VecX& xbar0) {
+    xbar0_ = xbar0;
+    xbar0_work_ = xbar0;
+    ForwardPass(1.0, false);
+  }
+
+ private:
+  struct Work {
+    // Barrier-modified Hessian and gradient, dynamics residual.
+    MatXX Qt;
+    MatUX St;
+    MatUU Rt;
+    VecX qt, be;
+    VecU rt;
+    // Riccati: value function P, p; gain K, feedforward kff.
+    MatXX P;
+    VecX p;
+    MatUX K;
+    VecU kff;
+    Eigen::LLT<MatUU> llt;
+    // Interior-point quantities per row and side.
+    Eigen::Matrix<bool, Ng, 2> has;
+    SideG t, lam, s, nu;          // slack, multiplier, soft slack, its multiplier
+    SideG dt, dlam, ds, dnu;      // steps
+    SideG dt_aff, dlam_aff, ds_aff, dnu_aff;
+    SideG rc, rcs;                // complementarity targets' residuals
+    SideG Wt, et, Z;              // eliminated weights and offsets
+    VecX dx;
+    VecU du;
+    VecX pi_new;
+    EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  };
+
+  static double Sign(int side) { return side == 0 ? 1.0 : -1.0; }
+  // max(1, the largest gradient, offset or finite bound entry).
+  double DataScale() const {
+    double s = 1.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Stage& st = stages_[k];
+      s = std::max(s, st.q.template lpNorm<Eigen::Infinity>());
+      if (k < n_) {
+        s = std::max(s, st.r.template lpNorm<Eigen::Infinity>());
+        s = std::max(s, st.b.template lpNorm<Eigen::Infinity>());
+      }
+      for (int i = 0; i < Ng; ++i) {
+        if (std::isfinite(st.lo[i])) s = std::max(s, std::abs(st.lo[i]));
+        if (std::isfinite(st.hi[i])) s = std::max(s, std::abs(st.hi[i]));
+      }
+    }
+    return s;
+  }
+  bool Present(int k, int i, int side) const {
+    const Stage& st = stages_[k];
+    return side == 0 ? std::isfinite(st.lo[i]) : std::isfinite(st.hi[i]);
+  }
+  // g = C x + D u at the current iterate (rows of stage k).
+  VecG RowValues(int k) const {
+    VecG g = stages_[k].C * x_[k];
+    if (k < n_) g.noalias() += stages_[k].D * u_[k];
+    return g;
+  }
+  // y = sign (g - bound): the side's margin at the iterate.
+  double Margin(int k, int i, int side, const VecG& g) const {
+    const Stage& st = stages_[k];
+    return side == 0 ? g[i] - st.lo[i] : st.hi[i] - g[i];
+  }
+
+  // Zero start, interior slacks and multipliers. Returns the number of
+  // present sides.
+  int Initialize() {
+    int m = 0;
+    for (int k = 0; k <= n_; ++k) {
+      x_[k].setZero();
+      u_[k].setZero();
+      pi_[k].setZero();
+      Work& w = work_[k];
+      const VecG g = RowValues(k);
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          const bool has = Present(k, i, side);
+          w.has(i, side) = has;
+          w.t(i, side) = 1.0;
+          w.lam(i, side) = 0.0;
+          w.s(i, side) = 0.0;
+          w.nu(i, side) = 0.0;
+          if (!has) continue;
+          ++m;
+          const double y = Margin(k, i, side, g);
+          if (stages_[k].soft[i]) {
+            w.s(i, side) = 1.0 + std::max(0.0, -y);
+            w.nu(i, side) = 1.0;
+            w.t(i, side) = y + w.s(i, side);
+          } else {
+            w.t(i, side) = std::max(y, 1.0);
+          }
+          w.lam(i, side) = 1.0;
+        }
+      }
+    }
+    xbar0_work_ = xbar0_;
+    return m;
+  }
+
+  double Complementarity() const {
+    double c = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Work& w = work_[k];
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          if (!w.has(i, side)) continue;
+          c += w.lam(i, side) * w.t(i, side);
+          if (stages_[k].soft[i]) c += w.nu(i, side) * w.s(i, side);
+        }
+      }
+    }
+    return c;
+  }
+  double ComplementarityAfter(double a) const {
+    double c = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Work& w = work_[k];
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          if (!w.has(i, side)) continue;
+          c += (w.lam(i, side) + a * w.dlam(i, side)) * (w.t(i, side) + a * w.dt(i, side));
+          if (stages_[k].soft[i]) {
+            c += (w.nu(i, side) + a * w.dnu(i, side)) * (w.s(i, side) + a * w.ds(i, side));
+          }
+        }
+      }
+    }
+    return c;
+  }
+
+  // rc = lam t - target (+ the affine second-order term in the corrector).
+  void SetComplementarityTargets(double target, bool corrector) {
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      w.rc = w.lam.cwiseProduct(w.t).array() - target;
+      w.rcs = w.nu.cwiseProduct(w.s).array() - target;
+      if (corrector) {
+        w.rc += w.dlam_aff.cwiseProduct(w.dt_aff);
+        w.rcs += w.dnu_aff.cwiseProduct(w.ds_aff);
+      }
+    }
+  }
+  void SaveAffine() {
+    for (Work& w : work_) {
+      w.dt_aff = w.dt;
+      w.dlam_aff = w.dlam;
+      w.ds_aff = w.ds;
+      w.dnu_aff = w.dnu;
+    }
+  }
+
+  // Per side: W = lam / t and, soft, Z = l2 + W + nu / s; the eliminated
+  // weight Wt = W (1 - W / Z) and offset et (see the header comment's
+  // elimination: dlam = -et - Wt c' d).
+  void EliminatedTerms(int k) {
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    const VecG g = RowValues(k);
+    for (int i = 0; i < Ng; ++i) {
+      for (int side = 0; side < 2; ++side) {
+        w.Wt(i, side) = 0.0;
+        w.et(i, side) = 0.0;
+        if (!w.has(i, side)) continue;
+        const double t = w.t(i, side), lam = w.lam(i, side);
+        const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
+        const double W = lam / t;
+        const double e = (w.rc(i, side) + lam * rp) / t;
+        if (st.soft[i]) {
+          const double s = w.s(i, side), nu = w.nu(i, side);
+          const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
+          const double Z = st.l2[i] + W + nu / s;
+          w.Z(i, side) = Z;
+          w.Wt(i, side) = W * (1.0 - W / Z);
+          w.et(i, side) = e - (W / Z) * (rs + e + w.rcs(i, side) / s);
+        } else {
+          w.Wt(i, side) = W;
+          w.et(i, side) = e;
+        }
+      }
+    }
+  }
+
+  // Gradient of the eliminated LQ problem at the iterate: H d + g + C'gamma.
+  void UpdateGradients() {
+    for (int k = 0; k <= n_; ++k) {
+      EliminatedTerms(k);
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      const VecG gamma = -(w.lam.col(0) - w.et.col(0)) + (w.lam.col(1) - w.et.col(1));
+      w.qt.noalias() = st.Q * x_[k];
+      w.qt += st.q;
+      w.qt.noalias() += st.C.transpose() * gamma;
+      if (k < n_) {
+        w.qt.noalias() += st.S.transpose() * u_[k];
+        w.rt.noalias() = st.R * u_[k];
+        w.rt += st.r;
+        w.rt.noalias() += st.S * x_[k];
+        w.rt.noalias() += st.D.transpose() * gamma;
+        w.be.noalias() = st.A * x_[k];
+        w.be.noalias() += st.B * u_[k];
+        w.be += st.b - x_[k + 1];
+      }
+    }
+    xbar0_work_ = xbar0_ - x_[0];
+  }
+
+  bool BuildAndFactorize(const RiccatiQpOptions& o, bool barrier) {
+    if (barrier) {
+      UpdateGradients();
+    } else {
+      for (int k = 0; k <= n_; ++k) {
+        Work& w = work_[k];
+        const Stage& st = stages_[k];
+        w.qt = st.q;
+        if (k < n_) {
+          w.rt = st.r;
+          w.be = st.b;
+        }
+      }
+      xbar0_work_ = xbar0_;
+    }
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      w.Qt = st.Q;
+      w.Qt.diagonal().array() += o.regularization;
+      if (k < n_) {
+        w.St = st.S;
+        w.Rt = st.R;
+        w.Rt.diagonal().array() += o.regularization;
+      }
+      if (barrier) {
+        const VecG wsum = w.Wt.col(0) + w.Wt.col(1);
+        w.Qt.noalias() += st.C.transpose() * wsum.asDiagonal() * st.C;
+        if (k < n_) {
+          w.St.noalias() += st.D.transpose() * wsum.asDiagonal() * st.C;
+          w.Rt.noalias() += st.D.transpose() * wsum.asDiagonal() * st.D;
+        }
+      }
+    }
+    // Backward: P_N = Qt_N, and for k < N the gain K = -Quu^-1 Qux and
+    //   P_k = Qt + K'Rt K + St'K + K'St + (A + B K)' P_{k+1} (A + B K),
+    // which equals Qxx - K'Quu K but stays positive semidefinite in rounding
+    // when the barrier weights of nearly active rows grow large (the short
+    // form loses definiteness there and the next Cholesky fails).
+    work_[n_].P = work_[n_].Qt;
+    for (int k = n_ - 1; k >= 0; --k) {
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      const MatXX& Pn = work_[k + 1].P;
+      const MatXU PB = Pn * st.B;
+      MatUU Quu = w.Rt;
+      Quu.noalias() += st.B.transpose() * PB;
+      MatUX Qux = w.St;
+      Qux.noalias() += PB.transpose() * st.A;
+      w.llt.compute(Quu);
+      if (w.llt.info() != Eigen::Success) {
+        // Rounding near a singular Quu: a relative shift, once.
+        Quu.diagonal().array() += 1e-12 * (1.0 + Quu.diagonal().cwiseAbs().maxCoeff());
+        w.llt.compute(Quu);
+        if (w.llt.info() != Eigen::Success) return false;
+      }
+      w.K = -Qux;
+      w.llt.solveInPlace(w.K);
+      MatXX closed = st.A;
+      closed.noalias() += st.B * w.K;
+      const MatXX Pc = Pn * closed;
+      const MatUX RK = w.Rt * w.K;
+      const MatXX SK = w.St.transpose() * w.K;
+      w.P = w.Qt;
+      w.P.noalias() += w.K.transpose() * RK;
+      w.P += SK + SK.transpose();
+      w.P.noalias() += closed.transpose() * Pc;
+      w.P = 0.5 * (w.P + w.P.transpose()).eval();
+      if (!w.P.allFinite()) return false;
+    }
+    return true;
+  }
+
+  // Backward vector pass: p_k and the feedforward kff from the gradients.
+  void VectorPass(bool /*barrier*/) {
+    work_[n_].p = work_[n_].qt;
+    for (int k = n_ - 1; k >= 0; --k) {
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      const Work& nx = work_[k + 1];
+      VecX v = nx.p;
+      v.noalias() += nx.P * w.be;
+      VecU qu = w.rt;
+      qu.noalias() += st.B.transpose() * v;
+      VecX qx = w.qt;
+      qx.noalias() += st.A.transpose() * v;
+      w.kff = -qu;
+      w.llt.solveInPlace(w.kff);
+      w.p = qx;
+      w.p.noalias() += w.K.transpose() * qu;
+    }
+  }
+
+  // Forward pass from the initial residual: the step (delta = true, stored
+  // in dx, du and the new multipliers in pi_new) or, for an LQ problem, the
+  // solution itself.
+  void ForwardPass(double /*step*/, bool delta) {
+    VecX dx = xbar0_work_;
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      w.dx = dx;
+      w.pi_new.noalias() = w.P * dx;
+      w.pi_new += w.p;
+      if (k == n_) break;
+      const Stage& st = stages_[k];
+      w.du.noalias() = w.K * dx;
+      w.du += w.kff;
+      VecX next = w.be;
+      next.noalias() += st.A * dx;
+      next.noalias() += st.B * w.du;
+      dx = next;
+    }
+    if (!delta) {
+      for (int k = 0; k <= n_; ++k) {
+        x_[k] = work_[k].dx;
+        if (k < n_) u_[k] = work_[k].du;
+        pi_[k] = work_[k].pi_new;
+      }
+    }
+  }
+
+  void RecoverInequalitySteps() {
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      VecG dg = st.C * w.dx;
+      if (k < n_) dg.noalias() += st.D * w.du;
+      const VecG g = RowValues(k);
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          w.dt(i, side) = w.dlam(i, side) = w.ds(i, side) = w.dnu(i, side) = 0.0;
+          if (!w.has(i, side)) continue;
+          const double cd = Sign(side) * dg[i];
+          const double t = w.t(i, side), lam = w.lam(i, side);
+          const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
+          double ds = 0.0;
+          if (st.soft[i]) {
+            const double s = w.s(i, side), nu = w.nu(i, side);
+            const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
+            const double W = lam / t;
+            const double e = (w.rc(i, side) + lam * rp) / t;
+            ds = -(rs + e + w.rcs(i, side) / s + W * cd) / w.Z(i, side);
+            w.ds(i, side) = ds;
+            w.dnu(i, side) = (-w.rcs(i, side) - nu * ds) / s;
+          }
+          w.dt(i, side) = cd + ds + rp;
+          w.dlam(i, side) = (-w.rc(i, side) - lam * w.dt(i, side)) / t;
+        }
+      }
+    }
+  }
+
+  // The largest a <= cap keeping t, lam, s, nu >= 0.
+  double MaxStep(double cap) const {
+    double a = cap;
+    auto limit = [&a](double v, double dv) {
+      if (dv < 0.0) a = std::min(a, -v / dv);
+    };
+    for (int k = 0; k <= n_; ++k) {
+      const Work& w = work_[k];
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          if (!w.has(i, side)) continue;
+          limit(w.t(i, side), w.dt(i, side));
+          limit(w.lam(i, side), w.dlam(i, side));
+          if (stages_[k].soft[i]) {
+            limit(w.s(i, side), w.ds(i, side));
+            limit(w.nu(i, side), w.dnu(i, side));
+          }
+        }
+      }
+    }
+    return a;
+  }
+
+  void TakeStep(double a) {
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      x_[k] += a * w.dx;
+      if (k < n_) u_[k] += a * w.du;
+      pi_[k] += a * (w.pi_new - pi_[k]);
+      w.t += a * w.dt;
+      w.lam += a * w.dlam;
+      w.s += a * w.ds;
+      w.nu += a * w.dnu;
+    }
+  }
+
+  // KKT residuals of the QP at the iterate (infinity norms).
+  void Residuals(RiccatiQpInfo* info) const {
+    double stat = 0.0, eq = (xbar0_ - x_[0]).template lpNorm<Eigen::Infinity>(), ineq = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Stage& st = stages_[k];
+      const Work& w = work_[k];
+      const VecG mult = w.lam.col(0) - w.lam.col(1);  // d/dg of -sum lam sign (g - b)
+      VecX gx = st.Q * x_[k] + st.q - st.C.transpose() * mult - pi_[k];
+      if (k < n_) {
+        gx.noalias() += st.S.transpose() * u_[k];
+        gx.noalias() += st.A.transpose() * pi_[k + 1];
+        VecU gu = st.R * u_[k] + st.S * x_[k] + st.r - st.D.transpose() * mult;
+        gu.noalias() += st.B.transpose() * pi_[k + 1];
+        stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
+        const VecX e = st.A * x_[k] + st.B * u_[k] + st.b - x_[k + 1];
+        eq = std::max(eq, e.template lpNorm<Eigen::Infinity>());
+      }
+      stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
+      const VecG g = RowValues(k);
+      for (int i = 0; i < Ng; ++i) {
+        for (int side = 0; side < 2; ++side) {
+          if (!w.has(i, side)) continue;
+          // The side's primal residual y + s - t (t >= 0: below -tol only
+          // when the row is violated).
+          ineq = std::max(ineq, std::abs(Margin(k, i, side, g) + w.s(i, side) - w.t(i, side)));
+          if (st.soft[i]) {
+            const double rs = st.l1[i] + st.l2[i] * w.s(i, side) - w.lam(i, side) - w.nu(i, side);
+            stat = std::max(stat, std::abs(rs));
+          }
+        }
+      }
+    }
+    info->stationarity = stat;
+    info->equality = eq;
+    info->inequality = std::max(0.0, ineq);
+  }
+
+  static RiccatiQpInfo Failed(RiccatiQpInfo* info, const char* why) {
+    info->converged = false;
+    info->message = why;
+    return *info;
+  }
+
+  int n_;
+  std::vector<Stage, Eigen::aligned_allocator<Stage>> stages_;
+  std::vector<Work, Eigen::aligned_allocator<Work>> work_;
+  std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
+  std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
+  VecX xbar0_ = VecX::Zero(), xbar0_work_ = VecX::Zero();
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_OCP_RICCATI_QP_H_

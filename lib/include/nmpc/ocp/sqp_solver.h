@@ -1,0 +1,785 @@
+// Gauss-Newton SQP over multiple shooting for the optimal-control problem of
+// problem.h, its QPs solved by a Riccati recursion (riccati_qp.h), so that
+// the work per iteration grows linearly with the horizon.
+//
+// Variables w = (x_0 .. x_N, u_0 .. u_{N-1}). Each iteration linearises every
+// stage with Jets (stage_evaluator.h): A_k, B_k, the defect
+// b_k = f(x_k, u_k, p_k) - x_{k+1}, the residual r_k and its Jacobian J_k
+// (Gauss-Newton Hessian J'J, gradient J'r), and the constraints; the QP in
+// the step (dx, du) keeps dx_0 = x0 - x_0, the linearised dynamics and the
+// linearised inequalities (soft ones with slacks). The step is accepted by a
+// backtracking line search on the exact L1 merit
+//   phi(w) = cost(w) + nu (|defects|_1 + |hard violations|_1),
+// where nu exceeds the largest multiplier, with Armijo's condition against
+// the decrease the QP model predicts. Stops when the step is below
+// step_tolerance, or the KKT residuals (summary.h) are below their
+// tolerances, or the predicted decrease is below the cost's resolution
+// (converged), or at max_iterations.
+//
+// Real-time iteration (options.real_time_iteration): one QP per control
+// step, split as in acados:
+//   Prepare():     linearise at the warm start (x_0 = the state predicted
+//                  from the last measurement and command), factorise;
+//   Feedback(x0):  dx_0 = x0 - x_0; without inequality rows u_0 from the
+//                  feedback law u_0 + K_0 dx_0 + k_0 (microseconds), then the
+//                  full step; with rows the interior-point QP.
+//
+//   nmpc::SqpSolver<CartPoleSwingUp> sqp(problem, constraints, options);
+//   for each control step:
+//     sqp.SetParameter(k, p_k) ...;          // k = 0 .. N, if kNp > 0
+//     const nmpc::OcpSummary& s = sqp.Solve(x);  // never throws
+//     apply(sqp.command());                  // safe on failure too
+//     sqp.ShiftWarmStart();
+//
+// The constructor validates and allocates; no solve allocates.
+#ifndef NMPC_OCP_SQP_SOLVER_H_
+#define NMPC_OCP_SQP_SOLVER_H_
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <functional>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <Eigen/StdVector>
+
+#include "nmpc/ocp/constraints.h"
+#include "nmpc/ocp/problem.h"
+#include "nmpc/ocp/riccati_qp.h"
+#include "nmpc/ocp/stage_evaluator.h"
+#include "nmpc/ocp/summary.h"
+
+namespace nmpc {
+
+// One SQP iteration, for SqpOptions::log.
+struct SqpIteration {
+  int iteration = 0;
+  double cost = 0.0;           // at the iterate before the step
+  double infeasibility = 0.0;  // |defects|_1 + |hard violations|_1 there
+  double step = 0.0;           // |dw|_inf of the QP's step
+  double alpha = 0.0;          // accepted step length (0: none)
+  double predicted = 0.0;      // the merit decrease the QP model predicts
+  double penalty = 0.0;        // nu of the merit
+  int qp_iterations = 0;
+};
+
+struct SqpOptions {
+  int horizon = 10;                  // N intervals
+  int max_iterations = 50;           // SQP iterations per solve (converged mode)
+  double step_tolerance = 1e-8;      // converged when |alpha dw|_inf <= this
+  // Also converged when, at a new linearisation, every KKT residual
+  // (summary.h, with the last QP's multipliers) is below its tolerance.
+  double stationarity_tolerance = 1e-9;
+  double equality_tolerance = 1e-10;
+  double inequality_tolerance = 1e-9;
+  int max_line_search_steps = 10;    // halvings of the step before giving up
+  double armijo = 1e-4;              // sufficient-decrease constant, in (0, 0.5)
+  // Also converged when the predicted decrease is below this times the
+  // merit (its resolution: a learned model's rounding noise makes a line
+  // search fail below it).
+  double cost_resolution = 1e-10;
+  // One QP per control step (max_iterations and the line search unused).
+  bool real_time_iteration = false;
+  RiccatiQpOptions qp;
+  // Real-time iteration: also compute the KKT residuals in Feedback (a few
+  // small products per stage after the command is known; off, they are 0).
+  bool rti_residuals = false;
+  // The command after a failed solve: if set and it returns true with a
+  // finite input u[0 .. kNu), that input (clipped to the input bounds);
+  // otherwise the warm start's first input (the previous plan shifted),
+  // clipped. Called with the measured state x[0 .. kNx); must not throw.
+  std::function<bool(const double* x, double* u)> fallback;
+  // Called after each SQP iteration of a converged solve, if set (logging;
+  // must not throw).
+  std::function<void(const SqpIteration&)> log;
+
+  bool IsValid(std::string* why) const {
+    auto fail = [why](const char* m) {
+      if (why) *why = m;
+      return false;
+    };
+    if (horizon < 1) return fail("horizon must be >= 1");
+    if (max_iterations < 1) return fail("max_iterations must be >= 1");
+    if (!(step_tolerance > 0.0)) return fail("step_tolerance must be > 0");
+    if (!(stationarity_tolerance > 0.0) || !(equality_tolerance > 0.0) ||
+        !(inequality_tolerance > 0.0)) {
+      return fail("KKT tolerances must be > 0");
+    }
+    if (max_line_search_steps < 0) return fail("max_line_search_steps must be >= 0");
+    if (!(armijo > 0.0 && armijo < 0.5)) return fail("armijo must be in (0, 0.5)");
+    if (!(cost_resolution >= 0.0)) return fail("cost_resolution must be >= 0");
+    return qp.IsValid(why);
+  }
+};
+
+template <class Problem>
+class SqpSolver {
+ public:
+  using Traits = OcpTraits<Problem>;
+  static constexpr int kNx = Traits::kNx, kNu = Traits::kNu, kNr = Traits::kNr,
+                       kNrN = Traits::kNrN, kNp = Traits::kNp, kNh = Traits::kNh,
+                       kNhN = Traits::kNhN;
+  // QP rows per stage: inputs, states, then path (k < N) or terminal (k = N).
+  static constexpr int kRowU = 0, kRowX = kNu, kRowH = kNu + kNx;
+  static constexpr int kNg = kNu + kNx + (kNh > kNhN ? kNh : kNhN);
+  using State = typename Traits::State;
+  using Input = typename Traits::Input;
+  using Parameter = typename Traits::Parameter;
+  using Evaluator = StageEvaluator<Problem>;
+  using Qp = RiccatiQp<kNx, kNu, kNg>;
+
+  SqpSolver(const Problem& problem, const OcpConstraints<Problem>& constraints,
+            const SqpOptions& options)
+      : options_(Validated(options, constraints)),
+        constraints_(constraints),
+        eval_(problem),
+        n_(options.horizon),
+        qp_(options.horizon) {
+    x_.assign(n_ + 1, State::Zero());
+    u_.assign(n_, Input::Zero());
+    x_trial_ = x_;
+    u_trial_ = u_;
+    x_saved_ = x_;
+    u_saved_ = u_;
+    p_.assign(n_ + 1, Parameter::Zero());
+    lin_.resize(n_ + 1);
+    lin_trial_.resize(n_ + 1);
+    pi_.assign(n_ + 1, State::Zero());
+    lam_.assign(n_ + 1, Qp::SideG::Zero());
+    for (int k = 0; k <= n_; ++k) SetRowStructure(k);
+    u_lo_.setConstant(-INFINITY);
+    u_hi_.setConstant(INFINITY);
+    for (int i = 0; i < kNu; ++i) {
+      const InequalityBound& b = constraints_.input()[i];
+      if (b.active()) {
+        u_lo_[i] = b.enforced_lo();
+        u_hi_[i] = b.enforced_hi();
+      }
+    }
+  }
+
+  int horizon() const { return n_; }
+  const SqpOptions& options() const { return options_; }
+  const Problem& problem() const { return eval_.problem(); }
+  // The problem, to change its own data between solves (weights, a target).
+  Problem& mutable_problem() { return eval_.mutable_problem(); }
+
+  // p_k for k = 0 .. N. Throws std::out_of_range for another k.
+  void SetParameter(int k, const Parameter& p) {
+    if (k < 0 || k > n_) throw std::out_of_range("SqpSolver::SetParameter: stage " + std::to_string(k));
+    p_[k] = p;
+  }
+  const Parameter& parameter(int k) const { return p_[k]; }
+
+  // A user's initial guess: x_0 .. x_N and u_0 .. u_{N-1}. Throws
+  // std::invalid_argument on wrong sizes.
+  void SetInitialGuess(const std::vector<State>& x, const std::vector<Input>& u) {
+    if (static_cast<int>(x.size()) != n_ + 1 || static_cast<int>(u.size()) != n_) {
+      throw std::invalid_argument("SqpSolver::SetInitialGuess: needs N + 1 states and N inputs");
+    }
+    for (int k = 0; k <= n_; ++k) x_[k] = x[k];
+    for (int k = 0; k < n_; ++k) u_[k] = u[k].cwiseMax(u_lo_).cwiseMin(u_hi_);
+    has_guess_ = true;
+    prepared_ = false;
+  }
+  // A constant input guess; the states follow by simulation at the next solve.
+  void SetInitialGuess(const Input& u) {
+    for (int k = 0; k < n_; ++k) u_[k] = u.cwiseMax(u_lo_).cwiseMin(u_hi_);
+    has_guess_ = false;
+    rollout_pending_ = true;
+    prepared_ = false;
+  }
+  // Forget the warm start (the next solve starts from u = 0, or the
+  // fallback's input, simulated).
+  void Reset() {
+    for (auto& u : u_) u.setZero();
+    for (auto& p : pi_) p.setZero();
+    has_guess_ = false;
+    rollout_pending_ = false;
+    prepared_ = false;
+  }
+
+  const State& state(int k) const { return x_[k]; }
+  const Input& input(int k) const { return u_[k]; }
+  // Multipliers of the last QP: pi_k (k >= 1: of the dynamics of interval
+  // k-1), and per QP row its lower/upper side's (rows: inputs, states, then
+  // path or terminal).
+  const State& dynamics_multiplier(int k) const { return pi_[k]; }
+  const typename Qp::SideG& inequality_multipliers(int k) const { return lam_[k]; }
+  // The command of the last solve: u_0 of the solution, or the fallback.
+  const Input& command() const { return command_; }
+  const OcpSummary& summary() const { return summary_; }
+
+  // Shifts the solution by one interval for the next control step: u_k <-
+  // u_{k+1} (last repeated), x_k <- x_{k+1} for k >= 1, x_0 <- f(x_0, u_0, p_0)
+  // (the state predicted from this step's measurement and command), x_N by
+  // one more step of the dynamics (repeated if that fails).
+  void ShiftWarmStart() {
+    State x0_next;
+    const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
+    for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
+    for (int k = 1; k < n_; ++k) x_[k] = x_[k + 1];
+    State xn;
+    if (eval_.Dynamics(x_[n_], u_[n_ - 1], ParameterData(n_ - 1), &xn)) x_[n_] = xn;
+    x_[0] = ok0 ? x0_next : x_[1];
+    for (int k = 0; k < n_; ++k) {
+      pi_[k] = pi_[k + 1];
+    }
+    prepared_ = false;
+  }
+
+  // Converged SQP from the warm start, or (real_time_iteration) Prepare()
+  // and Feedback(x0). Never throws.
+  const OcpSummary& Solve(const State& x0) {
+    if (options_.real_time_iteration) {
+      Prepare();
+      return Feedback(x0);
+    }
+    const auto start = Clock::now();
+    summary_ = OcpSummary();
+    if (!BeginSolve(x0)) return Finish(start);
+    x_[0] = x0;
+    summary_.status = Status::kMaxIterations;
+    double nu = 0.0;
+    const auto t_lin = Clock::now();
+    ++summary_.evaluations;
+    if (!Linearize(x_, u_, &lin_)) {
+      summary_.linearization_time += Seconds(t_lin);
+      return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
+    }
+    summary_.linearization_time += Seconds(t_lin);
+    for (int it = 1; it <= options_.max_iterations; ++it) {
+      summary_.iterations = it;
+      const Merit m0 = MeritOf(lin_, x_, u_);
+      summary_.cost = m0.cost;
+      if (it > 1) {
+        Kkt(lin_, x0);
+        if (summary_.stationarity <= options_.stationarity_tolerance &&
+            summary_.equality <= options_.equality_tolerance &&
+            summary_.inequality <= options_.inequality_tolerance &&
+            summary_.complementarity <= options_.inequality_tolerance) {
+          summary_.status = Status::kConverged;
+          summary_.iterations = it - 1;
+          return Accept(start);
+        }
+      }
+      // QP at the current linearisation.
+      const auto t_qp = Clock::now();
+      BuildQp(lin_, x0);
+      const RiccatiQpInfo qi = qp_.Solve(options_.qp);
+      summary_.qp_iterations += qi.iterations;
+      summary_.qp_time += Seconds(t_qp);
+      if (!qi.converged) return Fail(Status::kSolverFailure, qi.message, start);
+      CopyMultipliers();
+      // Penalty parameter above every multiplier.
+      nu = std::max(nu, 1.1 * MaxMultiplier() + 1e-8);
+      const double phi0 = m0.cost + nu * m0.infeasibility;
+      const double pred = phi0 - ModelValue(lin_);
+      const double step = StepNorm();
+      SqpIteration record;
+      record.iteration = it;
+      record.cost = m0.cost;
+      record.infeasibility = m0.infeasibility;
+      record.step = step;
+      record.predicted = pred;
+      record.penalty = nu;
+      record.qp_iterations = qi.iterations;
+      const bool feasible = m0.infeasibility <= options_.equality_tolerance;
+      if (step <= options_.step_tolerance ||
+          (feasible && pred <= options_.cost_resolution * std::abs(phi0))) {
+        // A step below the tolerance, or one whose predicted decrease is
+        // below what the merit resolves: take it without a line search and
+        // stop (the residuals reported are those at the last linearisation).
+        Apply(1.0, &x_, &u_);
+        summary_.status = Status::kConverged;
+        record.alpha = 1.0;
+        if (options_.log) options_.log(record);
+        break;
+      }
+      // Backtracking on the L1 merit; trial points with their Jacobians
+      // (the accepted one is the next linearisation).
+      const auto t_ls = Clock::now();
+      double alpha = 1.0;
+      bool accepted = false;
+      for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
+        x_trial_ = x_;
+        u_trial_ = u_;
+        Apply(alpha, &x_trial_, &u_trial_);
+        ++summary_.evaluations;
+        if (!Linearize(x_trial_, u_trial_, &lin_trial_)) continue;
+        const Merit mt = MeritOf(lin_trial_, x_trial_, u_trial_);
+        // A few ulps of slack so that rounding alone never rejects a step.
+        const double slack = 8.0 * std::numeric_limits<double>::epsilon() * std::abs(phi0);
+        const double decrease = options_.armijo * alpha * std::max(pred, 0.0);
+        if (mt.cost + nu * mt.infeasibility <= phi0 - decrease + slack) {
+          accepted = true;
+          break;
+        }
+      }
+      summary_.line_search_time += Seconds(t_ls);
+      record.alpha = accepted ? alpha : 0.0;
+      if (options_.log) options_.log(record);
+      if (!accepted) {
+        summary_.message = "line search found no decrease";
+        break;
+      }
+      x_.swap(x_trial_);
+      u_.swap(u_trial_);
+      lin_.swap(lin_trial_);
+      if (alpha * step <= options_.step_tolerance) {
+        summary_.status = Status::kConverged;
+        break;
+      }
+    }
+    Kkt(lin_, x0);
+    return Accept(start);
+  }
+
+  // Real-time iteration, preparation: linearise at the warm start and, with
+  // no inequality rows, factorise the QP. Needs the parameters of this step.
+  void Prepare() {
+    const auto start = Clock::now();
+    prepared_ = false;
+    prepare_time_ = 0.0;
+    // Nothing to linearise about before the first measurement: Feedback
+    // then linearises at it.
+    if (!has_guess_ || rollout_pending_ || !ParametersFinite()) return;
+    if (!Linearize(x_, u_, &lin_)) return;
+    BuildQp(lin_, x_[0]);
+    if (!has_rows_) {
+      if (!qp_.Factorize(options_.qp)) return;
+    }
+    prepared_ = true;
+    prepare_time_ = Seconds(start);
+  }
+
+  // Real-time iteration, feedback: the QP step from the measured x0.
+  const OcpSummary& Feedback(const State& x0) {
+    const auto start = Clock::now();
+    summary_ = OcpSummary();
+    summary_.iterations = 1;
+    summary_.linearization_time = prepare_time_;
+    if (!prepared_) {
+      // Nothing prepared (first step, or the preparation failed):
+      // linearise at the measurement now.
+      if (!BeginSolve(x0)) return Finish(start);
+      x_[0] = x0;
+      const auto t = Clock::now();
+      ++summary_.evaluations;
+      if (!Linearize(x_, u_, &lin_)) {
+        return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
+      }
+      BuildQp(lin_, x0);
+      if (!has_rows_ && !qp_.Factorize(options_.qp)) {
+        return Fail(Status::kSolverFailure, "Riccati factorisation failed", start);
+      }
+      summary_.linearization_time += Seconds(t);
+    } else {
+      ++summary_.evaluations;
+      if (!x0.allFinite()) return Fail(Status::kInvalidInput, "non-finite state", start);
+      SaveWarmStart();
+    }
+    prepared_ = false;
+    const auto t_qp = Clock::now();
+    const State dx0 = x0 - x_[0];
+    if (!has_rows_) {
+      // The feedback law: the whole step in one forward pass.
+      qp_.Expand(dx0);
+      summary_.qp_iterations = 1;
+    } else {
+      qp_.initial_state() = dx0;
+      const RiccatiQpInfo qi = qp_.Solve(options_.qp);
+      summary_.qp_iterations = qi.iterations;
+      if (!qi.converged) {
+        summary_.qp_time = Seconds(t_qp);
+        return Fail(Status::kSolverFailure, qi.message, start);
+      }
+    }
+    summary_.qp_time = Seconds(t_qp);
+    CopyMultipliers();
+    if (options_.rti_residuals) {
+      summary_.cost = MeritOf(lin_, x_, u_).cost;
+      Kkt(lin_, x_[0]);  // at the linearisation point, with the new multipliers
+    }
+    Apply(1.0, &x_, &u_);
+    x_[0] = x0;
+    summary_.status = Status::kSuccess;
+    return Accept(start);
+  }
+
+ private:
+  using Clock = std::chrono::steady_clock;
+  static double Seconds(Clock::time_point since) {
+    return std::chrono::duration<double>(Clock::now() - since).count();
+  }
+
+  // One stage's linearisation (k = N: only the terminal parts).
+  struct Linearization {
+    State f;                                     // f(x_k, u_k, p_k)
+    typename Evaluator::StateMatrix A;
+    typename Evaluator::InputMatrix B;
+    typename Evaluator::Residual r;
+    typename Evaluator::ResidualX Jx;
+    typename Evaluator::ResidualU Ju;
+    typename Evaluator::Path h;
+    typename Evaluator::PathX Hx;
+    typename Evaluator::PathU Hu;
+    typename Evaluator::TerminalResidual rN;
+    typename Evaluator::TerminalResidualX JxN;
+    typename Evaluator::Terminal hN;
+    typename Evaluator::TerminalX HxN;
+    EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  };
+  using Linearizations = std::vector<Linearization, Eigen::aligned_allocator<Linearization>>;
+  using States = std::vector<State, Eigen::aligned_allocator<State>>;
+  using Inputs = std::vector<Input, Eigen::aligned_allocator<Input>>;
+
+  struct Merit {
+    double cost = 0.0;           // 1/2 |r|^2 + soft penalties
+    double infeasibility = 0.0;  // |defects|_1 + |hard violations|_1
+  };
+
+  static const SqpOptions& Validated(const SqpOptions& o, const OcpConstraints<Problem>& c) {
+    std::string why;
+    if (!o.IsValid(&why)) throw std::invalid_argument("SqpOptions: " + why);
+    if (!c.IsValid(&why)) throw std::invalid_argument("OcpConstraints: " + why);
+    return o;
+  }
+
+  const double* ParameterData(int k) const { return kNp > 0 ? p_[k].data() : nullptr; }
+  bool ParametersFinite() const {
+    for (const Parameter& p : p_) {
+      if (!p.allFinite()) return false;
+    }
+    return true;
+  }
+
+  // The rows' fixed structure: unit rows for the bounds, softness.
+  void SetRowStructure(int k) {
+    typename Qp::Stage& st = qp_.stage(k);
+    st.C.setZero();
+    st.D.setZero();
+    st.soft.setConstant(false);
+    st.l1.setZero();
+    st.l2.setZero();
+    auto mark = [&](int row, const InequalityBound& b) {
+      if (!b.active()) return;
+      has_rows_ = true;
+      st.soft[row] = b.soft;
+      st.l1[row] = b.l1;
+      st.l2[row] = b.l2;
+    };
+    if (k < n_) {
+      for (int i = 0; i < kNu; ++i) {
+        st.D(kRowU + i, i) = 1.0;
+        mark(kRowU + i, constraints_.input()[i]);
+      }
+    }
+    if (k > 0) {
+      for (int i = 0; i < kNx; ++i) {
+        st.C(kRowX + i, i) = 1.0;
+        mark(kRowX + i, constraints_.state()[i]);
+      }
+    }
+    if (k < n_) {
+      for (int i = 0; i < kNh; ++i) mark(kRowH + i, constraints_.path()[i]);
+    } else {
+      for (int i = 0; i < kNhN; ++i) mark(kRowH + i, constraints_.terminal()[i]);
+    }
+  }
+
+  // Every row's value g at w (for the merit and the QP's bounds) and its
+  // bound: calls fn(row, value, bound) for the active rows of stage k.
+  template <class Fn>
+  void ForEachRow(const Linearization& l, const States& x, const Inputs& u, int k, Fn&& fn) const {
+    if (k < n_) {
+      for (int i = 0; i < kNu; ++i) {
+        const InequalityBound& b = constraints_.input()[i];
+        if (b.active()) fn(kRowU + i, u[k][i], b);
+      }
+      for (int i = 0; i < kNh; ++i) {
+        const InequalityBound& b = constraints_.path()[i];
+        if (b.active()) fn(kRowH + i, l.h[i], b);
+      }
+    } else {
+      for (int i = 0; i < kNhN; ++i) {
+        const InequalityBound& b = constraints_.terminal()[i];
+        if (b.active()) fn(kRowH + i, l.hN[i], b);
+      }
+    }
+    if (k > 0) {
+      for (int i = 0; i < kNx; ++i) {
+        const InequalityBound& b = constraints_.state()[i];
+        if (b.active()) fn(kRowX + i, x[k][i], b);
+      }
+    }
+  }
+
+  static double Violation(double g, const InequalityBound& b) {
+    return std::max({0.0, b.enforced_lo() - g, g - b.enforced_hi()});
+  }
+
+  bool Linearize(const States& x, const Inputs& u, Linearizations* lin) {
+    for (int k = 0; k < n_; ++k) {
+      Linearization& l = (*lin)[k];
+      if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, &l.A, &l.B, &l.Jx,
+                          &l.Ju, &l.Hx, &l.Hu)) {
+        return false;
+      }
+    }
+    Linearization& l = (*lin)[n_];
+    return eval_.EvaluateTerminal(x[n_], ParameterData(n_), &l.rN, &l.hN, &l.JxN, &l.HxN);
+  }
+
+  Merit MeritOf(const Linearizations& lin, const States& x, const Inputs& u) const {
+    Merit m;
+    for (int k = 0; k <= n_; ++k) {
+      const Linearization& l = lin[k];
+      if (k < n_) {
+        m.cost += 0.5 * l.r.squaredNorm();
+        m.infeasibility += (l.f - x[k + 1]).template lpNorm<1>();
+      } else if (kNrN > 0) {
+        m.cost += 0.5 * l.rN.squaredNorm();
+      }
+      ForEachRow(l, x, u, k, [&](int, double g, const InequalityBound& b) {
+        const double v = Violation(g, b);
+        if (b.soft) {
+          m.cost += b.l1 * v + 0.5 * b.l2 * v * v;
+        } else {
+          m.infeasibility += v;
+        }
+      });
+    }
+    return m;
+  }
+
+  // The QP model's value at its solution: the Gauss-Newton cost of the
+  // linearised residuals plus the soft penalties of the linearised rows.
+  double ModelValue(const Linearizations& lin) const {
+    double v = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Linearization& l = lin[k];
+      if (k < n_) {
+        typename Evaluator::Residual r = l.r;
+        r.noalias() += l.Jx * qp_.x(k);
+        r.noalias() += l.Ju * qp_.u(k);
+        v += 0.5 * r.squaredNorm();
+      } else if (kNrN > 0) {
+        typename Evaluator::TerminalResidual r = l.rN;
+        r.noalias() += l.JxN * qp_.x(k);
+        v += 0.5 * r.squaredNorm();
+      }
+      const typename Qp::Stage& st = qp_.stage(k);
+      for (int i = 0; i < kNg; ++i) {
+        if (!st.soft[i]) continue;
+        double g = st.C.row(i).dot(qp_.x(k));
+        if (k < n_) g += st.D.row(i).dot(qp_.u(k));
+        const double s = std::max({0.0, st.lo[i] - g, g - st.hi[i]});
+        v += st.l1[i] * s + 0.5 * st.l2[i] * s * s;
+      }
+    }
+    return v;
+  }
+
+  // The QP of the step at the linearisation, dx_0 = x0 - x_0.
+  void BuildQp(const Linearizations& lin, const State& x0) {
+    qp_.initial_state() = x0 - x_[0];
+    for (int k = 0; k <= n_; ++k) {
+      typename Qp::Stage& st = qp_.stage(k);
+      const Linearization& l = lin[k];
+      if (k < n_) {
+        st.A = l.A;
+        st.B = l.B;
+        st.b = l.f - x_[k + 1];
+        st.Q.noalias() = l.Jx.transpose() * l.Jx;
+        st.S.noalias() = l.Ju.transpose() * l.Jx;
+        st.R.noalias() = l.Ju.transpose() * l.Ju;
+        st.q.noalias() = l.Jx.transpose() * l.r;
+        st.r.noalias() = l.Ju.transpose() * l.r;
+        for (int i = 0; i < kNh; ++i) {
+          st.C.row(kRowH + i) = l.Hx.row(i);
+          st.D.row(kRowH + i) = l.Hu.row(i);
+        }
+      } else {
+        if constexpr (kNrN > 0) {
+          st.Q.noalias() = l.JxN.transpose() * l.JxN;
+          st.q.noalias() = l.JxN.transpose() * l.rN;
+        } else {
+          st.Q.setZero();
+          st.q.setZero();
+        }
+        for (int i = 0; i < kNhN; ++i) st.C.row(kRowH + i) = l.HxN.row(i);
+      }
+      st.lo.setConstant(-INFINITY);
+      st.hi.setConstant(INFINITY);
+      ForEachRow(l, x_, u_, k, [&](int row, double g, const InequalityBound& b) {
+        st.lo[row] = b.enforced_lo() - g;
+        st.hi[row] = b.enforced_hi() - g;
+      });
+    }
+  }
+
+  double StepNorm() const {
+    double s = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      s = std::max(s, qp_.x(k).template lpNorm<Eigen::Infinity>());
+      if (k < n_) s = std::max(s, qp_.u(k).template lpNorm<Eigen::Infinity>());
+    }
+    return s;
+  }
+  void Apply(double alpha, States* x, Inputs* u) const {
+    for (int k = 0; k <= n_; ++k) {
+      (*x)[k] += alpha * qp_.x(k);
+      if (k < n_) (*u)[k] += alpha * qp_.u(k);
+    }
+  }
+  void CopyMultipliers() {
+    for (int k = 0; k <= n_; ++k) {
+      pi_[k] = qp_.pi(k);
+      lam_[k] = qp_.multipliers(k);
+    }
+  }
+  double MaxMultiplier() const {
+    double m = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      if (k > 0) m = std::max(m, pi_[k].template lpNorm<Eigen::Infinity>());
+      m = std::max(m, lam_[k].template lpNorm<Eigen::Infinity>());
+    }
+    return m;
+  }
+
+  // KKT residuals of the NLP at the linearisation `lin` (of x_, u_ before
+  // the last step in RTI) with the multipliers of the last QP.
+  void Kkt(const Linearizations& lin, const State& x0) {
+    double stat = 0.0, eq = (x0 - x_[0]).template lpNorm<Eigen::Infinity>(), ineq = 0.0,
+           comp = 0.0, soft = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Linearization& l = lin[k];
+      const typename Qp::Stage& st = qp_.stage(k);
+      const Eigen::Matrix<double, kNg, 1> mult = lam_[k].col(0) - lam_[k].col(1);
+      if (k < n_) {
+        State gx = l.Jx.transpose() * l.r + l.A.transpose() * pi_[k + 1] - pi_[k];
+        Input gu = l.Ju.transpose() * l.r + l.B.transpose() * pi_[k + 1];
+        gx.noalias() -= st.C.transpose() * mult;
+        gu.noalias() -= st.D.transpose() * mult;
+        if (k > 0) stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
+        stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
+        eq = std::max(eq, (l.f - x_[k + 1]).template lpNorm<Eigen::Infinity>());
+      } else {
+        State gx = -pi_[k];
+        if constexpr (kNrN > 0) gx.noalias() += l.JxN.transpose() * l.rN;
+        gx.noalias() -= st.C.transpose() * mult;
+        stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
+      }
+      ForEachRow(l, x_, u_, k, [&](int row, double g, const InequalityBound& b) {
+        const double v = Violation(g, b);
+        if (b.soft) {
+          soft = std::max(soft, v);
+        } else {
+          ineq = std::max(ineq, v);
+        }
+        if (std::isfinite(b.lo)) comp = std::max(comp, std::abs(lam_[k](row, 0) * (g - b.enforced_lo())));
+        if (std::isfinite(b.hi)) comp = std::max(comp, std::abs(lam_[k](row, 1) * (b.enforced_hi() - g)));
+      });
+    }
+    summary_.stationarity = stat;
+    summary_.equality = eq;
+    summary_.inequality = ineq;
+    summary_.complementarity = comp;
+    summary_.max_soft_violation = soft;
+  }
+
+  // Input checks and the starting plan (states by simulation when there is
+  // no guess). False: the summary holds the failure, the command is safe.
+  bool BeginSolve(const State& x0) {
+    if (!x0.allFinite()) {
+      SetFailure(Status::kInvalidInput, "non-finite state", x0);
+      return false;
+    }
+    if (!ParametersFinite()) {
+      SetFailure(Status::kInvalidInput, "non-finite parameter", x0);
+      return false;
+    }
+    SaveWarmStart();
+    if (!has_guess_ || rollout_pending_) {
+      x_[0] = x0;
+      for (int k = 0; k < n_; ++k) {
+        if (!eval_.Dynamics(x_[k], u_[k], ParameterData(k), &x_[k + 1])) x_[k + 1] = x_[k];
+      }
+      has_guess_ = true;
+      rollout_pending_ = false;
+    }
+    return true;
+  }
+
+  void SaveWarmStart() {
+    x_saved_ = x_;
+    u_saved_ = u_;
+  }
+
+  const OcpSummary& Accept(Clock::time_point start) {
+    command_ = u_[0].cwiseMax(u_lo_).cwiseMin(u_hi_);
+    if (!command_.allFinite()) {
+      return Fail(Status::kSolverFailure, "solution is not finite", start);
+    }
+    return Finish(start);
+  }
+
+  const OcpSummary& Fail(Status status, const char* why, Clock::time_point start) {
+    // Back to the warm start the solve began from, so that the next step
+    // starts from something sane.
+    x_ = x_saved_;
+    u_ = u_saved_;
+    SetFailure(status, why, x_[0]);
+    return Finish(start);
+  }
+
+  void SetFailure(Status status, const char* why, const State& x0) {
+    summary_.status = status;
+    summary_.message = why;
+    prepared_ = false;
+    Input u = u_[0];
+    if (options_.fallback) {
+      Input out = u;
+      if (options_.fallback(x0.data(), out.data()) && out.allFinite()) u = out;
+    }
+    if (!u.allFinite()) u.setZero();
+    command_ = u.cwiseMax(u_lo_).cwiseMin(u_hi_);
+    // A bound pair that excludes 0 with a non-finite plan: clip gave a bound.
+    for (int i = 0; i < kNu; ++i) {
+      if (!std::isfinite(command_[i])) command_[i] = std::isfinite(u_lo_[i]) ? u_lo_[i] : u_hi_[i];
+      if (!std::isfinite(command_[i])) command_[i] = 0.0;
+    }
+  }
+
+  const OcpSummary& Finish(Clock::time_point start) {
+    summary_.total_time = Seconds(start) + (options_.real_time_iteration ? prepare_time_ : 0.0);
+    return summary_;
+  }
+
+  SqpOptions options_;
+  OcpConstraints<Problem> constraints_;
+  Evaluator eval_;
+  int n_;
+  Qp qp_;
+  States x_, x_trial_, x_saved_;
+  Inputs u_, u_trial_, u_saved_;
+  std::vector<Parameter, Eigen::aligned_allocator<Parameter>> p_;
+  Linearizations lin_, lin_trial_;
+  States pi_;
+  std::vector<typename Qp::SideG, Eigen::aligned_allocator<typename Qp::SideG>> lam_;
+  Input u_lo_, u_hi_;
+  Input command_ = Input::Zero();
+  bool has_rows_ = false;
+  bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
+  double prepare_time_ = 0.0;
+  OcpSummary summary_;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_OCP_SQP_SOLVER_H_

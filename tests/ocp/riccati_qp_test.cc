@@ -1,0 +1,285 @@
+// RiccatiQp against independent references: the dense KKT system of the same
+// QP assembled and solved by Eigen (no inequalities), and the KKT conditions
+// of the inequality-constrained QP checked densely on the assembled data.
+#include "nmpc/ocp/riccati_qp.h"
+
+#include <random>
+
+#include <Eigen/Dense>
+#include <gtest/gtest.h>
+
+namespace nmpc {
+namespace {
+
+constexpr int kNx = 3, kNu = 2, kNg = 4, kN = 6;
+using Qp = RiccatiQp<kNx, kNu, kNg>;
+
+// A random convex stage QP with stable-ish dynamics.
+void RandomProblem(Qp* qp, std::mt19937* rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  auto random = [&](auto* m) {
+    for (int i = 0; i < m->rows(); ++i)
+      for (int j = 0; j < m->cols(); ++j) (*m)(i, j) = n(*rng);
+  };
+  for (int k = 0; k <= kN; ++k) {
+    Qp::Stage& st = qp->stage(k);
+    Eigen::Matrix<double, kNx + kNu, kNx + kNu> L;
+    random(&L);
+    Eigen::Matrix<double, kNx + kNu, kNx + kNu> H = L * L.transpose();
+    H.diagonal().array() += 0.5;
+    st.Q = H.topLeftCorner<kNx, kNx>();
+    st.S = H.bottomLeftCorner<kNu, kNx>();
+    st.R = H.bottomRightCorner<kNu, kNu>();
+    random(&st.q);
+    random(&st.r);
+    random(&st.A);
+    st.A *= 0.5;
+    random(&st.B);
+    random(&st.b);
+    if (k == kN) {
+      st.S.setZero();
+      st.R.setZero();
+      st.r.setZero();
+    }
+  }
+  random(&qp->initial_state());
+}
+
+// Variable order: x_0 .. x_N, u_0 .. u_{N-1}.
+int Xi(int k) { return k * kNx; }
+int Ui(int k) { return (kN + 1) * kNx + k * kNu; }
+constexpr int kNv = (kN + 1) * kNx + kN * kNu;
+constexpr int kNe = (kN + 1) * kNx;
+
+struct Dense {
+  Eigen::MatrixXd H, E, G;  // cost Hessian, equalities E w = e, rows G w
+  Eigen::VectorXd g, e, lo, hi;
+};
+
+Dense Assemble(Qp& qp) {
+  Dense d;
+  d.H.setZero(kNv, kNv);
+  d.g.setZero(kNv);
+  d.E.setZero(kNe, kNv);
+  d.e.setZero(kNe);
+  d.G.setZero((kN + 1) * kNg, kNv);
+  d.lo.setZero((kN + 1) * kNg);
+  d.hi.setZero((kN + 1) * kNg);
+  d.E.block(0, Xi(0), kNx, kNx).setIdentity();
+  d.e.head(kNx) = qp.initial_state();
+  for (int k = 0; k <= kN; ++k) {
+    const Qp::Stage& st = qp.stage(k);
+    d.H.block(Xi(k), Xi(k), kNx, kNx) = st.Q;
+    d.g.segment(Xi(k), kNx) = st.q;
+    d.G.block(k * kNg, Xi(k), kNg, kNx) = st.C;
+    d.lo.segment(k * kNg, kNg) = st.lo;
+    d.hi.segment(k * kNg, kNg) = st.hi;
+    if (k == kN) continue;
+    d.G.block(k * kNg, Ui(k), kNg, kNu) = st.D;
+    d.H.block(Ui(k), Ui(k), kNu, kNu) = st.R;
+    d.H.block(Ui(k), Xi(k), kNu, kNx) = st.S;
+    d.H.block(Xi(k), Ui(k), kNx, kNu) = st.S.transpose();
+    d.g.segment(Ui(k), kNu) = st.r;
+    // x_{k+1} - A x_k - B u_k = b_k
+    const int row = (k + 1) * kNx;
+    d.E.block(row, Xi(k + 1), kNx, kNx).setIdentity();
+    d.E.block(row, Xi(k), kNx, kNx) = -st.A;
+    d.E.block(row, Ui(k), kNx, kNu) = -st.B;
+    d.e.segment(row, kNx) = st.b;
+  }
+  return d;
+}
+
+Eigen::VectorXd Primal(const Qp& qp) {
+  Eigen::VectorXd w(kNv);
+  for (int k = 0; k <= kN; ++k) {
+    w.segment(Xi(k), kNx) = qp.x(k);
+    if (k < kN) w.segment(Ui(k), kNu) = qp.u(k);
+  }
+  return w;
+}
+
+TEST(RiccatiQp, EqualityConstrainedQpEqualsDenseKkt) {
+  std::mt19937 rng(3);
+  for (int trial = 0; trial < 5; ++trial) {
+    Qp qp(kN);
+    RandomProblem(&qp, &rng);
+    const Dense d = Assemble(qp);
+    // [H E'; E 0] [w; -y] = [-g; e]
+    Eigen::MatrixXd K = Eigen::MatrixXd::Zero(kNv + kNe, kNv + kNe);
+    K.topLeftCorner(kNv, kNv) = d.H;
+    K.topRightCorner(kNv, kNe) = d.E.transpose();
+    K.bottomLeftCorner(kNe, kNv) = d.E;
+    Eigen::VectorXd rhs(kNv + kNe);
+    rhs << -d.g, d.e;
+    const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
+    const RiccatiQpInfo info = qp.Solve({});
+    ASSERT_TRUE(info.converged) << info.message;
+    EXPECT_EQ(info.iterations, 1);
+    EXPECT_LT((Primal(qp) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9);
+    // The dense multipliers y of E w = e: H w + g + E'y = 0. In the QP's
+    // convention the dynamics rows x_{k+1} - ... carry -pi_{k+1}... check
+    // the stationarity with the Riccati multipliers instead (sign-free):
+    // y_k = -pi_k (x_0 row: -pi_0).
+    for (int k = 0; k <= kN; ++k) {
+      EXPECT_LT((qp.pi(k) + sol.segment(kNv + k * kNx, kNx)).lpNorm<Eigen::Infinity>(), 1e-8)
+          << "stage " << k;
+    }
+  }
+}
+
+// The KKT conditions of min 1/2 w'Hw + g'w, E w = e, lo <= G w <= hi (soft
+// rows: lo - s <= G w <= hi + s, s >= 0, cost l1 s + 1/2 l2 s^2), checked on
+// the dense data with the QP's multipliers.
+void ExpectKkt(Qp& qp, const Dense& d, double tol) {
+  const Eigen::VectorXd w = Primal(qp);
+  Eigen::VectorXd mult((kN + 1) * kNg);  // lam_lo - lam_hi
+  for (int k = 0; k <= kN; ++k) {
+    mult.segment(k * kNg, kNg) = qp.multipliers(k).col(0) - qp.multipliers(k).col(1);
+  }
+  // Equality multipliers from the Riccati pi (E rows: x_0 = xbar, dynamics).
+  Eigen::VectorXd y(kNe);
+  for (int k = 0; k <= kN; ++k) y.segment(k * kNx, kNx) = -qp.pi(k);
+  const Eigen::VectorXd stat = d.H * w + d.g + d.E.transpose() * y - d.G.transpose() * mult;
+  EXPECT_LT(stat.lpNorm<Eigen::Infinity>(), tol) << "stationarity";
+  EXPECT_LT((d.E * w - d.e).lpNorm<Eigen::Infinity>(), tol) << "equalities";
+  const Eigen::VectorXd gw = d.G * w;
+  for (int k = 0; k <= kN; ++k) {
+    const Qp::Stage& st = qp.stage(k);
+    for (int i = 0; i < kNg; ++i) {
+      const int row = k * kNg + i;
+      const double ll = qp.multipliers(k)(i, 0), lh = qp.multipliers(k)(i, 1);
+      EXPECT_GE(ll, -tol);
+      EXPECT_GE(lh, -tol);
+      const double below = st.lo[i] - gw[row], above = gw[row] - st.hi[i];
+      if (!st.soft[i]) {
+        EXPECT_LE(below, tol) << "row " << row;
+        EXPECT_LE(above, tol) << "row " << row;
+        if (std::isfinite(st.lo[i])) EXPECT_LT(std::abs(ll * below), tol) << "row " << row;
+        if (std::isfinite(st.hi[i])) EXPECT_LT(std::abs(lh * above), tol) << "row " << row;
+      } else {
+        // A violated soft side: its multiplier is the penalty's slope
+        // l1 + l2 s; a satisfied one: 0 <= lam <= l1, lam (margin) = 0.
+        for (int side = 0; side < 2; ++side) {
+          const double v = side == 0 ? below : above;
+          const double lam = side == 0 ? ll : lh;
+          if (!std::isfinite(side == 0 ? st.lo[i] : st.hi[i])) continue;
+          if (v > 1e-7) {
+            EXPECT_NEAR(lam, st.l1[i] + st.l2[i] * v, 1e-6) << "row " << row;
+          } else {
+            EXPECT_LE(lam, st.l1[i] + 1e-7) << "row " << row;
+            EXPECT_LT(std::abs(lam * v), tol) << "row " << row;
+          }
+        }
+      }
+    }
+  }
+}
+
+TEST(RiccatiQp, BoundsAndGeneralRowsSatisfyKkt) {
+  std::mt19937 rng(11);
+  std::normal_distribution<double> n(0.0, 1.0);
+  int active = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    Qp qp(kN);
+    RandomProblem(&qp, &rng);
+    // Feasible by construction (w = 0 meets every row), the random
+    // gradients push against the rows.
+    qp.initial_state().setZero();
+    for (int k = 0; k <= kN; ++k) {
+      Qp::Stage& st = qp.stage(k);
+      st.b.setZero();
+      st.q *= 3.0;
+      st.r *= 3.0;
+      // Rows 0, 1: input bounds; row 2: a state bound; row 3: a general row.
+      if (k < kN) {
+        st.D(0, 0) = 1.0;
+        st.D(1, 1) = 1.0;
+        st.lo[0] = -0.3;
+        st.hi[0] = 0.3;
+        st.hi[1] = 0.2;
+        st.D(3, 0) = n(rng);
+        st.D(3, 1) = n(rng);
+      }
+      if (k > 0) {
+        st.C(2, 1) = 1.0;
+        st.lo[2] = -0.5;
+        st.hi[2] = 0.5;
+      }
+      st.C(3, 0) = n(rng);
+      st.C(3, 2) = n(rng);
+      st.lo[3] = -1.0;
+      st.hi[3] = 0.4;
+    }
+    const Dense d = Assemble(qp);
+    const RiccatiQpInfo info = qp.Solve({});
+    ASSERT_TRUE(info.converged) << info.message;
+    EXPECT_LT(info.iterations, 30);
+    ExpectKkt(qp, d, 1e-7);
+    for (int k = 0; k < kN; ++k) active += std::abs(std::abs(qp.u(k)[0]) - 0.3) < 1e-6;
+  }
+  EXPECT_GT(active, 5);  // the bounds really bind
+}
+
+TEST(RiccatiQp, SoftRowsAreExactPenalties) {
+  std::mt19937 rng(5);
+  Qp qp(kN);
+  RandomProblem(&qp, &rng);
+  // An infeasible pair: u_0 >= 1 hard-wise impossible with u_0 <= -1 soft.
+  for (int k = 0; k < kN; ++k) {
+    Qp::Stage& st = qp.stage(k);
+    st.D(0, 0) = 1.0;
+    st.lo[0] = -2.0;
+    st.hi[0] = 2.0;
+    st.D(1, 0) = 1.0;
+    st.lo[1] = 5.0;  // soft: pulls u_0 up towards 5 against the hard 2
+    st.soft[1] = true;
+    st.l1[1] = 0.5;
+    st.l2[1] = 3.0;
+  }
+  const Dense d = Assemble(qp);
+  const RiccatiQpInfo info = qp.Solve({});
+  ASSERT_TRUE(info.converged) << info.message;
+  ExpectKkt(qp, d, 1e-7);
+  for (int k = 0; k < kN; ++k) EXPECT_LE(qp.u(k)[0], 2.0 + 1e-8);
+}
+
+TEST(RiccatiQp, InfeasibleHardRowsReportNotConverged) {
+  std::mt19937 rng(7);
+  Qp qp(kN);
+  RandomProblem(&qp, &rng);
+  Qp::Stage& st = qp.stage(2);
+  st.D(0, 0) = 1.0;
+  st.D(1, 0) = 1.0;
+  st.hi[0] = -1.0;
+  st.lo[1] = 1.0;  // u >= 1 and u <= -1
+  RiccatiQpOptions o;
+  o.max_iterations = 40;
+  const RiccatiQpInfo info = qp.Solve(o);
+  EXPECT_FALSE(info.converged);
+  EXPECT_STRNE(info.message, "");
+}
+
+TEST(RiccatiQp, FactorizeThenFeedbackEqualsFullSolve) {
+  std::mt19937 rng(9);
+  Qp qp(kN);
+  RandomProblem(&qp, &rng);
+  const Eigen::Vector3d x0 = qp.initial_state();
+  const Dense d = Assemble(qp);
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(kNv + kNe, kNv + kNe);
+  K.topLeftCorner(kNv, kNv) = d.H;
+  K.topRightCorner(kNv, kNe) = d.E.transpose();
+  K.bottomLeftCorner(kNe, kNv) = d.E;
+  Eigen::VectorXd rhs(kNv + kNe);
+  rhs << -d.g, d.e;
+  const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
+  qp.initial_state().setZero();  // unknown at factorisation
+  ASSERT_TRUE(qp.Factorize({}));
+  const Eigen::Vector2d u0 = qp.FeedbackInput(x0);
+  EXPECT_LT((u0 - sol.segment(Ui(0), kNu)).lpNorm<Eigen::Infinity>(), 1e-9);
+  qp.Expand(x0);
+  EXPECT_LT((Primal(qp) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9);
+}
+
+}  // namespace
+}  // namespace nmpc
