@@ -5,6 +5,7 @@ add_library(nmpc
   src/control/error_state.cc
   src/control/gauss_newton_nmpc.cc
   src/control/hybrid_mpc.cc
+  src/control/ocp_nmpc.cc
   src/control/tracking_residual.cc
   src/control/pd_id.cc
   src/gp/gaussian_process.cc

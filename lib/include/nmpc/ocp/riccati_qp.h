@@ -83,6 +83,8 @@ class RiccatiQp {
   using MatUU = Eigen::Matrix<double, Nu, Nu>;
   using MatGX = Eigen::Matrix<double, Ng, Nx>;
   using MatGU = Eigen::Matrix<double, Ng, Nu>;
+  using MatXG = Eigen::Matrix<double, Nx, Ng>;
+  using MatUG = Eigen::Matrix<double, Nu, Ng>;
   using SideG = Eigen::Matrix<double, Ng, 2>;  // column 0: lower side, 1: upper side
 
   // The data of stage k (k = N: only Q, q, C, lo, hi and the soft fields
@@ -135,8 +137,7 @@ class RiccatiQp {
       if (!BuildAndFactorize(o, /*barrier=*/false)) return Failed(&info, "Riccati factorisation failed");
       VectorPass(/*barrier=*/false);
       ForwardPass(/*step=*/1.0, /*delta=*/false);
-      info.converged = true;
-      Residuals(&info);
+      info.converged = true;  // exact (residuals: rounding; not computed)
       return info;
     }
     // Tolerances relative to the data's scale (a cost weighted by 1e4 has
@@ -273,6 +274,11 @@ class RiccatiQp {
       u_[k].setZero();
       pi_[k].setZero();
       Work& w = work_[k];
+      const Stage& st = stages_[k];
+      if (!st.lo.array().isFinite().any() && !st.hi.array().isFinite().any()) {
+        w.has.setConstant(false);  // no rows at this stage
+        continue;
+      }
       const VecG g = RowValues(k);
       for (int i = 0; i < Ng; ++i) {
         for (int side = 0; side < 2; ++side) {
@@ -426,18 +432,20 @@ class RiccatiQp {
       Work& w = work_[k];
       const Stage& st = stages_[k];
       w.Qt = st.Q;
-      w.Qt.diagonal().array() += o.regularization;
+      if (o.regularization > 0.0) w.Qt.diagonal().array() += o.regularization;
       if (k < n_) {
         w.St = st.S;
         w.Rt = st.R;
-        w.Rt.diagonal().array() += o.regularization;
+        if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
       }
-      if (barrier) {
+      if (barrier && w.has.any()) {
         const VecG wsum = w.Wt.col(0) + w.Wt.col(1);
-        w.Qt.noalias() += st.C.transpose() * wsum.asDiagonal() * st.C;
+        const MatXG CtW = st.C.transpose() * wsum.asDiagonal();
+        w.Qt.noalias() += CtW.lazyProduct(st.C);
         if (k < n_) {
-          w.St.noalias() += st.D.transpose() * wsum.asDiagonal() * st.C;
-          w.Rt.noalias() += st.D.transpose() * wsum.asDiagonal() * st.D;
+          const MatUG DtW = st.D.transpose() * wsum.asDiagonal();
+          w.St.noalias() += DtW.lazyProduct(st.C);
+          w.Rt.noalias() += DtW.lazyProduct(st.D);
         }
       }
     }
@@ -467,13 +475,13 @@ class RiccatiQp {
       w.llt.solveInPlace(w.K);
       MatXX closed = st.A;
       closed.noalias() += st.B * w.K;
-      const MatXX Pc = Pn * closed;
+      const MatXX Pc = Pn.lazyProduct(closed);
       const MatUX RK = w.Rt * w.K;
       const MatXX SK = w.St.transpose() * w.K;
       w.P = w.Qt;
       w.P.noalias() += w.K.transpose() * RK;
       w.P += SK + SK.transpose();
-      w.P.noalias() += closed.transpose() * Pc;
+      w.P.noalias() += closed.transpose().lazyProduct(Pc);
       w.P = 0.5 * (w.P + w.P.transpose()).eval();
       if (!w.P.allFinite()) return false;
     }

@@ -8,10 +8,15 @@
 // (Gauss-Newton Hessian J'J, gradient J'r), and the constraints; the QP in
 // the step (dx, du) keeps dx_0 = x0 - x_0, the linearised dynamics and the
 // linearised inequalities (soft ones with slacks). The step is accepted by a
-// backtracking line search on the exact L1 merit
-//   phi(w) = cost(w) + nu (|defects|_1 + |hard violations|_1),
-// where nu exceeds the largest multiplier, with Armijo's condition against
-// the decrease the QP model predicts. Stops when the step is below
+// backtracking line search that weighs the cost against the infeasibility
+//   theta(w) = |x0 - x_0|_1 + |defects|_1 + |hard violations|_1
+// as a filter does (Waechter and Biegler 2005, with the current iterate as
+// the only entry): near feasibility Armijo's condition on the cost against
+// the decrease the QP model predicts; away from it a decrease of theta or
+// of the cost by a fraction of theta; never theta above a cap. (An exact
+// L1 merit was tried first: with the paper's weights its penalty, above
+// multipliers of 1e4, rejected the full steps whose defects are second
+// order, and took a third more iterations.) Stops when the step is below
 // step_tolerance, or the KKT residuals (summary.h) are below their
 // tolerances, or the predicted decrease is below the cost's resolution
 // (converged), or at max_iterations.
@@ -63,7 +68,6 @@ struct SqpIteration {
   double step = 0.0;           // |dw|_inf of the QP's step
   double alpha = 0.0;          // accepted step length (0: none)
   double predicted = 0.0;      // the merit decrease the QP model predicts
-  double penalty = 0.0;        // nu of the merit
   int qp_iterations = 0;
 };
 
@@ -84,6 +88,14 @@ struct SqpOptions {
   double cost_resolution = 1e-10;
   // One QP per control step (max_iterations and the line search unused).
   bool real_time_iteration = false;
+  // How a converged solve starts from the shifted solution: kShift keeps
+  // its states (multiple shooting: the QP embeds the measured x0 through
+  // dx_0); kSimulate recomputes them from x0 with the shifted inputs (a
+  // dynamically feasible start; measured one iteration fewer a step on the
+  // paper's arm, whose open loop is stable over the horizon; unstable
+  // systems over long horizons prefer kShift). The real-time iteration
+  // always keeps the states.
+  enum class WarmStart { kShift, kSimulate } warm_start = WarmStart::kShift;
   RiccatiQpOptions qp;
   // Real-time iteration: also compute the KKT residuals in Feedback (a few
   // small products per stage after the command is known; off, they are 0).
@@ -242,9 +254,10 @@ class SqpSolver {
     const auto start = Clock::now();
     summary_ = OcpSummary();
     if (!BeginSolve(x0)) return Finish(start);
-    x_[0] = x0;
+    // x_0 stays the warm start's (the state predicted at the last step):
+    // the QP's dx_0 = x0 - x_0 embeds the measurement, and the linearised
+    // dynamics carry it along the whole trajectory in the first step.
     summary_.status = Status::kMaxIterations;
-    double nu = 0.0;
     const auto t_lin = Clock::now();
     ++summary_.evaluations;
     if (!Linearize(x_, u_, &lin_)) {
@@ -252,11 +265,21 @@ class SqpSolver {
       return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
     }
     summary_.linearization_time += Seconds(t_lin);
+    // The line search's bounds on infeasibility (Waechter and Biegler's
+    // filter line search, with the current iterate as the only filter entry):
+    // never above theta_max; cost-decrease (Armijo) steps while below
+    // theta_min.
+    const double theta_first = MeritOf(lin_, x_, u_, x0).infeasibility;
+    const double theta_max = 1e4 * std::max(1.0, theta_first);
+    const double theta_min = 1e-4 * std::max(1.0, theta_first);
+    double last_step = INFINITY;
     for (int it = 1; it <= options_.max_iterations; ++it) {
       summary_.iterations = it;
-      const Merit m0 = MeritOf(lin_, x_, u_);
+      const Merit m0 = MeritOf(lin_, x_, u_, x0);
       summary_.cost = m0.cost;
-      if (it > 1) {
+      // The KKT test once the steps are small (it costs about a tenth of an
+      // iteration; far from a solution it cannot pass).
+      if (it > 1 && last_step <= 1e-4) {
         Kkt(lin_, x0);
         if (summary_.stationarity <= options_.stationarity_tolerance &&
             summary_.equality <= options_.equality_tolerance &&
@@ -275,9 +298,8 @@ class SqpSolver {
       summary_.qp_time += Seconds(t_qp);
       if (!qi.converged) return Fail(Status::kSolverFailure, qi.message, start);
       CopyMultipliers();
-      // Penalty parameter above every multiplier.
-      nu = std::max(nu, 1.1 * MaxMultiplier() + 1e-8);
-      const double phi0 = m0.cost + nu * m0.infeasibility;
+      // The cost decrease the QP model predicts (its infeasibility is 0).
+      const double phi0 = m0.cost;
       const double pred = phi0 - ModelValue(lin_);
       const double step = StepNorm();
       SqpIteration record;
@@ -286,22 +308,28 @@ class SqpSolver {
       record.infeasibility = m0.infeasibility;
       record.step = step;
       record.predicted = pred;
-      record.penalty = nu;
       record.qp_iterations = qi.iterations;
-      const bool feasible = m0.infeasibility <= options_.equality_tolerance;
+      // Nearly feasible: the full step, whose defects are second order, makes
+      // the defects at most about their square (Newton on the dynamics).
+      const bool feasible = m0.infeasibility <= std::sqrt(options_.equality_tolerance);
       if (step <= options_.step_tolerance ||
-          (feasible && pred <= options_.cost_resolution * std::abs(phi0))) {
-        // A step below the tolerance, or one whose predicted decrease is
-        // below what the merit resolves: take it without a line search and
-        // stop (the residuals reported are those at the last linearisation).
+          (feasible && std::abs(pred) <= options_.cost_resolution * std::abs(phi0))) {
+        // A step below the tolerance, or one whose predicted change of the
+        // cost is below what the cost resolves: take it without a line
+        // search and stop (the residuals reported are those at the last
+        // linearisation).
         Apply(1.0, &x_, &u_);
         summary_.status = Status::kConverged;
         record.alpha = 1.0;
         if (options_.log) options_.log(record);
         break;
       }
-      // Backtracking on the L1 merit; trial points with their Jacobians
-      // (the accepted one is the next linearisation).
+      // Backtracking (trial points with their Jacobians: the accepted one is
+      // the next linearisation). A trial is accepted when its infeasibility
+      // theta stays below theta_max and either (nearly feasible, the model
+      // predicting a decrease) the cost decreases by Armijo's condition, or
+      // theta or the cost decreases by a fraction of theta.
+      const bool cost_step = m0.infeasibility <= theta_min && pred > 0.0;
       const auto t_ls = Clock::now();
       double alpha = 1.0;
       bool accepted = false;
@@ -311,14 +339,19 @@ class SqpSolver {
         Apply(alpha, &x_trial_, &u_trial_);
         ++summary_.evaluations;
         if (!Linearize(x_trial_, u_trial_, &lin_trial_)) continue;
-        const Merit mt = MeritOf(lin_trial_, x_trial_, u_trial_);
+        const Merit mt = MeritOf(lin_trial_, x_trial_, u_trial_, x0);
         // A few ulps of slack so that rounding alone never rejects a step.
         const double slack = 8.0 * std::numeric_limits<double>::epsilon() * std::abs(phi0);
-        const double decrease = options_.armijo * alpha * std::max(pred, 0.0);
-        if (mt.cost + nu * mt.infeasibility <= phi0 - decrease + slack) {
-          accepted = true;
-          break;
+        const double theta = m0.infeasibility;
+        if (mt.infeasibility > theta_max) continue;
+        if (cost_step) {
+          accepted = mt.cost <= phi0 - options_.armijo * alpha * pred + slack;
+        } else {
+          constexpr double kGamma = 1e-5;
+          accepted = mt.infeasibility <= (1.0 - kGamma) * theta ||
+                     mt.cost <= phi0 - kGamma * theta + slack;
         }
+        if (accepted) break;
       }
       summary_.line_search_time += Seconds(t_ls);
       record.alpha = accepted ? alpha : 0.0;
@@ -330,6 +363,7 @@ class SqpSolver {
       x_.swap(x_trial_);
       u_.swap(u_trial_);
       lin_.swap(lin_trial_);
+      last_step = alpha * step;
       if (alpha * step <= options_.step_tolerance) {
         summary_.status = Status::kConverged;
         break;
@@ -402,7 +436,7 @@ class SqpSolver {
     summary_.qp_time = Seconds(t_qp);
     CopyMultipliers();
     if (options_.rti_residuals) {
-      summary_.cost = MeritOf(lin_, x_, u_).cost;
+      summary_.cost = MeritOf(lin_, x_, u_, x_[0]).cost;
       Kkt(lin_, x_[0]);  // at the linearisation point, with the new multipliers
     }
     Apply(1.0, &x_, &u_);
@@ -535,8 +569,10 @@ class SqpSolver {
     return eval_.EvaluateTerminal(x[n_], ParameterData(n_), &l.rN, &l.hN, &l.JxN, &l.HxN);
   }
 
-  Merit MeritOf(const Linearizations& lin, const States& x, const Inputs& u) const {
+  Merit MeritOf(const Linearizations& lin, const States& x, const Inputs& u,
+               const State& x0) const {
     Merit m;
+    m.infeasibility = (x0 - x[0]).template lpNorm<1>();
     for (int k = 0; k <= n_; ++k) {
       const Linearization& l = lin[k];
       if (k < n_) {
@@ -595,9 +631,10 @@ class SqpSolver {
         st.A = l.A;
         st.B = l.B;
         st.b = l.f - x_[k + 1];
-        st.Q.noalias() = l.Jx.transpose() * l.Jx;
-        st.S.noalias() = l.Ju.transpose() * l.Jx;
-        st.R.noalias() = l.Ju.transpose() * l.Ju;
+        // Lazy (coefficient-based) products: fixed small sizes, no GEMM set-up.
+        st.Q.noalias() = l.Jx.transpose().lazyProduct(l.Jx);
+        st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
+        st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
         st.q.noalias() = l.Jx.transpose() * l.r;
         st.r.noalias() = l.Ju.transpose() * l.r;
         for (int i = 0; i < kNh; ++i) {
@@ -606,7 +643,7 @@ class SqpSolver {
         }
       } else {
         if constexpr (kNrN > 0) {
-          st.Q.noalias() = l.JxN.transpose() * l.JxN;
+          st.Q.noalias() = l.JxN.transpose().lazyProduct(l.JxN);
           st.q.noalias() = l.JxN.transpose() * l.rN;
         } else {
           st.Q.setZero();
@@ -705,7 +742,8 @@ class SqpSolver {
       return false;
     }
     SaveWarmStart();
-    if (!has_guess_ || rollout_pending_) {
+    const bool simulate = !options_.real_time_iteration && options_.warm_start == SqpOptions::WarmStart::kSimulate;
+    if (!has_guess_ || rollout_pending_ || simulate) {
       x_[0] = x0;
       for (int k = 0; k < n_; ++k) {
         if (!eval_.Dynamics(x_[k], u_[k], ParameterData(k), &x_[k + 1])) x_[k + 1] = x_[k];

@@ -1,0 +1,21 @@
+#include "nmpc/control/ocp_nmpc.h"
+
+namespace nmpc {
+
+SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
+  SqpOptions s;
+  s.horizon = o.horizon;
+  s.max_iterations = o.max_iterations;
+  s.step_tolerance = o.step_tolerance;
+  s.max_line_search_steps = o.max_line_search_steps;
+  s.armijo = o.armijo;
+  s.cost_resolution = o.cost_resolution;
+  s.real_time_iteration = o.real_time_iteration;
+  s.warm_start = SqpOptions::WarmStart::kSimulate;  // as GaussNewtonNmpc's single shooting
+  return s;
+}
+
+template class SqpSolver<TrackingProblem<TwoLinkArm>>;
+template class OcpNmpc<TwoLinkArm>;
+
+}  // namespace nmpc
