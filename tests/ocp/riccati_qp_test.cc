@@ -283,3 +283,55 @@ TEST(RiccatiQp, FactorizeThenFeedbackEqualsFullSolve) {
 
 }  // namespace
 }  // namespace nmpc
+
+namespace nmpc {
+namespace {
+
+// The input-box method against the interior point (whose KKT conditions
+// the test above checks) on the same QPs.
+TEST(RiccatiQp, InputBoxProjectedNewtonEqualsInteriorPoint) {
+  std::mt19937 rng(21);
+  int held = 0;
+  for (int trial = 0; trial < 10; ++trial) {
+    Qp ipm(kN), box(kN);
+    RandomProblem(&ipm, &rng);
+    for (int k = 0; k < kN; ++k) {
+      Qp::Stage& st = ipm.stage(k);
+      st.q *= 3.0;
+      st.r *= 3.0;
+      st.D(0, 0) = 1.0;
+      st.D(1, 1) = 1.0;
+      st.lo.head<2>() << -0.4, -0.3;
+      st.hi.head<2>() << 0.5, 0.2;
+    }
+    for (int k = 0; k <= kN; ++k) box.stage(k) = ipm.stage(k);
+    box.initial_state() = ipm.initial_state();
+    for (int k = 0; k < kN; ++k) {
+      box.box_lo(k) = ipm.stage(k).lo.head<2>();
+      box.box_hi(k) = ipm.stage(k).hi.head<2>();
+    }
+    RiccatiQpOptions o;
+    o.tolerance = 1e-11;
+    o.complementarity = 1e-13;
+    const RiccatiQpInfo a = ipm.Solve(o);
+    const RiccatiQpInfo b = box.SolveInputBox({}, false);
+    ASSERT_TRUE(a.converged) << a.message;
+    ASSERT_TRUE(b.converged) << b.message;
+    EXPECT_LE(b.iterations, 10);
+    for (int k = 0; k <= kN; ++k) {
+      EXPECT_LT((ipm.x(k) - box.x(k)).lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
+      EXPECT_LT((ipm.pi(k) - box.pi(k)).lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
+      if (k == kN) continue;
+      EXPECT_LT((ipm.u(k) - box.u(k)).lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
+      EXPECT_LT((ipm.multipliers(k).topRows<2>() - box.box_multipliers(k)).lpNorm<Eigen::Infinity>(),
+                1e-6);
+      for (int i = 0; i < 2; ++i) {
+        held += box.u(k)[i] <= box.box_lo(k)[i] + 1e-12 || box.u(k)[i] >= box.box_hi(k)[i] - 1e-12;
+      }
+    }
+  }
+  EXPECT_GT(held, 10);  // the bounds bind
+}
+
+}  // namespace
+}  // namespace nmpc

@@ -185,6 +185,100 @@ class RiccatiQp {
     return info;
   }
 
+  // The QP with box bounds on the inputs only, box_lo(k) <= u_k <=
+  // box_hi(k) (the stages' rows are ignored), by projected Newton on the
+  // inputs (Bertsekas 1982), each Newton step one Riccati recursion with the
+  // inputs held at a bound taken out: at the iterate U (states simulated
+  // from xbar_0), the gradient of the reduced cost from the costates
+  // (an adjoint pass), the held set (at a bound, gradient pointing out),
+  // the LQ step on the rest, a projected backtracking search on the cost.
+  // Converged when the free step vanishes (the KKT conditions). Warm: it
+  // starts from the previous solve's inputs, projected. Usually 1-3
+  // Riccati passes against an interior point's 8-15.
+  VecU& box_lo(int k) { return work_[k].box_lo; }
+  VecU& box_hi(int k) { return work_[k].box_hi; }
+  // Multipliers of the input box after SolveInputBox (columns: lower, upper).
+  const Eigen::Matrix<double, Nu, 2>& box_multipliers(int k) const { return work_[k].box_lam; }
+  RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm) {
+    RiccatiQpInfo info;
+    for (int k = 0; k < n_; ++k) {
+      Work& w = work_[k];
+      if (!warm) u_[k].setZero();
+      u_[k] = u_[k].cwiseMax(w.box_lo).cwiseMin(w.box_hi);
+      w.has.setConstant(false);
+    }
+    double cost = SimulateAndGradient(true);
+    masked_ = true;
+    for (int it = 0; it < o.max_iterations; ++it) {
+      info.iterations = it + 1;
+      // Held set, and the LQ step about the simulated trajectory (zero
+      // defects and initial residual).
+      for (int k = 0; k < n_; ++k) {
+        Work& w = work_[k];
+        for (int i = 0; i < Nu; ++i) {
+          const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
+          const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
+          w.free[i] = (at_lo || at_hi) ? 0.0 : 1.0;
+        }
+        w.be.setZero();
+      }
+      xbar0_work_.setZero();
+      if (!FactorizeOnly(o)) {
+        masked_ = false;
+        return Failed(&info, "Riccati factorisation failed");
+      }
+      VectorPass(false);
+      ForwardPass(1.0, true);
+      double step = 0.0, scale = 1.0;
+      for (int k = 0; k < n_; ++k) {
+        step = std::max(step, work_[k].du.template lpNorm<Eigen::Infinity>());
+        scale = std::max(scale, u_[k].template lpNorm<Eigen::Infinity>());
+      }
+      if (step <= 1e-13 * scale) {
+        info.converged = true;
+        break;
+      }
+      // Projected backtracking on the reduced cost.
+      for (int k = 0; k < n_; ++k) work_[k].du_saved = u_[k];
+      double alpha = 1.0, trial = cost;
+      bool decreased = false;
+      for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
+        for (int k = 0; k < n_; ++k) {
+          const Work& w = work_[k];
+          u_[k] = (w.du_saved + alpha * w.du).cwiseMax(w.box_lo).cwiseMin(w.box_hi);
+        }
+        trial = SimulateAndGradient(false);
+        if (trial <= cost) {
+          decreased = true;
+          break;
+        }
+      }
+      if (!decreased) {
+        for (int k = 0; k < n_; ++k) u_[k] = work_[k].du_saved;
+        SimulateAndGradient(true);
+        info.converged = true;  // no decrease left within rounding
+        break;
+      }
+      const double change = std::abs(cost - trial);
+      cost = SimulateAndGradient(true);
+      if (change <= 1e-15 * std::abs(cost)) {
+        info.converged = true;
+        break;
+      }
+    }
+    masked_ = false;
+    // Multipliers: costates as pi, the box's from the reduced gradient.
+    for (int k = 0; k < n_; ++k) {
+      Work& w = work_[k];
+      for (int i = 0; i < Nu; ++i) {
+        w.box_lam(i, 0) = (u_[k][i] <= w.box_lo[i]) ? std::max(0.0, w.gu[i]) : 0.0;
+        w.box_lam(i, 1) = (u_[k][i] >= w.box_hi[i]) ? std::max(0.0, -w.gu[i]) : 0.0;
+      }
+    }
+    if (!info.converged) info.message = "input-box QP reached its iteration cap";
+    return info;
+  }
+
   // The LQ split of the real-time iteration (no inequality rows): Factorize()
   // before x_0 is known (P_k, K_k, and the feedforward k_k), then
   // FeedbackInput(xbar0) = u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
@@ -228,6 +322,12 @@ class RiccatiQp {
     VecX dx;
     VecU du;
     VecX pi_new;
+    MatXU Bw;                     // B as the recursion uses it
+    VecU free = VecU::Ones();     // input box: 1 free, 0 held at a bound
+    VecU box_lo, box_hi;          // input box
+    Eigen::Matrix<double, Nu, 2> box_lam;  // its multipliers (lower, upper)
+    VecU du_saved;                // the input box's iterate before a search
+    VecU gu;                      // the input box: reduced gradient dcost/du_k
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
 
@@ -416,7 +516,7 @@ class RiccatiQp {
   bool BuildAndFactorize(const RiccatiQpOptions& o, bool barrier) {
     if (barrier) {
       UpdateGradients();
-    } else {
+    } else if (!saved_gradients_) {
       for (int k = 0; k <= n_; ++k) {
         Work& w = work_[k];
         const Stage& st = stages_[k];
@@ -436,7 +536,18 @@ class RiccatiQp {
       if (k < n_) {
         w.St = st.S;
         w.Rt = st.R;
+        w.Bw = st.B;
         if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
+        if (masked_) {
+          // Held inputs leave the LQ problem: identity rows of R, zero rows
+          // of S and of the gradient, zero columns of B.
+          const VecU& f = w.free;
+          w.Rt = f.asDiagonal() * w.Rt * f.asDiagonal();
+          w.Rt.diagonal() += (VecU::Ones() - f);
+          w.St = f.asDiagonal() * w.St;
+          w.Bw = st.B * f.asDiagonal();
+          w.rt = w.rt.cwiseProduct(f);
+        }
       }
       if (barrier && w.has.any()) {
         const VecG wsum = w.Wt.col(0) + w.Wt.col(1);
@@ -459,9 +570,10 @@ class RiccatiQp {
       Work& w = work_[k];
       const Stage& st = stages_[k];
       const MatXX& Pn = work_[k + 1].P;
-      const MatXU PB = Pn * st.B;
+      const MatXU& B = w.Bw;  // B, or with held inputs' columns zero
+      const MatXU PB = Pn * B;
       MatUU Quu = w.Rt;
-      Quu.noalias() += st.B.transpose() * PB;
+      Quu.noalias() += B.transpose() * PB;
       MatUX Qux = w.St;
       Qux.noalias() += PB.transpose() * st.A;
       w.llt.compute(Quu);
@@ -474,7 +586,7 @@ class RiccatiQp {
       w.K = -Qux;
       w.llt.solveInPlace(w.K);
       MatXX closed = st.A;
-      closed.noalias() += st.B * w.K;
+      closed.noalias() += B * w.K;
       const MatXX Pc = Pn.lazyProduct(closed);
       const MatUX RK = w.Rt * w.K;
       const MatXX SK = w.St.transpose() * w.K;
@@ -488,6 +600,58 @@ class RiccatiQp {
     return true;
   }
 
+  // The Riccati factorisation of the current (masked) gradients, without
+  // rebuilding them.
+  bool FactorizeOnly(const RiccatiQpOptions& o) {
+    for (int k = 0; k < n_; ++k) {
+      Work& w = work_[k];
+      w.rt = w.rt.cwiseProduct(w.free);  // held entries: no gradient
+    }
+    const bool was = masked_;
+    // BuildAndFactorize(barrier = false) resets the gradients to the data's;
+    // keep the reduced ones: factorise by hand through the same code path.
+    saved_gradients_ = true;
+    const bool ok = BuildAndFactorize(o, false);
+    saved_gradients_ = false;
+    masked_ = was;
+    return ok;
+  }
+
+  // x from xbar_0 and U (dynamics with b), the cost, and (with_gradient) the
+  // costates pi_k and the gradients qt, rt of the cost at (x, U).
+  double SimulateAndGradient(bool with_gradient) {
+    x_[0] = xbar0_;
+    double cost = 0.0;
+    for (int k = 0; k <= n_; ++k) {
+      const Stage& st = stages_[k];
+      VecX qx = st.Q * x_[k];
+      if (k < n_) {
+        qx.noalias() += st.S.transpose() * u_[k];
+        VecU ru = st.R * u_[k];
+        ru.noalias() += st.S * x_[k];
+        cost += 0.5 * (x_[k].dot(st.Q * x_[k]) + u_[k].dot(st.R * u_[k])) +
+                u_[k].dot(st.S * x_[k]) + st.q.dot(x_[k]) + st.r.dot(u_[k]);
+        x_[k + 1].noalias() = st.A * x_[k];
+        x_[k + 1].noalias() += st.B * u_[k];
+        x_[k + 1] += st.b;
+        work_[k].rt = ru + st.r;
+      } else {
+        cost += 0.5 * x_[k].dot(st.Q * x_[k]) + st.q.dot(x_[k]);
+      }
+      work_[k].qt = qx + st.q;
+    }
+    if (!with_gradient) return cost;
+    pi_[n_] = work_[n_].qt;
+    for (int k = n_ - 1; k >= 0; --k) {
+      Work& w = work_[k];
+      w.gu = w.rt;
+      w.gu.noalias() += stages_[k].B.transpose() * pi_[k + 1];
+      pi_[k] = w.qt;
+      pi_[k].noalias() += stages_[k].A.transpose() * pi_[k + 1];
+    }
+    return cost;
+  }
+
   // Backward vector pass: p_k and the feedforward kff from the gradients.
   void VectorPass(bool /*barrier*/) {
     work_[n_].p = work_[n_].qt;
@@ -498,7 +662,7 @@ class RiccatiQp {
       VecX v = nx.p;
       v.noalias() += nx.P * w.be;
       VecU qu = w.rt;
-      qu.noalias() += st.B.transpose() * v;
+      qu.noalias() += w.Bw.transpose() * v;
       VecX qx = w.qt;
       qx.noalias() += st.A.transpose() * v;
       w.kff = -qu;
@@ -652,6 +816,7 @@ class RiccatiQp {
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
   VecX xbar0_ = VecX::Zero(), xbar0_work_ = VecX::Zero();
+  bool masked_ = false, saved_gradients_ = false;
 };
 
 }  // namespace nmpc

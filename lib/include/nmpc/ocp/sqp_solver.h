@@ -97,6 +97,12 @@ struct SqpOptions {
   // always keeps the states.
   enum class WarmStart { kShift, kSimulate } warm_start = WarmStart::kShift;
   RiccatiQpOptions qp;
+  // The QP method when the only inequalities are hard input bounds:
+  // projected Newton on the Riccati recursion (riccati_qp.h SolveInputBox;
+  // measured 1-3 Riccati passes a QP on the torque-limited arm) or the
+  // interior point (8-15). Other inequalities always use the interior point.
+  enum class InputBoxQp { kProjectedNewton, kInteriorPoint } input_box_qp =
+      InputBoxQp::kProjectedNewton;
   // Real-time iteration: also compute the KKT residuals in Feedback (a few
   // small products per stage after the command is known; off, they are 0).
   bool rti_residuals = false;
@@ -163,6 +169,11 @@ class SqpSolver {
     pi_.assign(n_ + 1, State::Zero());
     lam_.assign(n_ + 1, Qp::SideG::Zero());
     for (int k = 0; k <= n_; ++k) SetRowStructure(k);
+    input_box_only_ = has_rows_ && options_.input_box_qp == SqpOptions::InputBoxQp::kProjectedNewton;
+    for (int i = 0; i < kNx; ++i) input_box_only_ &= !constraints_.state()[i].active();
+    for (int i = 0; i < kNh; ++i) input_box_only_ &= !constraints_.path()[i].active();
+    for (int i = 0; i < kNhN; ++i) input_box_only_ &= !constraints_.terminal()[i].active();
+    for (int i = 0; i < kNu; ++i) input_box_only_ &= !constraints_.input()[i].soft;
     u_lo_.setConstant(-INFINITY);
     u_hi_.setConstant(INFINITY);
     for (int i = 0; i < kNu; ++i) {
@@ -293,7 +304,7 @@ class SqpSolver {
       // QP at the current linearisation.
       const auto t_qp = Clock::now();
       BuildQp(lin_, x0);
-      const RiccatiQpInfo qi = qp_.Solve(options_.qp);
+      const RiccatiQpInfo qi = SolveQp();
       summary_.qp_iterations += qi.iterations;
       summary_.qp_time += Seconds(t_qp);
       if (!qi.converged) return Fail(Status::kSolverFailure, qi.message, start);
@@ -426,7 +437,7 @@ class SqpSolver {
       summary_.qp_iterations = 1;
     } else {
       qp_.initial_state() = dx0;
-      const RiccatiQpInfo qi = qp_.Solve(options_.qp);
+      const RiccatiQpInfo qi = SolveQp();
       summary_.qp_iterations = qi.iterations;
       if (!qi.converged) {
         summary_.qp_time = Seconds(t_qp);
@@ -677,8 +688,23 @@ class SqpSolver {
   void CopyMultipliers() {
     for (int k = 0; k <= n_; ++k) {
       pi_[k] = qp_.pi(k);
-      lam_[k] = qp_.multipliers(k);
+      if (input_box_only_) {
+        lam_[k].setZero();
+        if (k < n_) lam_[k].template middleRows<kNu>(kRowU) = qp_.box_multipliers(k);
+      } else {
+        lam_[k] = qp_.multipliers(k);
+      }
     }
+  }
+
+  // The QP of BuildQp by the method the rows allow.
+  RiccatiQpInfo SolveQp() {
+    if (!input_box_only_) return qp_.Solve(options_.qp);
+    for (int k = 0; k < n_; ++k) {
+      qp_.box_lo(k) = qp_.stage(k).lo.template segment<kNu>(kRowU);
+      qp_.box_hi(k) = qp_.stage(k).hi.template segment<kNu>(kRowU);
+    }
+    return qp_.SolveInputBox(options_.qp, /*warm=*/false);
   }
   double MaxMultiplier() const {
     double m = 0.0;
@@ -812,7 +838,7 @@ class SqpSolver {
   std::vector<typename Qp::SideG, Eigen::aligned_allocator<typename Qp::SideG>> lam_;
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
-  bool has_rows_ = false;
+  bool has_rows_ = false, input_box_only_ = false;
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
   double prepare_time_ = 0.0;
   OcpSummary summary_;
