@@ -40,7 +40,7 @@ set_target_properties(nmpc PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME n
 # The Ipopt-based parts: their own target, so that the core needs only Eigen
 # and Ceres. Ipopt's headers are private to it (lib/src/ipopt/).
 if(NMPC_WITH_IPOPT)
-  add_library(nmpc_ipopt src/ipopt/ipopt_nmpc.cc src/ipopt/ipopt_solver.cc)
+  add_library(nmpc_ipopt src/ipopt/ipopt_nmpc.cc src/ipopt/ipopt_solver.cc src/ipopt/sparse_ipopt_solver.cc)
   add_library(nmpc::ipopt ALIAS nmpc_ipopt)
   target_include_directories(nmpc_ipopt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(nmpc_ipopt PUBLIC nmpc PRIVATE PkgConfig::IPOPT)

@@ -1,0 +1,1286 @@
+// The optimal-control problem of ocp/problem.h solved by Ipopt, transcribed
+// by multiple shooting into a sparse NLP (ipopt/sparse_nlp.h):
+//
+//   variables   w = (x_0, u_0, x_1, u_1, ..., x_{N-1}, u_{N-1}, x_N, s)
+//   minimise    1/2 sum_k |r(x_k, u_k, p_k)|^2 + 1/2 |r_N(x_N, p_N)|^2
+//               + sum_j (l1_j s_j + 1/2 l2_j s_j^2)
+//   subject to  x_0 - x0 = 0                                  (nx equalities)
+//               f(x_k, u_k, p_k) - x_{k+1} = 0,  k < N          (nx each)
+//               hard input / state bounds     as bounds on u_k, x_k (k >= 1)
+//               path h(x_k, u_k, p_k), terminal h_N(x_N, p_N),
+//               and soft input / state rows   as general rows
+//                 lo + m <= g + s_lo - s_hi <= hi - m,  s >= 0
+// with one slack s per finite side of a soft row (constraints.h), m the
+// back-off margin. The Jacobian and Hessian are block-sparse by stage, so
+// MUMPS' work grows linearly with N.
+//
+// Hessian (OcpIpoptOptions::hessian):
+//   kGaussNewton  sum_k J_k' J_k (+ l2 on the slacks): positive
+//                 semidefinite, no curvature of residuals, dynamics or
+//                 constraints (what the SQP uses);
+//   kExact        the Lagrangian's: sum_k (J_k' J_k + sum_i r_i Hess r_i)
+//                 + sum lambda_f Hess f + sum lambda_h Hess h (+ l2), by
+//                 forward-over-forward second-order jets (SecondOrderJet
+//                 below) through the problem's templated members.
+// First derivatives come from ocp/stage_evaluator.h (ceres::Jet, or the
+// problem's DynamicsJacobian; the exact Hessian still runs Dynamics on
+// SecondOrderJets).
+//
+//   nmpc::OcpConstraints<Unicycle> c;
+//   c.BoundInput(0, -1.0, 1.0);
+//   c.BoundPath(0, 0.0, INFINITY);                    // outside the obstacle
+//   nmpc::OcpIpoptOptions o;
+//   o.horizon = 20;
+//   nmpc::OcpIpopt<Unicycle> solver(Unicycle{}, c, o);  // throws on bad set-up
+//   for (;;) {
+//     const nmpc::OcpSummary s = solver.Solve(x_measured);  // never throws
+//     apply(solver.input(0));
+//     solver.ShiftWarmStart();
+//   }
+//
+// The problem's members are instantiated with double, ceres::Jet and
+// SecondOrderJet (the latter even with kGaussNewton, the choice being made
+// at run time): write them generic in T, with constants as T(c) or mixed
+// with doubles, and math by unqualified calls (using std::sin; sin(x)).
+// ceres' own nested Jet<Jet<double, N>, N> is not used because it accepts
+// neither T(double) nor double * T, which every model in the tree writes.
+//
+// Ipopt allocates inside every solve: no no-allocation promise here.
+#ifndef NMPC_IPOPT_OCP_IPOPT_H_
+#define NMPC_IPOPT_OCP_IPOPT_H_
+
+#include <algorithm>
+#include <chrono>
+#include <cmath>
+#include <limits>
+#include <map>
+#include <stdexcept>
+#include <string>
+#include <tuple>
+#include <vector>
+
+#include <Eigen/Core>
+
+#include "nmpc/ipopt/ipopt_solver.h"
+#include "nmpc/ipopt/sparse_nlp.h"
+#include "nmpc/ocp/constraints.h"
+#include "nmpc/ocp/problem.h"
+#include "nmpc/ocp/stage_evaluator.h"
+#include "nmpc/ocp/summary.h"
+
+namespace nmpc {
+
+// ---------------------------------------------------------------------------
+// A second-order forward-mode scalar: value a, gradient v and Hessian h
+// with respect to N seeded inputs. Products propagate
+//   (a, v, H)(b, w, K) = (ab, a w + b v, a K + b H + v w' + w v'),
+// functions by the chain rule phi(a), phi' v, phi' H + phi'' v v'.
+// Exact to rounding, as a nested Jet would be, at about the same cost
+// (O(N^2) a operation).
+template <int N>
+struct SecondOrderJet;
+
+namespace ocp_ipopt_detail {
+// The arithmetic, out of line on purpose: inlined into every operation of
+// a model (an RK4 step has dozens) it tripled the compile time of a test
+// file for no measurable run-time gain, the O(N^2) loops dominating a
+// call. Plain loops rather than Eigen expressions, for the same reason.
+// `out` may alias an argument.
+template <int N>
+EIGEN_DONT_INLINE void Axpby(double alpha, const SecondOrderJet<N>& x, double beta,
+                             const SecondOrderJet<N>& y, SecondOrderJet<N>* out);
+template <int N>
+EIGEN_DONT_INLINE void Product(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y,
+                               SecondOrderJet<N>* out);
+template <int N>
+EIGEN_DONT_INLINE void Scale(const SecondOrderJet<N>& x, double s, SecondOrderJet<N>* out);
+}  // namespace ocp_ipopt_detail
+
+template <int N>
+struct SecondOrderJet {
+  using Gradient = Eigen::Matrix<double, N, 1>;
+  using Hessian = Eigen::Matrix<double, N, N>;
+  double a = 0.0;
+  Gradient v = Gradient::Zero();
+  Hessian h = Hessian::Zero();
+
+  SecondOrderJet() = default;
+  explicit SecondOrderJet(double value) : a(value) {}
+  SecondOrderJet(double value, int k) : a(value) { v[k] = 1.0; }  // the k-th input
+  SecondOrderJet(double value, const Gradient& g, const Hessian& H) : a(value), v(g), h(H) {}
+
+  SecondOrderJet& operator+=(const SecondOrderJet& y) {
+    ocp_ipopt_detail::Axpby(1.0, *this, 1.0, y, this);
+    return *this;
+  }
+  SecondOrderJet& operator-=(const SecondOrderJet& y) {
+    ocp_ipopt_detail::Axpby(1.0, *this, -1.0, y, this);
+    return *this;
+  }
+  SecondOrderJet& operator*=(const SecondOrderJet& y) {
+    ocp_ipopt_detail::Product(*this, y, this);
+    return *this;
+  }
+  SecondOrderJet& operator/=(const SecondOrderJet& y) { return *this = *this / y; }
+  SecondOrderJet& operator+=(double s) {
+    a += s;
+    return *this;
+  }
+  SecondOrderJet& operator-=(double s) {
+    a -= s;
+    return *this;
+  }
+  SecondOrderJet& operator*=(double s) {
+    ocp_ipopt_detail::Scale(*this, s, this);
+    return *this;
+  }
+  SecondOrderJet& operator/=(double s) { return *this *= 1.0 / s; }
+};
+
+namespace ocp_ipopt_detail {
+template <int N>
+EIGEN_DONT_INLINE void Axpby(double alpha, const SecondOrderJet<N>& x, double beta,
+                             const SecondOrderJet<N>& y, SecondOrderJet<N>* out) {
+  out->a = alpha * x.a + beta * y.a;
+  for (int i = 0; i < N; ++i) out->v[i] = alpha * x.v[i] + beta * y.v[i];
+  const double *xh = x.h.data(), *yh = y.h.data();
+  double* oh = out->h.data();
+  for (int i = 0; i < N * N; ++i) oh[i] = alpha * xh[i] + beta * yh[i];
+}
+template <int N>
+EIGEN_DONT_INLINE void Scale(const SecondOrderJet<N>& x, double s, SecondOrderJet<N>* out) {
+  out->a = s * x.a;
+  for (int i = 0; i < N; ++i) out->v[i] = s * x.v[i];
+  const double* xh = x.h.data();
+  double* oh = out->h.data();
+  for (int i = 0; i < N * N; ++i) oh[i] = s * xh[i];
+}
+template <int N>
+EIGEN_DONT_INLINE void Product(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y,
+                               SecondOrderJet<N>* out) {
+  const double xa = x.a, ya = y.a;
+  double xv[N], yv[N];
+  for (int i = 0; i < N; ++i) {
+    xv[i] = x.v[i];
+    yv[i] = y.v[i];
+  }
+  const double *xh = x.h.data(), *yh = y.h.data();
+  double* oh = out->h.data();
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < N; ++i) {
+      oh[i + N * j] = xa * yh[i + N * j] + ya * xh[i + N * j] + xv[i] * yv[j] + yv[i] * xv[j];
+    }
+  }
+  for (int i = 0; i < N; ++i) out->v[i] = xa * yv[i] + ya * xv[i];
+  out->a = xa * ya;
+}
+// phi(x) from phi(a), phi'(a), phi''(a): (f, df v, df H + d2f v v').
+template <int N>
+EIGEN_DONT_INLINE SecondOrderJet<N> Chain(const SecondOrderJet<N>& x, double f, double df,
+                                          double d2f) {
+  SecondOrderJet<N> out;
+  out.a = f;
+  for (int i = 0; i < N; ++i) out.v[i] = df * x.v[i];
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < N; ++i) out.h(i, j) = df * x.h(i, j) + d2f * x.v[i] * x.v[j];
+  }
+  return out;
+}
+// phi(x, y) from its value and partial derivatives.
+template <int N>
+EIGEN_DONT_INLINE SecondOrderJet<N> Chain2(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y,
+                                           double f, double fx, double fy, double fxx,
+                                           double fxy, double fyy) {
+  SecondOrderJet<N> out;
+  out.a = f;
+  for (int i = 0; i < N; ++i) out.v[i] = fx * x.v[i] + fy * y.v[i];
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < N; ++i) {
+      out.h(i, j) = fx * x.h(i, j) + fy * y.h(i, j) + fxx * x.v[i] * x.v[j] +
+                    fyy * y.v[i] * y.v[j] + fxy * (x.v[i] * y.v[j] + y.v[i] * x.v[j]);
+    }
+  }
+  return out;
+}
+}  // namespace ocp_ipopt_detail
+
+template <int N>
+SecondOrderJet<N> operator+(const SecondOrderJet<N>& x) {
+  return x;
+}
+template <int N>
+SecondOrderJet<N> operator-(const SecondOrderJet<N>& x) {
+  SecondOrderJet<N> r;
+  ocp_ipopt_detail::Scale(x, -1.0, &r);
+  return r;
+}
+template <int N>
+SecondOrderJet<N> operator+(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  SecondOrderJet<N> r;
+  ocp_ipopt_detail::Axpby(1.0, x, 1.0, y, &r);
+  return r;
+}
+template <int N>
+SecondOrderJet<N> operator-(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  SecondOrderJet<N> r;
+  ocp_ipopt_detail::Axpby(1.0, x, -1.0, y, &r);
+  return r;
+}
+template <int N>
+SecondOrderJet<N> operator+(SecondOrderJet<N> x, double s) {
+  return x += s;
+}
+template <int N>
+SecondOrderJet<N> operator+(double s, SecondOrderJet<N> x) {
+  return x += s;
+}
+template <int N>
+SecondOrderJet<N> operator-(SecondOrderJet<N> x, double s) {
+  return x -= s;
+}
+template <int N>
+SecondOrderJet<N> operator-(double s, const SecondOrderJet<N>& x) {
+  SecondOrderJet<N> r = -x;
+  return r += s;
+}
+template <int N>
+SecondOrderJet<N> operator*(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  SecondOrderJet<N> r;
+  ocp_ipopt_detail::Product(x, y, &r);
+  return r;
+}
+template <int N>
+SecondOrderJet<N> operator*(const SecondOrderJet<N>& x, double s) {
+  SecondOrderJet<N> r;
+  ocp_ipopt_detail::Scale(x, s, &r);
+  return r;
+}
+template <int N>
+SecondOrderJet<N> operator*(double s, const SecondOrderJet<N>& x) {
+  return x * s;
+}
+template <int N>
+SecondOrderJet<N> operator/(const SecondOrderJet<N>& x, double s) {
+  return x * (1.0 / s);
+}
+template <int N>
+SecondOrderJet<N> operator/(double s, const SecondOrderJet<N>& x) {
+  const double inv = 1.0 / x.a;
+  return ocp_ipopt_detail::Chain(x, s * inv, -s * inv * inv, 2.0 * s * inv * inv * inv);
+}
+template <int N>
+SecondOrderJet<N> operator/(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  return x * (1.0 / y);
+}
+
+#define NMPC_SOJ_COMPARISON(op)                                                 \
+  template <int N>                                                              \
+  bool operator op(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {    \
+    return x.a op y.a;                                                          \
+  }                                                                             \
+  template <int N>                                                              \
+  bool operator op(const SecondOrderJet<N>& x, double s) {                      \
+    return x.a op s;                                                            \
+  }                                                                             \
+  template <int N>                                                              \
+  bool operator op(double s, const SecondOrderJet<N>& x) {                      \
+    return s op x.a;                                                            \
+  }
+NMPC_SOJ_COMPARISON(<)
+NMPC_SOJ_COMPARISON(<=)
+NMPC_SOJ_COMPARISON(>)
+NMPC_SOJ_COMPARISON(>=)
+NMPC_SOJ_COMPARISON(==)
+NMPC_SOJ_COMPARISON(!=)
+#undef NMPC_SOJ_COMPARISON
+
+template <int N>
+SecondOrderJet<N> sqrt(const SecondOrderJet<N>& x) {
+  const double s = std::sqrt(x.a);
+  return ocp_ipopt_detail::Chain(x, s, 0.5 / s, -0.25 / (s * x.a));
+}
+template <int N>
+SecondOrderJet<N> cbrt(const SecondOrderJet<N>& x) {
+  const double c = std::cbrt(x.a), d = c / (3.0 * x.a);
+  return ocp_ipopt_detail::Chain(x, c, d, -2.0 * d / (3.0 * x.a));
+}
+template <int N>
+SecondOrderJet<N> exp(const SecondOrderJet<N>& x) {
+  const double e = std::exp(x.a);
+  return ocp_ipopt_detail::Chain(x, e, e, e);
+}
+template <int N>
+SecondOrderJet<N> log(const SecondOrderJet<N>& x) {
+  const double inv = 1.0 / x.a;
+  return ocp_ipopt_detail::Chain(x, std::log(x.a), inv, -inv * inv);
+}
+template <int N>
+SecondOrderJet<N> sin(const SecondOrderJet<N>& x) {
+  const double s = std::sin(x.a), c = std::cos(x.a);
+  return ocp_ipopt_detail::Chain(x, s, c, -s);
+}
+template <int N>
+SecondOrderJet<N> cos(const SecondOrderJet<N>& x) {
+  const double s = std::sin(x.a), c = std::cos(x.a);
+  return ocp_ipopt_detail::Chain(x, c, -s, -c);
+}
+template <int N>
+SecondOrderJet<N> tan(const SecondOrderJet<N>& x) {
+  const double t = std::tan(x.a), d = 1.0 + t * t;
+  return ocp_ipopt_detail::Chain(x, t, d, 2.0 * t * d);
+}
+template <int N>
+SecondOrderJet<N> asin(const SecondOrderJet<N>& x) {
+  const double q = 1.0 / std::sqrt(1.0 - x.a * x.a);
+  return ocp_ipopt_detail::Chain(x, std::asin(x.a), q, x.a * q * q * q);
+}
+template <int N>
+SecondOrderJet<N> acos(const SecondOrderJet<N>& x) {
+  const double q = 1.0 / std::sqrt(1.0 - x.a * x.a);
+  return ocp_ipopt_detail::Chain(x, std::acos(x.a), -q, -x.a * q * q * q);
+}
+template <int N>
+SecondOrderJet<N> atan(const SecondOrderJet<N>& x) {
+  const double d = 1.0 / (1.0 + x.a * x.a);
+  return ocp_ipopt_detail::Chain(x, std::atan(x.a), d, -2.0 * x.a * d * d);
+}
+template <int N>
+SecondOrderJet<N> sinh(const SecondOrderJet<N>& x) {
+  const double s = std::sinh(x.a), c = std::cosh(x.a);
+  return ocp_ipopt_detail::Chain(x, s, c, s);
+}
+template <int N>
+SecondOrderJet<N> cosh(const SecondOrderJet<N>& x) {
+  const double s = std::sinh(x.a), c = std::cosh(x.a);
+  return ocp_ipopt_detail::Chain(x, c, s, c);
+}
+template <int N>
+SecondOrderJet<N> tanh(const SecondOrderJet<N>& x) {
+  const double t = std::tanh(x.a), d = 1.0 - t * t;
+  return ocp_ipopt_detail::Chain(x, t, d, -2.0 * t * d);
+}
+// abs: the derivative of the side of 0 that x is on (ceres::Jet's choice).
+template <int N>
+SecondOrderJet<N> abs(const SecondOrderJet<N>& x) {
+  return x.a < 0.0 ? -x : x;
+}
+template <int N>
+SecondOrderJet<N> fabs(const SecondOrderJet<N>& x) {
+  return abs(x);
+}
+template <int N>
+SecondOrderJet<N> pow(const SecondOrderJet<N>& x, double e) {
+  const double p = std::pow(x.a, e - 2.0);
+  return ocp_ipopt_detail::Chain(x, p * x.a * x.a, e * p * x.a, e * (e - 1.0) * p);
+}
+template <int N>
+SecondOrderJet<N> pow(double b, const SecondOrderJet<N>& x) {
+  const double p = std::pow(b, x.a), l = std::log(b);
+  return ocp_ipopt_detail::Chain(x, p, p * l, p * l * l);
+}
+template <int N>
+SecondOrderJet<N> pow(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  return exp(y * log(x));
+}
+template <int N>
+SecondOrderJet<N> atan2(const SecondOrderJet<N>& y, const SecondOrderJet<N>& x) {
+  const double r2 = x.a * x.a + y.a * y.a, q = 1.0 / (r2 * r2);
+  // d/dy = x / r2, d/dx = -y / r2; second partials from those.
+  return ocp_ipopt_detail::Chain2(y, x, std::atan2(y.a, x.a), x.a / r2, -y.a / r2,
+                                  -2.0 * x.a * y.a * q, (y.a * y.a - x.a * x.a) * q,
+                                  2.0 * x.a * y.a * q);
+}
+template <int N>
+SecondOrderJet<N> hypot(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  return sqrt(x * x + y * y);
+}
+template <int N>
+SecondOrderJet<N> fmax(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  return x.a < y.a ? y : x;
+}
+template <int N>
+SecondOrderJet<N> fmin(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y) {
+  return y.a < x.a ? y : x;
+}
+template <int N>
+bool isfinite(const SecondOrderJet<N>& x) {
+  return std::isfinite(x.a) && x.v.allFinite() && x.h.allFinite();
+}
+template <int N>
+bool isnan(const SecondOrderJet<N>& x) {
+  return std::isnan(x.a) || x.v.hasNaN() || x.h.hasNaN();
+}
+// common/scalar.h's helpers, so that models that branch on a value work.
+template <int N>
+double ValuePart(const SecondOrderJet<N>& x) {
+  return x.a;
+}
+template <int N>
+bool IsFiniteScalar(const SecondOrderJet<N>& x) {
+  return isfinite(x);
+}
+
+}  // namespace nmpc
+
+namespace Eigen {
+template <int N>
+struct NumTraits<nmpc::SecondOrderJet<N>> {
+  using Real = nmpc::SecondOrderJet<N>;
+  using NonInteger = Real;
+  using Nested = Real;
+  using Literal = Real;
+  enum {
+    IsComplex = 0,
+    IsInteger = 0,
+    IsSigned = 1,
+    RequireInitialization = 1,
+    ReadCost = 1,
+    AddCost = 1,
+    MulCost = 3
+  };
+  static Real epsilon() { return Real(std::numeric_limits<double>::epsilon()); }
+  static Real dummy_precision() { return Real(1e-12); }
+  static Real highest() { return Real(std::numeric_limits<double>::max()); }
+  static Real lowest() { return Real(-std::numeric_limits<double>::max()); }
+  static int digits10() { return NumTraits<double>::digits10(); }
+};
+template <typename BinaryOp, int N>
+struct ScalarBinaryOpTraits<nmpc::SecondOrderJet<N>, double, BinaryOp> {
+  using ReturnType = nmpc::SecondOrderJet<N>;
+};
+template <typename BinaryOp, int N>
+struct ScalarBinaryOpTraits<double, nmpc::SecondOrderJet<N>, BinaryOp> {
+  using ReturnType = nmpc::SecondOrderJet<N>;
+};
+}  // namespace Eigen
+
+namespace nmpc {
+
+struct OcpIpoptOptions {
+  // Intervals N of the horizon (the NLP has (N + 1) kNx + N kNu variables
+  // plus slacks). 10: a short default; choose it from the problem's time
+  // scale.
+  int horizon = 10;
+  // Ipopt's settings (tolerance 1e-8, 100 iterations, 1 s of CPU, warm start
+  // with pushes 1e-9 and mu 1e-6, ...: ipopt_solver.h). ipopt.hessian
+  // "gauss-newton" (default) passes the Hessian chosen below to Ipopt;
+  // "limited-memory" makes Ipopt use its L-BFGS instead and ignores it.
+  IpoptOptions ipopt;
+  // kGaussNewton (default): J'J, cheap and convex, as the SQP; converges
+  // linearly where the residuals or the active constraints are curved.
+  // kExact: the Lagrangian's Hessian (see the top of this file); fewer
+  // iterations on curved problems, about (kNx + kNu) times the cost of a
+  // Jacobian to evaluate.
+  enum class Hessian { kGaussNewton, kExact };
+  Hessian hessian = Hessian::kGaussNewton;
+
+  bool IsValid(std::string* why) const {
+    auto fail = [why](const std::string& w) {
+      if (why) *why = w;
+      return false;
+    };
+    if (horizon < 1) return fail("horizon (" + std::to_string(horizon) + ") must be >= 1");
+    if (hessian != Hessian::kGaussNewton && hessian != Hessian::kExact) {
+      return fail("hessian must be kGaussNewton or kExact");
+    }
+    std::string w;
+    if (!ipopt.IsValid(&w)) return fail("ipopt." + w);
+    return true;
+  }
+};
+
+template <class Problem>
+class OcpIpopt {
+ public:
+  using Traits = OcpTraits<Problem>;
+  static constexpr int kNx = Traits::kNx, kNu = Traits::kNu, kNr = Traits::kNr,
+                       kNrN = Traits::kNrN, kNh = Traits::kNh, kNhN = Traits::kNhN;
+  static constexpr int kNw = kNx + kNu;  // variables of one stage
+  using State = typename Traits::State;
+  using Input = typename Traits::Input;
+  using Parameter = typename Traits::Parameter;
+  using Evaluator = StageEvaluator<Problem>;
+  using Path = typename Evaluator::Path;          // kNh entries (1 if none)
+  using Terminal = typename Evaluator::Terminal;  // kNhN entries (1 if none)
+
+  // Throws std::invalid_argument with the options' or the constraints'
+  // IsValid text, std::runtime_error when Ipopt cannot be initialised.
+  OcpIpopt(const Problem& problem, const OcpConstraints<Problem>& constraints,
+           const OcpIpoptOptions& options)
+      : options_(Validated(options, constraints)), nlp_(problem, constraints, options_),
+        solver_(options_.ipopt), w_(Eigen::VectorXd::Zero(nlp_.structure().n())) {
+    const int N = options_.horizon;
+    states_.assign(N + 1, State::Zero());
+    inputs_.assign(N, Input::Zero());
+    dynamics_multipliers_.assign(N + 1, State::Zero());
+    input_multipliers_.assign(N, Input::Zero());
+    state_multipliers_.assign(N + 1, State::Zero());
+    path_multipliers_.assign(N, Path::Zero());
+    terminal_multiplier_.setZero();
+  }
+  OcpIpopt(const OcpIpopt&) = delete;
+  OcpIpopt& operator=(const OcpIpopt&) = delete;
+
+  int horizon() const { return options_.horizon; }
+  const OcpIpoptOptions& options() const { return options_; }
+
+  // p_k for stage k = 0 .. N (N: the terminal stage); zero until set.
+  // Throws std::out_of_range for another k.
+  void SetParameter(int stage, const Parameter& p) {
+    if (stage < 0 || stage > options_.horizon) {
+      throw std::out_of_range("OcpIpopt::SetParameter: stage " + std::to_string(stage) +
+                              " outside 0 .. " + std::to_string(options_.horizon));
+    }
+    nlp_.parameters[stage] = p;
+  }
+
+  // The start of the next solve: x_0 .. x_N and u_0 .. u_{N-1} (x_0 is then
+  // replaced by the measurement). Forgets the multipliers. Throws
+  // std::invalid_argument for wrong sizes.
+  void SetInitialGuess(const std::vector<State>& x, const std::vector<Input>& u) {
+    const int N = options_.horizon;
+    if (static_cast<int>(x.size()) != N + 1 || static_cast<int>(u.size()) != N) {
+      throw std::invalid_argument("OcpIpopt::SetInitialGuess: needs N + 1 = " +
+                                  std::to_string(N + 1) + " states and N = " + std::to_string(N) +
+                                  " inputs");
+    }
+    w_.setZero();
+    for (int k = 0; k <= N; ++k) w_.segment<kNx>(nlp_.StateColumn(k)) = x[k];
+    for (int k = 0; k < N; ++k) w_.segment<kNu>(nlp_.InputColumn(k)) = u[k];
+    have_guess_ = true;
+    solver_.ResetWarmStart();
+    UnpackPrimal();
+  }
+
+  // One solve from the measured x0. Never throws. Warm-starts from the last
+  // solution (shifted if ShiftWarmStart was called) or the user's guess; the
+  // first time without either from u = 0 and the states simulated from x0
+  // (all at x0 from where the simulation fails). On a failure (IsFailure)
+  // the states and inputs keep the start they had.
+  // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
+  // stationarity and complementarity are Ipopt's final unscaled ones;
+  // equality (x_0 and defects), inequality (rows with their slacks, and
+  // variable bounds) and max_soft_violation (of a soft row's enforced
+  // bound, slacks not counted) are computed at the returned point;
+  // evaluations count passes over the horizon and linearization_time the
+  // time spent in them (values, Jacobians, Hessians).
+  OcpSummary Solve(const State& x0) {
+    using Clock = std::chrono::steady_clock;
+    const auto t0 = Clock::now();
+    OcpSummary s;
+    if (!x0.allFinite()) {
+      s.status = Status::kInvalidInput;
+      s.message = "x0 is not finite";
+      return s;
+    }
+    nlp_.SetMeasurement(x0);
+    if (!have_guess_) ColdStart(x0);
+    w_.segment<kNx>(nlp_.StateColumn(0)) = x0;
+    nlp_.ResetCounters();
+    nlp_.InitialiseSlacks(&w_);
+    Eigen::VectorXd w = w_;
+    const SparseIpoptSolver::Result r = solver_.Solve(&nlp_, &w);
+    s.status = r.status;
+    s.message = r.message;
+    s.iterations = r.iterations;
+    if (!IsFailure(r.status)) {
+      w_ = w;
+      have_guess_ = true;
+      UnpackPrimal();
+      UnpackMultipliers();
+      s.cost = r.cost;
+      s.stationarity = r.dual_infeasibility;
+      s.complementarity = r.complementarity;
+      nlp_.Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
+    }
+    s.evaluations = nlp_.evaluations;
+    s.linearization_time = nlp_.evaluation_time;
+    s.total_time = std::chrono::duration<double>(Clock::now() - t0).count();
+    return s;
+  }
+
+  // The solution (or the start, before a solve): x_k for k = 0 .. N, u_k
+  // for k = 0 .. N-1 (std::out_of_range otherwise).
+  const State& state(int k) const { return states_.at(k); }
+  const Input& input(int k) const { return inputs_.at(k); }
+
+  // Moves the start of the next solve one stage on: x_k <- x_{k+1},
+  // u_k <- u_{k+1}, u_{N-1} repeated, x_N <- f(x_N, u_{N-1}, p_N) (or
+  // repeated if that fails); slacks and multipliers alike (the last
+  // stage's kept). Does nothing before the first solve or guess.
+  void ShiftWarmStart() {
+    if (!have_guess_) return;
+    Eigen::VectorXd shifted = nlp_.ShiftPrimal(w_);
+    w_ = shifted;
+    if (solver_.has_multipliers()) {
+      SparseIpoptSolver::Multipliers m = solver_.multipliers();
+      nlp_.ShiftMultipliers(&m);
+      solver_.SetMultipliers(m);
+    }
+    UnpackPrimal();
+  }
+
+  // Multipliers of the last solve, numbered as SqpSolver's: the gradient in
+  // (x, u) of
+  //   cost + pi_0'(x0 - x_0) + sum_k pi_{k+1}'(f(x_k, u_k, p_k) - x_{k+1})
+  //        + sum mu' g
+  // vanishes, g running over the inequality rows, mu > 0 where the upper
+  // side is active and mu < 0 where the lower is (for hard input and state
+  // bounds mu = z_upper - z_lower of Ipopt; for soft rows the row's). Zero
+  // before a solve.
+  const State& dynamics_multiplier(int k) const { return dynamics_multipliers_.at(k); }  // k <= N
+  const Input& input_bound_multiplier(int k) const { return input_multipliers_.at(k); }  // k < N
+  // k = 1 .. N (k = 0 is the measurement; its entry stays zero).
+  const State& state_bound_multiplier(int k) const { return state_multipliers_.at(k); }
+  const Path& path_multiplier(int k) const { return path_multipliers_.at(k); }  // k < N
+  const Terminal& terminal_multiplier() const { return terminal_multiplier_; }
+
+  // The transcription, for inspection and tests: the NLP Ipopt solves (its
+  // evaluation functions can be called at any point; they use the
+  // parameters and measurement last set) and where x_k, u_k sit in its
+  // variables.
+  SparseNlp& nlp() { return nlp_; }
+  int state_index(int k) const { return nlp_.StateColumn(k); }
+  int input_index(int k) const { return nlp_.InputColumn(k); }
+
+ private:
+  using StateMatrix = typename Traits::StateMatrix;
+  using InputMatrix = typename Traits::InputMatrix;
+
+  static const OcpIpoptOptions& Validated(const OcpIpoptOptions& o,
+                                          const OcpConstraints<Problem>& c) {
+    std::string why;
+    if (!o.IsValid(&why)) throw std::invalid_argument("OcpIpoptOptions: " + why);
+    if (!c.IsValid(&why)) throw std::invalid_argument("OcpConstraints: " + why);
+    return o;
+  }
+
+  // The NLP: layout, structure, evaluation with a cache per point.
+  class Transcription : public SparseNlp {
+   public:
+    using Jet2 = SecondOrderJet<kNw>;
+    using TerminalJet2 = SecondOrderJet<kNx>;
+    enum class Kind { kPath, kInput, kState, kTerminal };
+    // A general inequality row (anything but x_0 = x0 and the defects).
+    struct Row {
+      Kind kind;
+      int stage, index;   // stage k and entry i of u_k, x_k, h_k or h_N
+      int row;            // in g
+      int slack_lo = -1, slack_hi = -1;  // columns, or -1
+      bool soft = false;
+      double lo, hi;      // enforced (margins applied)
+    };
+    struct Slack {
+      int column;
+      double l1, l2;
+    };
+
+    std::vector<Parameter> parameters;
+    int evaluations = 0;
+    double evaluation_time = 0.0;
+
+    Transcription(const Problem& problem, const OcpConstraints<Problem>& c,
+                  const OcpIpoptOptions& o)
+        : eval_(problem), N_(o.horizon), exact_(o.hessian == OcpIpoptOptions::Hessian::kExact) {
+      parameters.assign(N_ + 1, Parameter::Zero());
+      stage_.resize(N_);
+      n_primal_ = N_ * kNw + kNx;
+      BuildRows(c);
+      BuildStructure(c);
+    }
+
+    int StateColumn(int k) const { return k * kNw; }
+    int InputColumn(int k) const { return k * kNw + kNx; }
+
+    void SetMeasurement(const State& x0) {
+      s_.g_lower.head<kNx>() = x0;
+      s_.g_upper.head<kNx>() = x0;
+    }
+    void ResetCounters() {
+      evaluations = 0;
+      evaluation_time = 0.0;
+    }
+
+    const SparseNlpStructure& structure() const override { return s_; }
+
+    bool EvalF(const double* x, bool, double* f) override {
+      if (!Prepare(x, false)) return false;
+      double c = 0.0;
+      for (int k = 0; k < N_; ++k) c += 0.5 * stage_[k].r.squaredNorm();
+      if constexpr (kNrN > 0) c += 0.5 * rN_.squaredNorm();
+      for (const Slack& s : slacks_) {
+        const double v = x[s.column];
+        c += s.l1 * v + 0.5 * s.l2 * v * v;
+      }
+      *f = c;
+      return true;
+    }
+
+    bool EvalGradF(const double* x, bool, double* grad) override {
+      if (!Prepare(x, true)) return false;
+      Eigen::Map<Eigen::VectorXd> g(grad, s_.n());
+      g.setZero();
+      for (int k = 0; k < N_; ++k) {
+        const StageData& d = stage_[k];
+        g.segment<kNx>(StateColumn(k)).noalias() = d.Jx.transpose() * d.r;
+        g.segment<kNu>(InputColumn(k)).noalias() = d.Ju.transpose() * d.r;
+      }
+      if constexpr (kNrN > 0) g.segment<kNx>(StateColumn(N_)).noalias() = JrN_.transpose() * rN_;
+      for (const Slack& s : slacks_) g[s.column] = s.l1 + s.l2 * x[s.column];
+      return true;
+    }
+
+    bool EvalG(const double* x, bool, double* g) override {
+      if (!Prepare(x, false)) return false;
+      for (int i = 0; i < kNx; ++i) g[i] = x[StateColumn(0) + i];
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNx; ++i) {
+          g[defect_row_[k] + i] = stage_[k].x_next[i] - x[StateColumn(k + 1) + i];
+        }
+      }
+      for (const Row& r : rows_) {
+        double v = RawValue(r, x);
+        if (r.slack_lo >= 0) v += x[r.slack_lo];
+        if (r.slack_hi >= 0) v -= x[r.slack_hi];
+        g[r.row] = v;
+      }
+      return true;
+    }
+
+    // Entries in the order BuildStructure pushed them.
+    bool EvalJacobian(const double* x, bool, double* values) override {
+      if (!Prepare(x, true)) return false;
+      double* out = values;
+      for (int i = 0; i < kNx; ++i) *out++ = 1.0;
+      for (int k = 0; k < N_; ++k) {
+        const StageData& d = stage_[k];
+        for (int i = 0; i < kNx; ++i) {
+          for (int j = 0; j < kNx; ++j) *out++ = d.A(i, j);
+          for (int j = 0; j < kNu; ++j) *out++ = d.B(i, j);
+          *out++ = -1.0;
+        }
+      }
+      for (const Row& r : rows_) {
+        switch (r.kind) {
+          case Kind::kPath:
+            if constexpr (kNh > 0) {
+              const StageData& d = stage_[r.stage];
+              for (int j = 0; j < kNx; ++j) *out++ = d.Hx(r.index, j);
+              for (int j = 0; j < kNu; ++j) *out++ = d.Hu(r.index, j);
+            }
+            break;
+          case Kind::kInput:
+          case Kind::kState:
+            *out++ = 1.0;
+            break;
+          case Kind::kTerminal:
+            if constexpr (kNhN > 0) {
+              for (int j = 0; j < kNx; ++j) *out++ = HhN_(r.index, j);
+            }
+            break;
+        }
+        if (r.slack_lo >= 0) *out++ = 1.0;
+        if (r.slack_hi >= 0) *out++ = -1.0;
+      }
+      return true;
+    }
+
+    bool EvalHessian(const double* x, bool, double obj_factor, const double* lambda,
+                     double* values) override {
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool ok = exact_ ? ExactHessian(x, obj_factor, lambda, values)
+                             : GaussNewtonHessian(x, obj_factor, values);
+      evaluation_time +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return ok;
+    }
+
+    // Slacks of the soft rows set to the violation at w (what the optimum
+    // has when the row is violated), so that the start is feasible in them.
+    void InitialiseSlacks(Eigen::VectorXd* w) {
+      if (slacks_.empty()) return;
+      for (const Slack& s : slacks_) (*w)[s.column] = 0.0;
+      if (!Prepare(w->data(), false)) return;
+      for (const Row& r : rows_) {
+        const double v = RawValue(r, w->data());
+        if (r.slack_lo >= 0) (*w)[r.slack_lo] = std::max(0.0, r.lo - v);
+        if (r.slack_hi >= 0) (*w)[r.slack_hi] = std::max(0.0, v - r.hi);
+      }
+    }
+
+    // Equality residual (x_0 and defects), inequality violation of the rows
+    // as the NLP has them (slacks included) and of the variable bounds, and
+    // the largest violation of a soft row's enforced bound (slacks not
+    // counted).
+    void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
+                   double* soft_violation) {
+      *equality = *inequality = *soft_violation = 0.0;
+      Eigen::VectorXd g(s_.m());
+      if (!EvalG(w.data(), true, g.data())) {
+        *equality = *inequality = *soft_violation = std::numeric_limits<double>::infinity();
+        return;
+      }
+      for (int j = 0; j < s_.m(); ++j) {
+        const double v = std::max({0.0, s_.g_lower[j] - g[j], g[j] - s_.g_upper[j]});
+        if (s_.g_lower[j] == s_.g_upper[j]) {
+          *equality = std::max(*equality, std::abs(g[j] - s_.g_lower[j]));
+        } else {
+          *inequality = std::max(*inequality, v);
+        }
+      }
+      for (int i = 0; i < s_.n(); ++i) {
+        *inequality =
+            std::max({*inequality, s_.x_lower[i] - w[i], w[i] - s_.x_upper[i]});
+      }
+      for (const Row& r : rows_) {
+        if (!r.soft) continue;
+        const double v = RawValue(r, w.data());
+        *soft_violation = std::max({*soft_violation, r.lo - v, v - r.hi});
+      }
+    }
+
+    // The shift of ShiftWarmStart on the primal variables.
+    Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) {
+      Eigen::VectorXd out(w.size());
+      for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
+      const State xN = w.segment<kNx>(StateColumn(N_));
+      const Input uN = w.segment<kNu>(InputColumn(N_ - 1));
+      State next;
+      if (eval_.Dynamics(xN, uN, parameters[N_].data(), &next)) {
+        out.segment<kNx>(StateColumn(N_)) = next;
+      }
+      return out;
+    }
+    void ShiftMultipliers(SparseIpoptSolver::Multipliers* m) const {
+      if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
+      Eigen::VectorXd lambda(s_.m()), zl(s_.n()), zu(s_.n());
+      for (int j = 0; j < s_.m(); ++j) lambda[j] = m->lambda[row_source_[j]];
+      // x_0 = x0 takes over the role of the first defect's -x_1 term.
+      if (N_ >= 1) lambda.head<kNx>() = -m->lambda.segment<kNx>(defect_row_[0]);
+      for (int i = 0; i < s_.n(); ++i) {
+        zl[i] = m->z_lower[column_source_[i]];
+        zu[i] = m->z_upper[column_source_[i]];
+      }
+      m->lambda = lambda;
+      m->z_lower = zl;
+      m->z_upper = zu;
+    }
+
+    // x_{k+1} = f(x, u, p_k) on doubles.
+    bool Simulate(const State& x, const Input& u, int k, State* next) const {
+      return eval_.Dynamics(x, u, parameters[k].data(), next);
+    }
+
+    int defect_row(int k) const { return defect_row_[k]; }
+    const std::vector<Row>& rows() const { return rows_; }
+
+   private:
+    struct StageData {
+      State x_next;
+      typename Evaluator::Residual r;
+      Path h;
+      StateMatrix A;
+      InputMatrix B;
+      typename Evaluator::ResidualX Jx;
+      typename Evaluator::ResidualU Ju;
+      typename Evaluator::PathX Hx;
+      typename Evaluator::PathU Hu;
+    };
+
+    void BuildRows(const OcpConstraints<Problem>& c) {
+      int row = kNx;  // after x_0 = x0
+      int slack = n_primal_;
+      auto add = [&](Kind kind, int k, int i, const InequalityBound& b) {
+        Row r;
+        r.kind = kind;
+        r.stage = k;
+        r.index = i;
+        r.row = row++;
+        r.soft = b.soft;
+        r.lo = b.enforced_lo();
+        r.hi = b.enforced_hi();
+        if (b.soft && std::isfinite(r.lo)) {
+          r.slack_lo = slack++;
+          slacks_.push_back({r.slack_lo, b.l1, b.l2});
+        }
+        if (b.soft && std::isfinite(r.hi)) {
+          r.slack_hi = slack++;
+          slacks_.push_back({r.slack_hi, b.l1, b.l2});
+        }
+        rows_.push_back(r);
+      };
+      defect_row_.resize(N_);
+      for (int k = 0; k <= N_; ++k) {
+        if (k < N_) {
+          defect_row_[k] = row;
+          row += kNx;
+          for (int i = 0; i < kNh; ++i) {
+            if (c.path()[i].active()) add(Kind::kPath, k, i, c.path()[i]);
+          }
+          for (int i = 0; i < kNu; ++i) {
+            if (c.input()[i].active() && c.input()[i].soft) add(Kind::kInput, k, i, c.input()[i]);
+          }
+        }
+        if (k >= 1) {
+          for (int i = 0; i < kNx; ++i) {
+            if (c.state()[i].active() && c.state()[i].soft) add(Kind::kState, k, i, c.state()[i]);
+          }
+        }
+        if (k == N_) {
+          for (int i = 0; i < kNhN; ++i) {
+            if (c.terminal()[i].active()) add(Kind::kTerminal, k, i, c.terminal()[i]);
+          }
+        }
+      }
+      m_ = row;
+      n_ = slack;
+    }
+
+    void BuildStructure(const OcpConstraints<Problem>& c) {
+      const double inf = std::numeric_limits<double>::infinity();
+      s_.x_lower = Eigen::VectorXd::Constant(n_, -inf);
+      s_.x_upper = Eigen::VectorXd::Constant(n_, inf);
+      for (int k = 0; k <= N_; ++k) {
+        for (int i = 0; i < kNu && k < N_; ++i) {
+          const InequalityBound& b = c.input()[i];
+          if (b.active() && !b.soft) {
+            s_.x_lower[InputColumn(k) + i] = b.enforced_lo();
+            s_.x_upper[InputColumn(k) + i] = b.enforced_hi();
+          }
+        }
+        for (int i = 0; i < kNx && k >= 1; ++i) {
+          const InequalityBound& b = c.state()[i];
+          if (b.active() && !b.soft) {
+            s_.x_lower[StateColumn(k) + i] = b.enforced_lo();
+            s_.x_upper[StateColumn(k) + i] = b.enforced_hi();
+          }
+        }
+      }
+      for (const Slack& s : slacks_) s_.x_lower[s.column] = 0.0;
+      s_.g_lower = Eigen::VectorXd::Zero(m_);  // x_0 = x0 (set per solve), defects = 0
+      s_.g_upper = Eigen::VectorXd::Zero(m_);
+      for (const Row& r : rows_) {
+        s_.g_lower[r.row] = r.lo;
+        s_.g_upper[r.row] = r.hi;
+      }
+      auto jac = [this](int row, int col) {
+        s_.jacobian_rows.push_back(row);
+        s_.jacobian_cols.push_back(col);
+      };
+      for (int i = 0; i < kNx; ++i) jac(i, StateColumn(0) + i);
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNx; ++i) {
+          for (int j = 0; j < kNw; ++j) jac(defect_row_[k] + i, StateColumn(k) + j);
+          jac(defect_row_[k] + i, StateColumn(k + 1) + i);
+        }
+      }
+      for (const Row& r : rows_) {
+        switch (r.kind) {
+          case Kind::kPath:
+            for (int j = 0; j < kNw; ++j) jac(r.row, StateColumn(r.stage) + j);
+            break;
+          case Kind::kInput:
+            jac(r.row, InputColumn(r.stage) + r.index);
+            break;
+          case Kind::kState:
+            jac(r.row, StateColumn(r.stage) + r.index);
+            break;
+          case Kind::kTerminal:
+            for (int j = 0; j < kNx; ++j) jac(r.row, StateColumn(N_) + j);
+            break;
+        }
+        if (r.slack_lo >= 0) jac(r.row, r.slack_lo);
+        if (r.slack_hi >= 0) jac(r.row, r.slack_hi);
+      }
+      auto hess = [this](int row, int col) {
+        s_.hessian_rows.push_back(row);
+        s_.hessian_cols.push_back(col);
+      };
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNw; ++i) {
+          for (int j = 0; j <= i; ++j) hess(StateColumn(k) + i, StateColumn(k) + j);
+        }
+      }
+      for (int i = 0; i < kNx; ++i) {
+        for (int j = 0; j <= i; ++j) hess(StateColumn(N_) + i, StateColumn(N_) + j);
+      }
+      for (const Slack& s : slacks_) {
+        if (s.l2 > 0.0) hess(s.column, s.column);
+      }
+      BuildShift();
+    }
+
+    // Where each variable and row of the shifted start comes from: the same
+    // quantity one stage later, or itself at the last stage.
+    void BuildShift() {
+      column_source_.resize(n_);
+      row_source_.resize(m_);
+      for (int i = 0; i < n_; ++i) column_source_[i] = i;
+      for (int j = 0; j < m_; ++j) row_source_[j] = j;
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNx; ++i) column_source_[StateColumn(k) + i] = StateColumn(k + 1) + i;
+      }
+      for (int k = 0; k + 1 < N_; ++k) {
+        for (int i = 0; i < kNu; ++i) column_source_[InputColumn(k) + i] = InputColumn(k + 1) + i;
+        for (int i = 0; i < kNx; ++i) row_source_[defect_row_[k] + i] = defect_row_[k + 1] + i;
+      }
+      std::map<std::tuple<int, int, int>, const Row*> by_key;
+      for (const Row& r : rows_) by_key[{static_cast<int>(r.kind), r.stage, r.index}] = &r;
+      for (const Row& r : rows_) {
+        auto next = by_key.find({static_cast<int>(r.kind), r.stage + 1, r.index});
+        if (next == by_key.end()) continue;
+        row_source_[r.row] = next->second->row;
+        if (r.slack_lo >= 0) column_source_[r.slack_lo] = next->second->slack_lo;
+        if (r.slack_hi >= 0) column_source_[r.slack_hi] = next->second->slack_hi;
+      }
+    }
+
+    // The row's value before slacks: u_k[i], x_k[i], h_k[i] or h_N[i].
+    double RawValue(const Row& r, const double* x) const {
+      switch (r.kind) {
+        case Kind::kPath:
+          return stage_[r.stage].h[r.index];
+        case Kind::kInput:
+          return x[InputColumn(r.stage) + r.index];
+        case Kind::kState:
+          return x[StateColumn(r.stage) + r.index];
+        case Kind::kTerminal:
+          return hN_[r.index];
+      }
+      return 0.0;
+    }
+
+    // Values (and, with derivatives, first derivatives) of every stage at
+    // x, cached until x changes. Compares x itself rather than trusting
+    // new_x, so that calls from outside Ipopt are safe too.
+    bool Prepare(const double* x, bool derivatives) {
+      if (!valid_ || cached_.size() != n_ ||
+          !std::equal(x, x + n_primal_, cached_.data())) {
+        cached_ = Eigen::Map<const Eigen::VectorXd>(x, n_);
+        valid_ = true;
+        have_values_ = have_derivatives_ = failed_ = false;
+      }
+      if (failed_) return false;
+      if (have_derivatives_ || (have_values_ && !derivatives)) return true;
+      const auto t0 = std::chrono::steady_clock::now();
+      bool ok = true;
+      for (int k = 0; k < N_ && ok; ++k) {
+        StageData& d = stage_[k];
+        const State xk = Eigen::Map<const State>(x + StateColumn(k));
+        const Input uk = Eigen::Map<const Input>(x + InputColumn(k));
+        const double* p = parameters[k].data();
+        ok = derivatives ? eval_.Evaluate(xk, uk, p, &d.x_next, &d.r, &d.h, &d.A, &d.B, &d.Jx,
+                                          &d.Ju, &d.Hx, &d.Hu)
+                         : eval_.Evaluate(xk, uk, p, &d.x_next, &d.r, &d.h);
+      }
+      if (ok) {
+        const State xN = Eigen::Map<const State>(x + StateColumn(N_));
+        ok = derivatives ? eval_.EvaluateTerminal(xN, parameters[N_].data(), &rN_, &hN_, &JrN_,
+                                                  &HhN_)
+                         : eval_.EvaluateTerminal(xN, parameters[N_].data(), &rN_, &hN_);
+      }
+      ++evaluations;
+      evaluation_time +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!ok) {
+        failed_ = true;
+        return false;
+      }
+      have_values_ = true;
+      have_derivatives_ = derivatives;
+      return true;
+    }
+
+    bool GaussNewtonHessian(const double* x, double sigma, double* values) {
+      if (!Prepare(x, true)) return false;
+      double* out = values;
+      Eigen::Matrix<double, kNr, kNw> J;
+      Eigen::Matrix<double, kNw, kNw> H;
+      for (int k = 0; k < N_; ++k) {
+        J << stage_[k].Jx, stage_[k].Ju;
+        H.noalias() = sigma * J.transpose() * J;
+        for (int i = 0; i < kNw; ++i) {
+          for (int j = 0; j <= i; ++j) *out++ = H(i, j);
+        }
+      }
+      StateMatrix HN = StateMatrix::Zero();
+      if constexpr (kNrN > 0) HN.noalias() = sigma * JrN_.transpose() * JrN_;
+      for (int i = 0; i < kNx; ++i) {
+        for (int j = 0; j <= i; ++j) *out++ = HN(i, j);
+      }
+      for (const Slack& s : slacks_) {
+        if (s.l2 > 0.0) *out++ = sigma * s.l2;
+      }
+      return true;
+    }
+
+    // Per stage, one pass of each functor on SecondOrderJets seeded with
+    // (x_k, u_k); the Hessian of
+    //   sigma/2 |r|^2 + pi_k' f + sum_i mu_i h_i
+    // is then sigma sum_i (r_i Hess r_i + grad r_i grad r_i') + ...
+    bool ExactHessian(const double* x, double sigma, const double* lambda, double* values) {
+      double* out = values;
+      Eigen::Matrix<double, kNw, kNw> H;
+      auto row_it = rows_.begin();
+      ++evaluations;
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNx; ++i) wx_[i] = Jet2(x[StateColumn(k) + i], i);
+        for (int i = 0; i < kNu; ++i) wu_[i] = Jet2(x[InputColumn(k) + i], kNx + i);
+        const double* p = parameters[k].data();
+        const Problem& problem = eval_.problem();
+        H.setZero();
+        if (!problem.Residual(wx_.data(), wu_.data(), p, r2_.data())) return false;
+        for (int i = 0; i < kNr; ++i) {
+          H += sigma * (r2_[i].a * r2_[i].h + r2_[i].v * r2_[i].v.transpose());
+        }
+        if (!problem.Dynamics(wx_.data(), wu_.data(), p, f2_.data())) return false;
+        for (int i = 0; i < kNx; ++i) H += lambda[defect_row_[k] + i] * f2_[i].h;
+        if constexpr (kNh > 0) {
+          bool evaluated = false;
+          for (; row_it != rows_.end() && row_it->stage == k; ++row_it) {
+            if (row_it->kind != Kind::kPath) continue;
+            if (!evaluated) {
+              if (!problem.PathConstraint(wx_.data(), wu_.data(), p, h2_.data())) return false;
+              evaluated = true;
+            }
+            H += lambda[row_it->row] * h2_[row_it->index].h;
+          }
+        }
+        if (!H.allFinite()) return false;
+        for (int i = 0; i < kNw; ++i) {
+          for (int j = 0; j <= i; ++j) *out++ = H(i, j);
+        }
+      }
+      StateMatrix HN = StateMatrix::Zero();
+      for (int i = 0; i < kNx; ++i) xN2_[i] = TerminalJet2(x[StateColumn(N_) + i], i);
+      const double* pN = parameters[N_].data();
+      if constexpr (kNrN > 0) {
+        if (!eval_.problem().TerminalResidual(xN2_.data(), pN, rN2_.data())) return false;
+        for (int i = 0; i < kNrN; ++i) {
+          HN += sigma * (rN2_[i].a * rN2_[i].h + rN2_[i].v * rN2_[i].v.transpose());
+        }
+      }
+      if constexpr (kNhN > 0) {
+        bool evaluated = false;
+        for (const Row& r : rows_) {
+          if (r.kind != Kind::kTerminal) continue;
+          if (!evaluated) {
+            if (!eval_.problem().TerminalConstraint(xN2_.data(), pN, hN2_.data())) return false;
+            evaluated = true;
+          }
+          HN += lambda[r.row] * hN2_[r.index].h;
+        }
+      }
+      if (!HN.allFinite()) return false;
+      for (int i = 0; i < kNx; ++i) {
+        for (int j = 0; j <= i; ++j) *out++ = HN(i, j);
+      }
+      for (const Slack& s : slacks_) {
+        if (s.l2 > 0.0) *out++ = sigma * s.l2;
+      }
+      return true;
+    }
+
+    Evaluator eval_;
+    int N_;
+    bool exact_;
+    int n_primal_ = 0, n_ = 0, m_ = 0;
+    std::vector<Row> rows_;  // in stage order
+    std::vector<Slack> slacks_;
+    std::vector<int> defect_row_;
+    std::vector<int> column_source_, row_source_;
+    SparseNlpStructure s_;
+
+    // The cache of Prepare.
+    Eigen::VectorXd cached_;
+    bool valid_ = false, have_values_ = false, have_derivatives_ = false, failed_ = false;
+    std::vector<StageData> stage_;
+    typename Evaluator::TerminalResidual rN_;
+    Terminal hN_;
+    typename Evaluator::TerminalResidualX JrN_;
+    typename Evaluator::TerminalX HhN_;
+
+    // Second-order buffers of ExactHessian.
+    Eigen::Matrix<Jet2, kNx, 1> wx_, f2_;
+    Eigen::Matrix<Jet2, kNu, 1> wu_;
+    Eigen::Matrix<Jet2, kNr, 1> r2_;
+    Eigen::Matrix<Jet2, Evaluator::kNhs, 1> h2_;
+    Eigen::Matrix<TerminalJet2, kNx, 1> xN2_;
+    Eigen::Matrix<TerminalJet2, Evaluator::kNrNs, 1> rN2_;
+    Eigen::Matrix<TerminalJet2, Evaluator::kNhNs, 1> hN2_;
+  };
+
+  void ColdStart(const State& x0) {
+    const int N = options_.horizon;
+    w_.setZero();
+    State x = x0, next;
+    bool ok = true;
+    for (int k = 0; k <= N; ++k) {
+      w_.segment<kNx>(nlp_.StateColumn(k)) = ok ? x : x0;
+      if (k == N) break;
+      ok = ok && nlp_.Simulate(x, Input::Zero(), k, &next);
+      if (ok) x = next;
+    }
+    UnpackPrimal();
+  }
+
+  void UnpackPrimal() {
+    const int N = options_.horizon;
+    for (int k = 0; k <= N; ++k) states_[k] = w_.segment<kNx>(nlp_.StateColumn(k));
+    for (int k = 0; k < N; ++k) inputs_[k] = w_.segment<kNu>(nlp_.InputColumn(k));
+  }
+
+  void UnpackMultipliers() {
+    const int N = options_.horizon;
+    if (!solver_.has_multipliers()) return;
+    const SparseIpoptSolver::Multipliers& m = solver_.multipliers();
+    // The NLP's row is x_0 - x0 = 0; SqpSolver's pi_0 multiplies x0 - x_0.
+    dynamics_multipliers_[0] = -m.lambda.head<kNx>();
+    for (int k = 0; k < N; ++k) {
+      dynamics_multipliers_[k + 1] = m.lambda.segment<kNx>(nlp_.defect_row(k));
+      input_multipliers_[k] = m.z_upper.segment<kNu>(nlp_.InputColumn(k)) -
+                              m.z_lower.segment<kNu>(nlp_.InputColumn(k));
+      path_multipliers_[k].setZero();
+    }
+    for (int k = 1; k <= N; ++k) {
+      state_multipliers_[k] = m.z_upper.segment<kNx>(nlp_.StateColumn(k)) -
+                              m.z_lower.segment<kNx>(nlp_.StateColumn(k));
+    }
+    terminal_multiplier_.setZero();
+    for (const auto& r : nlp_.rows()) {
+      const double mu = m.lambda[r.row];
+      using Kind = typename Transcription::Kind;
+      switch (r.kind) {
+        case Kind::kPath:
+          path_multipliers_[r.stage][r.index] = mu;
+          break;
+        case Kind::kInput:
+          input_multipliers_[r.stage][r.index] = mu;
+          break;
+        case Kind::kState:
+          state_multipliers_[r.stage][r.index] = mu;
+          break;
+        case Kind::kTerminal:
+          terminal_multiplier_[r.index] = mu;
+          break;
+      }
+    }
+  }
+
+  OcpIpoptOptions options_;
+  Transcription nlp_;
+  SparseIpoptSolver solver_;
+  Eigen::VectorXd w_;  // the NLP's variables: the start of the next solve
+  bool have_guess_ = false;
+  std::vector<State> states_;
+  std::vector<Input> inputs_;
+  std::vector<State> dynamics_multipliers_;
+  std::vector<Input> input_multipliers_;
+  std::vector<State> state_multipliers_;
+  std::vector<Path> path_multipliers_;
+  Terminal terminal_multiplier_;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_IPOPT_OCP_IPOPT_H_
