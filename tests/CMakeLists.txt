@@ -10,6 +10,7 @@ add_executable(nmpc_tests
   control/box_qp_test.cc
   control/gauss_newton_nmpc_test.cc
   control/hybrid_mpc_test.cc
+  control/ocp_nmpc_test.cc
   control/fault_injection_test.cc
   control/pd_id_test.cc
   control/tracking_residual_test.cc
@@ -21,6 +22,7 @@ add_executable(nmpc_tests
   model/pendulum_test.cc
   model/two_link_arm_test.cc
   ocp/riccati_qp_test.cc
+  ocp/sqp_solver_test.cc
   sim/closed_loop_test.cc
   sim/gp_training_test.cc
   sim/metrics_test.cc

@@ -25,8 +25,11 @@ long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
 
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/control/hybrid_mpc.h"
+#include "nmpc/control/ocp_nmpc.h"
 #include "nmpc/control/pd_id.h"
 #include "nmpc/sim/gp_training.h"
+#include "nmpc/model/pendulum.h"
+#include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/paper_scenario.h"
 
 void* operator new(std::size_t n) {
@@ -148,6 +151,88 @@ TEST(NoAllocation, RealTimeIterationAndTorqueLimits) {
   }
 }
 
+// The paper's NMPC on the OCP layer: converged and real-time iteration,
+// without and with torque limits (the input-box QP), and with the interior
+// point forced for the box.
+TEST(NoAllocation, OcpNmpc) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  for (bool rti : {false, true}) {
+    for (const char* scenario : {"paper", "torque_limited"}) {
+      GaussNewtonNmpcOptions o;
+      o.real_time_iteration = rti;
+      o.torque_limit = ScenarioTorqueLimit(scenario);
+      OcpNmpc<TwoLinkArm> c(nominal, o);
+      g_eigen_violations = 0;
+      EXPECT_EQ(CountAllocations(&c, 300), 0) << rti << " " << scenario;
+      EXPECT_EQ(g_eigen_violations, 0) << rti << " " << scenario;
+    }
+  }
+}
+
+// A general problem with state bounds and a path constraint (the interior
+// point in the Riccati recursion), by the SQP's own loop.
+struct SwingProblem {
+  static constexpr int kNx = 2, kNu = 1, kNr = 3, kNrN = 2, kNh = 1;
+  DiscreteModel<Pendulum> model{Pendulum{}, {0.05, 1, IntegrationMethod::kRk4}};
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double*, T* xn) const { return model(x, u, xn); }
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double*, T* r) const {
+    r[0] = T(3.0) * (x[0] - T(1.0));
+    r[1] = T(0.5) * x[1];
+    r[2] = T(0.3) * u[0];
+    return true;
+  }
+  template <typename T>
+  bool TerminalResidual(const T* x, const double*, T* r) const {
+    r[0] = T(10.0) * (x[0] - T(1.0));
+    r[1] = T(2.0) * x[1];
+    return true;
+  }
+  template <typename T>
+  bool PathConstraint(const T* x, const T* u, const double*, T* h) const {
+    using std::cos;
+    h[0] = u[0] * cos(x[0]);
+    return true;
+  }
+};
+
+TEST(NoAllocation, SqpSolverWithInequalities) {
+  OcpConstraints<SwingProblem> c;
+  c.BoundInput(0, -8.0, 8.0);
+  c.BoundState(1, -2.0, 2.0);
+  c.BoundPath(0, -5.0, 5.0).Soft(10.0, 10.0);
+  for (bool rti : {false, true}) {
+    SqpOptions o;
+    o.horizon = 20;
+    o.real_time_iteration = rti;
+    SqpSolver<SwingProblem> s(SwingProblem{}, c, o);
+    Eigen::Vector2d x(-M_PI / 2, 0.0), next;
+    long seen = 0;
+    g_eigen_violations = 0;
+    for (int k = 0; k < 100; ++k) {
+      g_allocations = 0;
+      g_counting = true;
+      Eigen::internal::set_is_malloc_allowed(k < 2);
+      if (rti) {
+        s.Prepare();
+        s.Feedback(x);
+      } else {
+        s.Solve(x);
+      }
+      s.ShiftWarmStart();
+      Eigen::internal::set_is_malloc_allowed(true);
+      g_counting = false;
+      EXPECT_FALSE(IsFailure(s.summary().status)) << k;
+      if (k >= 2) seen += g_allocations;
+      SwingProblem{}.Dynamics(x.data(), s.command().data(), nullptr, next.data());
+      x = next;
+    }
+    EXPECT_EQ(seen, 0) << rti;
+    EXPECT_EQ(g_eigen_violations, 0) << rti;
+  }
+}
+
 // The GP controllers, with GPs of 300 points (the step's work is the same
 // code at any size).
 const ArmGpModels& SmallGps() {
@@ -168,6 +253,14 @@ TEST(NoAllocation, GpControllers) {
     g_eigen_violations = 0;
     EXPECT_EQ(CountAllocations(c.get(), 200), 0) << name;
     EXPECT_EQ(g_eigen_violations, 0) << name;
+  }
+  for (bool rti : {false, true}) {
+    GaussNewtonNmpcOptions o;
+    o.real_time_iteration = rti;
+    OcpNmpc<TwoLinkArm> c(nominal, o, SmallGps().ForwardCorrection());
+    g_eigen_violations = 0;
+    EXPECT_EQ(CountAllocations(&c, 200), 0) << "ocp gp_nmpc " << rti;
+    EXPECT_EQ(g_eigen_violations, 0) << "ocp gp_nmpc " << rti;
   }
 }
 

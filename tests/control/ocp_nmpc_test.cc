@@ -1,0 +1,106 @@
+// The paper's NMPC as an instance of the OCP layer (OcpNmpc) against figures
+// from outside this code: the closed-loop RMSE that CasADi + Ipopt and
+// acados give for the converged NMPC (issues 13 and 14), and the condensed
+// single-shooting GaussNewtonNmpc (a different transcription of the same
+// optimum) with a learned correction.
+#include "nmpc/control/ocp_nmpc.h"
+
+#include <gtest/gtest.h>
+
+#include "nmpc/sim/gp_training.h"
+#include "nmpc/sim/paper_scenario.h"
+
+namespace nmpc {
+namespace {
+
+ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scenario, int steps = 1000) {
+  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions(scenario);
+  o.steps = steps;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
+  return loop.Run(c);
+}
+
+struct Pinned {
+  const char* scenario;
+  double delta, rmse_q1, rmse_q2;
+};
+
+// CasADi + Ipopt and acados v0.5.5 on the same problem (horizon 10, one RK4
+// step per interval), as the issues quote them: 6 digits.
+TEST(OcpNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
+  for (const Pinned& p : {Pinned{"paper", 0.1, 0.111353, 0.033535},
+                          Pinned{"paper", 0.0, 0.098763, 0.025002},
+                          Pinned{"torque_limited", 0.1, 0.327344, 0.105896}}) {
+    GaussNewtonNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(p.scenario);
+    OcpNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)), o);
+    const auto run = RunLoop(&c, p.scenario);
+    EXPECT_EQ(run.failures, 0);
+    EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta;
+    EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta;
+    if (o.torque_limit.size() > 0) {
+      EXPECT_LE(run.max_abs_tau[0], 25.0 + 1e-9);
+      EXPECT_LE(run.max_abs_tau[1], 7.0 + 1e-9);
+      EXPECT_GE(run.max_abs_tau[0], 25.0 - 1e-6);  // the limit binds
+    }
+  }
+}
+
+// One QP a step tracks within 1e-4 rad of the converged controller (the
+// README's figures agree to their 4 printed digits).
+TEST(OcpNmpc, RealTimeIterationTracksLikeTheConvergedController) {
+  for (const char* scenario : {"paper", "torque_limited"}) {
+    GaussNewtonNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(scenario);
+    o.real_time_iteration = true;
+    OcpNmpc<TwoLinkArm> rti(TwoLinkArm(TwoLinkArmParameters().Scaled(0.1)), o);
+    EXPECT_EQ(rti.name(), "nmpc_rti");
+    const auto run = RunLoop(&rti, scenario);
+    EXPECT_EQ(run.failures, 0);
+    const double q1 = scenario[0] == 'p' ? 0.111353 : 0.327344;
+    const double q2 = scenario[0] == 'p' ? 0.033535 : 0.105896;
+    EXPECT_NEAR(run.rmse[0], q1, 1e-4) << scenario;
+    EXPECT_NEAR(run.rmse[1], q2, 1e-4) << scenario;
+    EXPECT_GT(std::abs(run.rmse[0] - q1), 1e-7) << "one QP a step is not the converged loop";
+  }
+}
+
+// With a learned forward correction (small GPs), the multiple-shooting
+// transcription and the condensed GaussNewtonNmpc converge to the same
+// optimum each step: the same closed loop.
+TEST(OcpNmpc, GpNmpcEqualsTheCondensedSolver) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  ExcitationOptions e;
+  e.steps = 300;
+  const ArmGpModels gps =
+      TrainArmGps(CollectArmTrainingData(TwoLinkArm(), nominal, e), PaperGpOptions());
+  OcpNmpc<TwoLinkArm> ocp(nominal, {}, gps.ForwardCorrection());
+  GaussNewtonNmpc<TwoLinkArm> condensed(nominal, {}, gps.ForwardCorrection());
+  EXPECT_EQ(ocp.name(), "gp_nmpc");
+  const auto a = RunLoop(&ocp, "paper", 300);
+  const auto b = RunLoop(&condensed, "paper", 300);
+  EXPECT_EQ(a.failures, 0);
+  EXPECT_LT((a.rmse - b.rmse).cwiseAbs().maxCoeff(), 1e-6);
+  // ... and the GP changes the loop (the correction is really used).
+  OcpNmpc<TwoLinkArm> plain(nominal, {});
+  EXPECT_GT((a.rmse - RunLoop(&plain, "paper", 300).rmse).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+TEST(OcpNmpc, BadInputGivesAStatusAndTheFallback) {
+  OcpNmpc<TwoLinkArm> c(TwoLinkArm(), {});
+  ReferencePreview<TwoLinkArm> preview(11);
+  for (auto& r : preview) r.q = r.dq = r.ddq = Eigen::Vector2d::Zero();
+  Eigen::Vector2d tau;
+  const Eigen::Vector4d x(0.3, 0.1, 0.0, 0.0);
+  EXPECT_FALSE(IsFailure(c.Step(x, preview, &tau).status));
+  const Eigen::Vector2d good = tau;
+  preview[4].q[0] = NAN;
+  const StepSummary s = c.Step(x, preview, &tau);
+  EXPECT_EQ(s.status, Status::kInvalidInput);
+  EXPECT_EQ(tau, good);  // the previous command
+  preview.resize(5);
+  EXPECT_EQ(c.Step(x, preview, &tau).status, Status::kInvalidInput);
+}
+
+}  // namespace
+}  // namespace nmpc

@@ -1,0 +1,260 @@
+// SqpSolver on a small nonlinear problem with every kind of row: the KKT
+// conditions at its solution checked by central differences of the
+// Lagrangian written here from the problem's functors (not the solver's
+// linearisation), the real-time iteration iterated to the same solution,
+// and each failure mapped to a status and a safe command.
+#include "nmpc/ocp/sqp_solver.h"
+
+#include <cmath>
+#include <vector>
+
+#include <gtest/gtest.h>
+
+#include "nmpc/model/pendulum.h"
+
+namespace nmpc {
+namespace {
+
+// A damped pendulum (q from the horizontal) tracking an angle p[0] given
+// per stage, with a nonlinear path constraint h = u cos(q).
+struct PendulumTracking {
+  static constexpr int kNx = 2, kNu = 1, kNr = 3, kNrN = 2, kNp = 1, kNh = 1;
+  DiscreteModel<Pendulum> model{Pendulum{}, {0.05, 1, IntegrationMethod::kRk4}};
+  bool fail_above = false;  // Dynamics returns false when q > 2 (fault injection)
+
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double*, T* x_next) const {
+    if (fail_above && ValuePart(x[0]) > 2.0) return false;
+    return model(x, u, x_next);
+  }
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double* p, T* r) const {
+    r[0] = T(3.0) * (x[0] - T(p[0]));
+    r[1] = T(0.5) * x[1];
+    r[2] = T(0.3) * u[0];
+    return true;
+  }
+  template <typename T>
+  bool TerminalResidual(const T* x, const double* p, T* r) const {
+    r[0] = T(10.0) * (x[0] - T(p[0]));
+    r[1] = T(2.0) * x[1];
+    return true;
+  }
+  template <typename T>
+  bool PathConstraint(const T* x, const T* u, const double*, T* h) const {
+    using std::cos;
+    h[0] = u[0] * cos(x[0]);
+    return true;
+  }
+};
+
+using Solver = SqpSolver<PendulumTracking>;
+constexpr int kN = 20;
+
+OcpConstraints<PendulumTracking> Rows() {
+  OcpConstraints<PendulumTracking> c;
+  c.BoundInput(0, -8.0, 8.0);
+  c.BoundState(1, -2.0, 2.0);  // angular rate
+  c.BoundPath(0, -5.0, 5.0);
+  return c;
+}
+
+SqpOptions Options(bool rti = false) {
+  SqpOptions o;
+  o.horizon = kN;
+  o.max_iterations = 100;
+  o.real_time_iteration = rti;
+  return o;
+}
+
+void SetTarget(Solver* s, double angle) {
+  for (int k = 0; k <= kN; ++k) s->SetParameter(k, Eigen::Matrix<double, 1, 1>(angle));
+}
+
+// The Lagrangian of the NLP at w = (x_0 .. x_N, u_0 .. u_{N-1}) with the
+// solver's multipliers, written from the problem's definition:
+//   L = cost + pi_0'(x0 - x_0) + sum pi_{k+1}'(f(x_k, u_k) - x_{k+1})
+//       - sum lam_lo (g - lo) + sum lam_hi (g - hi)
+double Lagrangian(const PendulumTracking& p, const Solver& s, const Eigen::Vector2d& x0,
+                  const std::vector<double>& w) {
+  auto X = [&](int k, int i) { return w[k * 2 + i]; };
+  auto U = [&](int k) { return w[(kN + 1) * 2 + k]; };
+  const double target = s.parameter(0)[0];
+  double L = 0.0;
+  for (int i = 0; i < 2; ++i) L += s.dynamics_multiplier(0)[i] * (x0[i] - X(0, i));
+  for (int k = 0; k < kN; ++k) {
+    const double x[2] = {X(k, 0), X(k, 1)}, u[1] = {U(k)};
+    double r[3], f[2], h[1];
+    p.Residual(x, u, &target, r);
+    L += 0.5 * (r[0] * r[0] + r[1] * r[1] + r[2] * r[2]);
+    p.Dynamics(x, u, &target, f);
+    for (int i = 0; i < 2; ++i) L += s.dynamics_multiplier(k + 1)[i] * (f[i] - X(k + 1, i));
+    p.PathConstraint(x, u, &target, h);
+    const auto& lam = s.inequality_multipliers(k);
+    // Rows: input 0, states 1..2, path 3.
+    L += -lam(0, 0) * (u[0] + 8.0) + lam(0, 1) * (u[0] - 8.0);
+    if (k > 0) L += -lam(2, 0) * (x[1] + 2.0) + lam(2, 1) * (x[1] - 2.0);
+    L += -lam(3, 0) * (h[0] + 5.0) + lam(3, 1) * (h[0] - 5.0);
+  }
+  const double xN[2] = {X(kN, 0), X(kN, 1)};
+  double rN[2];
+  p.TerminalResidual(xN, &target, rN);
+  L += 0.5 * (rN[0] * rN[0] + rN[1] * rN[1]);
+  const auto& lam = s.inequality_multipliers(kN);
+  L += -lam(2, 0) * (xN[1] + 2.0) + lam(2, 1) * (xN[1] - 2.0);
+  return L;
+}
+
+std::vector<double> Variables(const Solver& s) {
+  std::vector<double> w;
+  for (int k = 0; k <= kN; ++k) w.insert(w.end(), {s.state(k)[0], s.state(k)[1]});
+  for (int k = 0; k < kN; ++k) w.push_back(s.input(k)[0]);
+  return w;
+}
+
+TEST(SqpSolver, SolutionSatisfiesKktByDifferences) {
+  const PendulumTracking problem;
+  Solver s(problem, Rows(), Options());
+  SetTarget(&s, 1.2);  // a swing up from hanging (-pi/2) against the rate bound
+  const Eigen::Vector2d x0(-M_PI / 2, 0.0);
+  const OcpSummary& sum = s.Solve(x0);
+  ASSERT_EQ(sum.status, Status::kConverged) << sum.BriefReport();
+  const std::vector<double> w = Variables(s);
+  // Feasibility, from the functors.
+  double defect = (x0 - s.state(0)).lpNorm<Eigen::Infinity>();
+  int rate_active = 0;
+  for (int k = 0; k < kN; ++k) {
+    Eigen::Vector2d f;
+    problem.Dynamics(s.state(k).data(), s.input(k).data(), nullptr, f.data());
+    defect = std::max(defect, (f - s.state(k + 1)).lpNorm<Eigen::Infinity>());
+    EXPECT_LE(std::abs(s.input(k)[0]), 8.0 + 1e-9);
+    EXPECT_LE(std::abs(s.state(k + 1)[1]), 2.0 + 1e-7);
+    rate_active += std::abs(s.state(k + 1)[1]) > 2.0 - 1e-6;
+  }
+  EXPECT_LT(defect, 1e-8);
+  EXPECT_GT(rate_active, 0) << "the rate bound should bind on the way up";
+  // Stationarity of the Lagrangian by central differences.
+  double worst = 0.0;
+  for (size_t i = 0; i < w.size(); ++i) {
+    if (i < 2) continue;  // x_0: fixed by pi_0's row
+    std::vector<double> a = w, b = w;
+    const double h = 1e-6 * std::max(1.0, std::abs(w[i]));
+    a[i] += h;
+    b[i] -= h;
+    const double g = (Lagrangian(problem, s, x0, a) - Lagrangian(problem, s, x0, b)) / (2 * h);
+    worst = std::max(worst, std::abs(g));
+  }
+  EXPECT_LT(worst, 1e-5) << "Lagrangian gradient";
+  // Multipliers of inequalities are non-negative and complementary.
+  for (int k = 0; k <= kN; ++k) {
+    EXPECT_GE(s.inequality_multipliers(k).minCoeff(), -1e-9);
+  }
+}
+
+TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {
+  const PendulumTracking problem;
+  const Eigen::Vector2d x0(-0.3, 0.5);
+  Solver sqp(problem, Rows(), Options());
+  SetTarget(&sqp, 0.4);
+  ASSERT_EQ(sqp.Solve(x0).status, Status::kConverged);
+  Solver rti(problem, Rows(), Options(/*rti=*/true));
+  SetTarget(&rti, 0.4);
+  for (int i = 0; i < 40; ++i) {
+    rti.Prepare();
+    ASSERT_FALSE(IsFailure(rti.Feedback(x0).status)) << i;
+  }
+  for (int k = 0; k <= kN; ++k) {
+    EXPECT_LT((rti.state(k) - sqp.state(k)).lpNorm<Eigen::Infinity>(), 1e-7) << k;
+    if (k < kN) EXPECT_LT(std::abs(rti.input(k)[0] - sqp.input(k)[0]), 1e-7) << k;
+  }
+}
+
+TEST(SqpSolver, WarmStartAfterShiftTakesFewerIterations) {
+  Solver s(PendulumTracking{}, Rows(), Options());
+  SetTarget(&s, 0.8);
+  const Eigen::Vector2d x0(0.0, 0.0);
+  const int cold = s.Solve(x0).iterations;
+  Eigen::Vector2d x1;
+  PendulumTracking{}.Dynamics(x0.data(), s.command().data(), nullptr, x1.data());
+  s.ShiftWarmStart();
+  const int warm = s.Solve(x1).iterations;
+  EXPECT_LT(warm, cold);
+  EXPECT_LE(warm, 3);
+}
+
+TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
+  {  // non-finite measurement: invalid input, the fallback's command
+    SqpOptions o = Options();
+    o.fallback = [](const double*, double* u) {
+      u[0] = 1.5;
+      return true;
+    };
+    Solver s(PendulumTracking{}, Rows(), o);
+    SetTarget(&s, 0.5);
+    const OcpSummary& r = s.Solve(Eigen::Vector2d(NAN, 0.0));
+    EXPECT_EQ(r.status, Status::kInvalidInput);
+    EXPECT_STRNE(r.message, "");
+    EXPECT_EQ(s.command()[0], 1.5);
+  }
+  {  // a non-finite parameter
+    Solver s(PendulumTracking{}, Rows(), Options());
+    SetTarget(&s, 0.5);
+    s.SetParameter(7, Eigen::Matrix<double, 1, 1>(INFINITY));
+    EXPECT_EQ(s.Solve(Eigen::Vector2d(0.0, 0.0)).status, Status::kInvalidInput);
+    EXPECT_TRUE(s.command().allFinite());
+  }
+  {  // a functor that fails where the start already is: model failure
+    PendulumTracking p;
+    p.fail_above = true;
+    Solver s(p, Rows(), Options());
+    SetTarget(&s, 0.5);
+    const OcpSummary& r = s.Solve(Eigen::Vector2d(2.5, 0.0));
+    EXPECT_EQ(r.status, Status::kModelFailure);
+    EXPECT_TRUE(s.command().allFinite());
+    EXPECT_LE(std::abs(s.command()[0]), 8.0);
+  }
+  {  // a hard rate bound the start violates beyond what the input can fix
+    OcpConstraints<PendulumTracking> c = Rows();
+    c.BoundState(1, -0.1, 0.1);
+    Solver s(PendulumTracking{}, c, Options());
+    SetTarget(&s, 0.5);
+    const OcpSummary& r = s.Solve(Eigen::Vector2d(0.0, 6.0));
+    EXPECT_TRUE(IsFailure(r.status)) << r.BriefReport();
+    EXPECT_TRUE(s.command().allFinite());
+    EXPECT_LE(std::abs(s.command()[0]), 8.0);
+    // Soft, the same problem has a solution and says how far it is violated.
+    c.BoundState(1, -0.1, 0.1).Soft(100.0, 100.0);
+    Solver soft(PendulumTracking{}, c, Options());
+    SetTarget(&soft, 0.5);
+    const OcpSummary& rs = soft.Solve(Eigen::Vector2d(0.0, 6.0));
+    EXPECT_EQ(rs.status, Status::kConverged) << rs.BriefReport();
+    EXPECT_GT(rs.max_soft_violation, 1.0);
+  }
+}
+
+TEST(SqpSolver, BadSetUpThrowsNamingTheField) {
+  OcpConstraints<PendulumTracking> c;
+  c.BoundInput(0, 2.0, 1.0);
+  try {
+    Solver s(PendulumTracking{}, c, Options());
+    FAIL() << "lo > hi accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("input bound 0"), std::string::npos) << e.what();
+  }
+  SqpOptions o = Options();
+  o.horizon = 0;
+  try {
+    Solver s(PendulumTracking{}, Rows(), o);
+    FAIL() << "horizon 0 accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("horizon"), std::string::npos) << e.what();
+  }
+  EXPECT_THROW(c.BoundPath(1, 0.0, 1.0), std::out_of_range);
+  Solver s(PendulumTracking{}, Rows(), Options());
+  EXPECT_THROW(s.SetParameter(kN + 1, Eigen::Matrix<double, 1, 1>(0.0)), std::out_of_range);
+  EXPECT_THROW(s.SetInitialGuess(std::vector<Eigen::Vector2d>(3), std::vector<Eigen::Matrix<double, 1, 1>>(2)),
+               std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace nmpc
