@@ -74,6 +74,7 @@ TEST_P(ShippedScenario, EqualsTheBuiltInScenario) {
   EXPECT_EQ(fc.nmpc.max_line_search_steps, bc.nmpc.max_line_search_steps);
   EXPECT_EQ(fc.nmpc.armijo, bc.nmpc.armijo);
   EXPECT_EQ(fc.nmpc.cost_resolution, bc.nmpc.cost_resolution);
+  EXPECT_EQ(fc.nmpc.transcription, bc.nmpc.transcription);
   ExpectSamePrediction(f.ipopt_nmpc, b.ipopt_nmpc);
   const IpoptOptions &fi = f.ipopt_nmpc.ipopt, &bi = b.ipopt_nmpc.ipopt;
   EXPECT_EQ(fi.tolerance, bi.tolerance);

@@ -1,5 +1,7 @@
 #include "nmpc/sim/paper_scenario.h"
 
+#include "nmpc/control/ocp_nmpc.h"
+
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -107,7 +109,13 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
   std::unique_ptr<Controller<TwoLinkArm>> c;
   if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd);
   if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc);
-  if (base == "nmpc") c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn);
+  if (base == "nmpc") {
+    if (gn.UsesMultipleShooting()) {
+      c = std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, gn);
+    } else {
+      c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn);
+    }
+  }
   if (base == "gp_id") {
     c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd, gps->InverseCorrection());
   }
@@ -116,7 +124,11 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
                                                 gps->InverseCorrection());
   }
   if (base == "gp_nmpc") {
-    c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
+    if (gn.UsesMultipleShooting()) {
+      c = std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
+    } else {
+      c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
+    }
   }
   c->set_name(name);
   return c;

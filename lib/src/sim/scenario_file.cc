@@ -512,6 +512,11 @@ void ReadControllers(Map& m, ArmScenario* s) {
     c.Integer("max_line_search_steps", &o.max_line_search_steps, 0, 1000);
     c.Real("armijo", &o.armijo, Range{0.0, 0.5, true});
     c.Real("cost_resolution", &o.cost_resolution, kNonNegative);
+    std::string t;
+    if (c.Word("transcription", &t, {"auto", "condensed", "multiple_shooting"})) {
+      using T = GaussNewtonNmpcOptions::Transcription;
+      o.transcription = t == "auto" ? T::kAuto : t == "condensed" ? T::kCondensed : T::kMultipleShooting;
+    }
     c.Finish();
   }
   if (SubMap(m, "ipopt_nmpc", &n)) {

@@ -68,6 +68,19 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   // torque_limit bounds the whole plan: each Gauss-Newton step solves its QP
   // with the box bounds (box_qp.h: projected Newton), so every iterate stays
   // within them.
+  // How MakeArmController (sim/paper_scenario.h) transcribes the problem:
+  // kCondensed is this class (single shooting, a dense Gauss-Newton system:
+  // its work grows with the cube of the horizon); kMultipleShooting is
+  // OcpNmpc (control/ocp_nmpc.h: the OCP layer's SQP on a Riccati
+  // recursion, linear in the horizon); kAuto takes the condensed one below
+  // horizon 20, where it measured faster (nmpc_horizon_bench, docs/ocp.md).
+  // The two give the same closed loop to 6 digits.
+  enum class Transcription { kAuto, kCondensed, kMultipleShooting };
+  Transcription transcription = Transcription::kAuto;
+  bool UsesMultipleShooting() const {
+    return transcription == Transcription::kMultipleShooting ||
+           (transcription == Transcription::kAuto && horizon >= 20);
+  }
 
   bool IsValid(int joints, std::string* why) const;
 };

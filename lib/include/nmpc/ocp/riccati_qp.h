@@ -254,9 +254,10 @@ class RiccatiQp {
         }
       }
       if (!decreased) {
+        // Not a descent direction for the projected problem (a held set
+        // that cycles): report it; the caller has the interior point.
         for (int k = 0; k < n_; ++k) u_[k] = work_[k].du_saved;
         SimulateAndGradient(true);
-        info.converged = true;  // no decrease left within rounding
         break;
       }
       const double change = std::abs(cost - trial);

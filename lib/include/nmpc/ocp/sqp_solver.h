@@ -91,10 +91,10 @@ struct SqpOptions {
   // How a converged solve starts from the shifted solution: kShift keeps
   // its states (multiple shooting: the QP embeds the measured x0 through
   // dx_0); kSimulate recomputes them from x0 with the shifted inputs (a
-  // dynamically feasible start; measured one iteration fewer a step on the
-  // paper's arm, whose open loop is stable over the horizon; unstable
-  // systems over long horizons prefer kShift). The real-time iteration
-  // always keeps the states.
+  // dynamically feasible start, single shooting's). Measured on the paper's
+  // arm: the same iterations at horizon 10, 3.0 against 3.9 at 80 for
+  // kShift; an unstable open loop over a long horizon makes kSimulate's
+  // start worse still. The real-time iteration always keeps the states.
   enum class WarmStart { kShift, kSimulate } warm_start = WarmStart::kShift;
   RiccatiQpOptions qp;
   // The QP method when the only inequalities are hard input bounds:
@@ -688,7 +688,7 @@ class SqpSolver {
   void CopyMultipliers() {
     for (int k = 0; k <= n_; ++k) {
       pi_[k] = qp_.pi(k);
-      if (input_box_only_) {
+      if (input_box_only_ && box_multipliers_valid_) {
         lam_[k].setZero();
         if (k < n_) lam_[k].template middleRows<kNu>(kRowU) = qp_.box_multipliers(k);
       } else {
@@ -700,11 +700,20 @@ class SqpSolver {
   // The QP of BuildQp by the method the rows allow.
   RiccatiQpInfo SolveQp() {
     if (!input_box_only_) return qp_.Solve(options_.qp);
+    box_multipliers_valid_ = true;
     for (int k = 0; k < n_; ++k) {
       qp_.box_lo(k) = qp_.stage(k).lo.template segment<kNu>(kRowU);
       qp_.box_hi(k) = qp_.stage(k).hi.template segment<kNu>(kRowU);
     }
-    return qp_.SolveInputBox(options_.qp, /*warm=*/false);
+    const RiccatiQpInfo box = qp_.SolveInputBox(options_.qp, /*warm=*/false);
+    if (box.converged) return box;
+    // Projected Newton can cycle between held sets (a long horizon of an
+    // unstable system, measured on the cart-pole at N = 40): the interior
+    // point then solves the same QP.
+    box_multipliers_valid_ = false;
+    RiccatiQpInfo ipm = qp_.Solve(options_.qp);
+    ipm.iterations += box.iterations;
+    return ipm;
   }
   double MaxMultiplier() const {
     double m = 0.0;
@@ -838,7 +847,7 @@ class SqpSolver {
   std::vector<typename Qp::SideG, Eigen::aligned_allocator<typename Qp::SideG>> lam_;
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
-  bool has_rows_ = false, input_box_only_ = false;
+  bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
   double prepare_time_ = 0.0;
   OcpSummary summary_;
