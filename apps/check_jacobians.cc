@@ -27,6 +27,8 @@
 #include "common/cli.h"
 
 #include "nmpc/check/jacobian_check.h"
+#include "nmpc/check/ocp_jacobian_check.h"
+#include "nmpc/control/tracking_problem.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/model/autodiff_dynamics.h"
 #include "nmpc/model/pendulum.h"
@@ -220,6 +222,38 @@ void AddNmpcCheck(double delta, const nmpc::ArmGpModels* gps, std::vector<Check>
   checks->push_back(c);
 }
 
+// The paper's tracking problem as an OCP (control/tracking_problem.h):
+// CheckOcpJacobians at random augmented states, torques and references,
+// every entry's worst sample.
+void AddTrackingProblemRows(const std::string& name, const nmpc::ArmGpModels* gps, int samples,
+                            unsigned seed, double tol, std::vector<Row>* rows) {
+  using Problem = nmpc::TrackingProblem<nmpc::TwoLinkArm>;
+  const nmpc::GaussNewtonNmpcOptions o;
+  const Problem problem(nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(0.3)),
+                        o.discretization, o.weights,
+                        gps ? gps->ForwardCorrection() : nullptr);
+  std::mt19937 rng(seed);
+  std::uniform_real_distribution<double> angle(-1.5, 1.5), rate(-2.0, 2.0), torque(-20.0, 20.0);
+  std::vector<Row> mine;
+  for (int s = 0; s < samples; ++s) {
+    Eigen::Matrix<double, 6, 1> x;
+    x << angle(rng), angle(rng), rate(rng), rate(rng), angle(rng), angle(rng);
+    const Eigen::Vector2d u(torque(rng), torque(rng));
+    Eigen::Vector4d p(angle(rng), angle(rng), rate(rng), rate(rng));
+    // GP means carry rounding noise: a larger difference step there.
+    const auto entries = nmpc::CheckOcpJacobians(problem, x, u, p, gps ? 1e-4 : 1e-6);
+    if (mine.empty()) mine.resize(entries.size());
+    for (size_t i = 0; i < entries.size(); ++i) {
+      mine[i].function = name + "_" + entries[i].name;
+      if (s == 0) mine[i].cmp = entries[i].cmp; else mine[i].cmp.Merge(entries[i].cmp);
+    }
+  }
+  for (Row& r : mine) {
+    r.passed = r.cmp.max_rel_err <= tol;
+    rows->push_back(r);
+  }
+}
+
 std::vector<Row> RunChecks(const std::vector<Check>& checks, int samples,
                            unsigned seed, double tol) {
   std::vector<Row> rows;
@@ -321,7 +355,9 @@ int main(int argc, char** argv) {
   AddGpChecks(gps, &checks);
   AddNmpcCheck(0.3, &gps, &checks);
 
-  const std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
+  std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
+  AddTrackingProblemRows("ocp_tracking", nullptr, samples, seed, tol, &rows);
+  AddTrackingProblemRows("ocp_tracking_gp", &gps, samples, seed, tol, &rows);
   std::printf("%-34s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
               "worst", "result");
   bool all = true;

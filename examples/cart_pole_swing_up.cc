@@ -15,6 +15,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "nmpc/check/ocp_jacobian_check.h"
 #include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/ocp_closed_loop.h"
 
@@ -97,7 +98,24 @@ Outcome Evaluate(const Run& run) {
   return o;
 }
 
+// Every Jacobian the solvers use (the Jets) against central differences,
+// at a few states around the swing: the largest relative error.
+double CheckJacobians() {
+  double worst = 0.0;
+  for (int i = 0; i < 20; ++i) {
+    const Eigen::Vector4d x(0.3 * std::sin(i), 0.33 * i, std::cos(i), 2.0 * std::sin(3.0 * i));
+    const Eigen::Matrix<double, 1, 1> u(15.0 * std::cos(2.0 * i));
+    for (const auto& e : nmpc::CheckOcpJacobians(CartPoleSwingUp{}, x, u, {})) {
+      worst = std::max(worst, e.cmp.max_rel_err);
+    }
+  }
+  return worst;
+}
+
 int main() {
+  const double jacobian_error = CheckJacobians();
+  std::printf("Jacobians against central differences: max rel err %.1e\n", jacobian_error);
+  if (!(jacobian_error <= 1e-6)) return 1;
   CartPole plant_model;
   plant_model.cart_friction = 0.2;
   const auto plant = nmpc::PlantFromModel(plant_model, {0.05, 10, nmpc::IntegrationMethod::kRk4});

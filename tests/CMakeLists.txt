@@ -7,6 +7,7 @@ include(GoogleTest)
 # their own executables.
 add_executable(nmpc_tests
   check/jacobian_check_test.cc
+  check/ocp_jacobian_check_test.cc
   control/box_qp_test.cc
   control/gauss_newton_nmpc_test.cc
   control/hybrid_mpc_test.cc

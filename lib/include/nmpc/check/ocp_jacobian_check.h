@@ -1,0 +1,148 @@
+// The Jacobian check of any optimal-control problem (ocp/problem.h): what
+// the solvers use (the Jets of StageEvaluator, or the problem's own
+// DynamicsJacobian) against central differences of the problem's functors
+// on doubles (check/jacobian_check.h), at one point (x, u, p).
+//
+//   for (const auto& e : nmpc::CheckOcpJacobians(problem, x, u, p))
+//     if (e.cmp.max_rel_err > 1e-6) std::printf("%s: %g\n", e.name.c_str(), e.cmp.max_rel_err);
+//
+// Entries: dynamics_x, dynamics_u, residual_x, residual_u, path_x, path_u
+// (kNh > 0), terminal_residual_x (kNrN > 0), terminal_constraint_x
+// (kNhN > 0), and with a DynamicsJacobian also dynamics_jet_vs_analytic_x/u
+// (the hand-written Jacobian against the Jets of Dynamics). An entry whose
+// functor fails at the point or a perturbed one has infinite errors.
+#ifndef NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
+#define NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
+
+#include <string>
+#include <vector>
+
+#include <Eigen/Core>
+#include <ceres/jet.h>
+
+#include "nmpc/check/jacobian_check.h"
+#include "nmpc/ocp/stage_evaluator.h"
+
+namespace nmpc {
+
+struct OcpJacobianEntry {
+  std::string name;
+  JacobianComparison cmp;
+};
+
+template <class Problem>
+std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
+                                                const typename OcpTraits<Problem>::State& x,
+                                                const typename OcpTraits<Problem>::Input& u,
+                                                const typename OcpTraits<Problem>::Parameter& p,
+                                                double step = 1e-6) {
+  using Traits = OcpTraits<Problem>;
+  using Ev = StageEvaluator<Problem>;
+  constexpr int kNx = Traits::kNx, kNu = Traits::kNu, kNr = Traits::kNr;
+  constexpr int kNh = Traits::kNh, kNrN = Traits::kNrN, kNhN = Traits::kNhN;
+  const double* pd = Traits::kNp > 0 ? p.data() : nullptr;
+  std::vector<OcpJacobianEntry> out;
+  auto failed = [] {
+    JacobianComparison c;
+    c.max_abs_err = c.max_rel_err = INFINITY;
+    return c;
+  };
+  Ev ev(problem);
+  typename Traits::State f;
+  typename Ev::Residual r;
+  typename Ev::Path h;
+  typename Ev::StateMatrix A;
+  typename Ev::InputMatrix B;
+  typename Ev::ResidualX Jx;
+  typename Ev::ResidualU Ju;
+  typename Ev::PathX Hx;
+  typename Ev::PathU Hu;
+  const bool ok = ev.Evaluate(x, u, pd, &f, &r, &h, &A, &B, &Jx, &Ju, &Hx, &Hu);
+  Eigen::VectorXd w(kNx + kNu);
+  w << x, u;
+  // f(w) for a functor of (x, u) writing `rows` outputs.
+  auto check = [&](const std::string& name, int rows, const Eigen::MatrixXd& exact, auto&& fn) {
+    const VectorFunction vf = [&](const Eigen::VectorXd& q, Eigen::VectorXd* y) {
+      y->resize(rows);
+      return fn(q.data(), q.data() + kNx, y->data()) && y->allFinite();
+    };
+    Eigen::MatrixXd fd;
+    if (!ok || !CentralDifference(vf, w, rows, &fd, step)) {
+      out.push_back({name + "_x", failed()});
+      out.push_back({name + "_u", failed()});
+      return;
+    }
+    out.push_back({name + "_x", CompareJacobians(exact.leftCols(kNx), fd.leftCols(kNx))});
+    out.push_back({name + "_u", CompareJacobians(exact.rightCols(kNu), fd.rightCols(kNu))});
+  };
+  Eigen::MatrixXd J(kNx, kNx + kNu);
+  J << A, B;
+  check("dynamics", kNx, J, [&](const double* xs, const double* us, double* y) {
+    return problem.Dynamics(xs, us, pd, y);
+  });
+  Eigen::MatrixXd R(kNr, kNx + kNu);
+  R << Jx, Ju;
+  check("residual", kNr, R, [&](const double* xs, const double* us, double* y) {
+    return problem.Residual(xs, us, pd, y);
+  });
+  if constexpr (kNh > 0) {
+    Eigen::MatrixXd H(kNh, kNx + kNu);
+    H << Hx, Hu;
+    check("path", kNh, H, [&](const double* xs, const double* us, double* y) {
+      return problem.PathConstraint(xs, us, pd, y);
+    });
+  }
+  if constexpr (Traits::kHasDynamicsJacobian) {
+    // The hand-written Jacobian against the Jets of Dynamics itself.
+    using Jet = ceres::Jet<double, kNx + kNu>;
+    Eigen::Matrix<Jet, kNx, 1> xj, fj;
+    Eigen::Matrix<Jet, kNu, 1> uj;
+    for (int i = 0; i < kNx; ++i) xj[i] = Jet(x[i], i);
+    for (int i = 0; i < kNu; ++i) uj[i] = Jet(u[i], kNx + i);
+    if (ok && problem.Dynamics(xj.data(), uj.data(), pd, fj.data())) {
+      Eigen::MatrixXd jets(kNx, kNx + kNu);
+      for (int i = 0; i < kNx; ++i) jets.row(i) = fj[i].v.transpose();
+      out.push_back({"dynamics_jet_vs_analytic_x", CompareJacobians(A, jets.leftCols(kNx))});
+      out.push_back({"dynamics_jet_vs_analytic_u", CompareJacobians(B, jets.rightCols(kNu))});
+    } else {
+      out.push_back({"dynamics_jet_vs_analytic_x", failed()});
+      out.push_back({"dynamics_jet_vs_analytic_u", failed()});
+    }
+  }
+  if constexpr (kNrN > 0 || kNhN > 0) {
+    typename Ev::TerminalResidual rN;
+    typename Ev::Terminal hN;
+    typename Ev::TerminalResidualX JN;
+    typename Ev::TerminalX HN;
+    const bool okN = ev.EvaluateTerminal(x, pd, &rN, &hN, &JN, &HN);
+    auto terminal = [&](const std::string& name, int rows, const Eigen::MatrixXd& exact,
+                        auto&& fn) {
+      const VectorFunction vf = [&](const Eigen::VectorXd& q, Eigen::VectorXd* y) {
+        y->resize(rows);
+        return fn(q.data(), y->data()) && y->allFinite();
+      };
+      Eigen::MatrixXd fd;
+      const Eigen::VectorXd xv = x;
+      if (!okN || !CentralDifference(vf, xv, rows, &fd, step)) {
+        out.push_back({name, failed()});
+      } else {
+        out.push_back({name, CompareJacobians(exact, fd)});
+      }
+    };
+    if constexpr (kNrN > 0) {
+      terminal("terminal_residual_x", kNrN, JN, [&](const double* xs, double* y) {
+        return problem.TerminalResidual(xs, pd, y);
+      });
+    }
+    if constexpr (kNhN > 0) {
+      terminal("terminal_constraint_x", kNhN, HN, [&](const double* xs, double* y) {
+        return problem.TerminalConstraint(xs, pd, y);
+      });
+    }
+  }
+  return out;
+}
+
+}  // namespace nmpc
+
+#endif  // NMPC_CHECK_OCP_JACOBIAN_CHECK_H_

@@ -1,0 +1,78 @@
+// CheckOcpJacobians finds a wrong hand-written Jacobian and passes the Jets.
+#include "nmpc/check/ocp_jacobian_check.h"
+
+#include <gtest/gtest.h>
+
+namespace nmpc {
+namespace {
+
+// x+ = (x0 + h x1, x1 + h (u - sin x0)); r = (x, u); h = cos(x0) u in a path row.
+struct Toy {
+  static constexpr int kNx = 2, kNu = 1, kNr = 3, kNrN = 2, kNh = 1;
+  double wrong = 0.0;  // added to dx1+/dx0 in DynamicsJacobian
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double*, T* xn) const {
+    using std::sin;
+    xn[0] = x[0] + 0.1 * x[1];
+    xn[1] = x[1] + 0.1 * (u[0] - sin(x[0]));
+    return true;
+  }
+  bool DynamicsJacobian(const double* x, const double* u, const double* p, double* xn, double* A,
+                        double* B) const {
+    Dynamics(x, u, p, xn);
+    // Column-major 2 x 2 and 2 x 1.
+    A[0] = 1.0;
+    A[1] = -0.1 * std::cos(x[0]) + wrong;
+    A[2] = 0.1;
+    A[3] = 1.0;
+    B[0] = 0.0;
+    B[1] = 0.1;
+    return true;
+  }
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double*, T* r) const {
+    r[0] = x[0] * x[1];
+    r[1] = x[1];
+    r[2] = u[0] * u[0];
+    return true;
+  }
+  template <typename T>
+  bool TerminalResidual(const T* x, const double*, T* r) const {
+    using std::exp;
+    r[0] = exp(x[0]);
+    r[1] = x[1];
+    return true;
+  }
+  template <typename T>
+  bool PathConstraint(const T* x, const T* u, const double*, T* h) const {
+    using std::cos;
+    h[0] = cos(x[0]) * u[0];
+    return true;
+  }
+};
+
+double Worst(const std::vector<OcpJacobianEntry>& entries, const std::string& name) {
+  for (const auto& e : entries) {
+    if (e.name == name) return e.cmp.max_rel_err;
+  }
+  ADD_FAILURE() << "no entry " << name;
+  return INFINITY;
+}
+
+TEST(OcpJacobianCheck, PassesJetsAndFindsAWrongAnalyticJacobian) {
+  const Eigen::Vector2d x(0.7, -0.4);
+  const Eigen::Matrix<double, 1, 1> u(1.3);
+  const auto good = CheckOcpJacobians(Toy{}, x, u, {});
+  EXPECT_EQ(good.size(), 9u);  // dynamics, residual, path, jet-vs-analytic (x and u each), terminal
+  for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
+  Toy bad;
+  bad.wrong = 1e-3;
+  const auto entries = CheckOcpJacobians(bad, x, u, {});
+  EXPECT_GT(Worst(entries, "dynamics_x"), 5e-4);
+  EXPECT_GT(Worst(entries, "dynamics_jet_vs_analytic_x"), 5e-4);
+  EXPECT_LT(Worst(entries, "dynamics_u"), 1e-8);
+  EXPECT_LT(Worst(entries, "residual_x"), 1e-8);
+}
+
+}  // namespace
+}  // namespace nmpc
