@@ -33,6 +33,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/LU>  // inverse() of small fixed matrices
 #include <Eigen/StdVector>
 
 namespace nmpc {
@@ -313,6 +314,8 @@ class RiccatiQp {
     MatUX K;
     VecU kff;
     Eigen::LLT<MatUU> llt;
+    MatUU Quu_inv;
+    bool use_inverse = false;
     // Interior-point quantities per row and side.
     Eigen::Matrix<bool, Ng, 2> has;
     SideG t, lam, s, nu;          // slack, multiplier, soft slack, its multiplier
@@ -392,14 +395,17 @@ class RiccatiQp {
           if (!has) continue;
           ++m;
           const double y = Margin(k, i, side, g);
+          w.lam(i, side) = 1.0;
           if (stages_[k].soft[i]) {
+            // lam + nu = l1 at the start, so that the slack's stationarity
+            // l1 + l2 s - lam - nu holds for a large l1 (else its residual
+            // takes tens of iterations to remove).
             w.s(i, side) = 1.0 + std::max(0.0, -y);
-            w.nu(i, side) = 1.0;
+            w.lam(i, side) = w.nu(i, side) = std::max(1.0, 0.5 * stages_[k].l1[i]);
             w.t(i, side) = y + w.s(i, side);
           } else {
             w.t(i, side) = std::max(y, 1.0);
           }
-          w.lam(i, side) = 1.0;
         }
       }
     }
@@ -584,8 +590,19 @@ class RiccatiQp {
         w.llt.compute(Quu);
         if (w.llt.info() != Eigen::Success) return false;
       }
-      w.K = -Qux;
-      w.llt.solveInPlace(w.K);
+      w.use_inverse = Nu <= 4 && !barrier;
+      if (w.use_inverse) {
+        // Eigen's closed-form inverse of a small fixed matrix (positive
+        // definite: checked by the Cholesky above) beats a blocked
+        // triangular solve with a matrix right-hand side; not with barrier
+        // weights, whose conditioning needs the Cholesky solve (measured:
+        // an interior point then stalls).
+        w.Quu_inv = Quu.inverse();
+        w.K.noalias() = -(w.Quu_inv.lazyProduct(Qux));
+      } else {
+        w.K = -Qux;
+        w.llt.solveInPlace(w.K);
+      }
       MatXX closed = st.A;
       closed.noalias() += B * w.K;
       const MatXX Pc = Pn.lazyProduct(closed);
@@ -666,8 +683,12 @@ class RiccatiQp {
       qu.noalias() += w.Bw.transpose() * v;
       VecX qx = w.qt;
       qx.noalias() += st.A.transpose() * v;
-      w.kff = -qu;
-      w.llt.solveInPlace(w.kff);
+      if (w.use_inverse) {
+        w.kff.noalias() = -(w.Quu_inv * qu);
+      } else {
+        w.kff = -qu;
+        w.llt.solveInPlace(w.kff);
+      }
       w.p = qx;
       w.p.noalias() += w.K.transpose() * qu;
     }

@@ -82,10 +82,12 @@ struct SqpOptions {
   double inequality_tolerance = 1e-9;
   int max_line_search_steps = 10;    // halvings of the step before giving up
   double armijo = 1e-4;              // sufficient-decrease constant, in (0, 0.5)
-  // Also converged when the predicted decrease is below this times the
-  // merit (its resolution: a learned model's rounding noise makes a line
-  // search fail below it).
-  double cost_resolution = 1e-10;
+  // Also converged when the predicted change of the cost is below this
+  // times the cost: its resolution. Gauss-Newton converges linearly on a
+  // problem with large residuals, where 1e-10 stops at steps of about 1e-5;
+  // a learned model's rounding noise (GP-NMPC: 1e-10) makes a line search
+  // fail below it.
+  double cost_resolution = 1e-14;
   // One QP per control step (max_iterations and the line search unused).
   bool real_time_iteration = false;
   // How a converged solve starts from the shifted solution: kShift keeps
