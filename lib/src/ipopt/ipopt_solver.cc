@@ -1,6 +1,8 @@
 // The Ipopt TNLP behind IpoptSolver. Ipopt headers stay in this file.
 #include "nmpc/ipopt/ipopt_solver.h"
 
+#include "ipopt/ipopt_common.h"
+
 #include <cmath>
 #include <mutex>
 #include <stdexcept>
@@ -246,46 +248,94 @@ std::mutex& MumpsLock() {
   return lock;
 }
 
+void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
+                            const IpoptOptions& o) {
+  auto& opt = *app->Options();
+  opt.SetNumericValue("tol", o.tolerance);
+  opt.SetIntegerValue("max_iter", o.max_iterations);
+  opt.SetNumericValue("max_cpu_time", o.max_cpu_time);
+  opt.SetIntegerValue("print_level", o.print_level);
+  opt.SetStringValue("sb", "yes");  // no banner
+  opt.SetStringValue("linear_solver", o.linear_solver);
+  opt.SetStringValue("hessian_approximation",
+                     o.hessian == "gauss-newton" ? "exact" : "limited-memory");
+  opt.SetIntegerValue("min_refinement_steps", o.min_refinement_steps);
+  opt.SetNumericValue("warm_start_bound_push", o.warm_start_push);
+  opt.SetNumericValue("warm_start_mult_bound_push", o.warm_start_push);
+  for (const auto& [name, value] : o.string_options) {
+    if (!opt.SetStringValue(name, value)) {
+      throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
+                                  value + "'");
+    }
+  }
+  for (const auto& [name, value] : o.numeric_options) {
+    if (!opt.SetNumericValue(name, value)) {
+      throw std::invalid_argument("IpoptOptions: Ipopt rejects numeric option " + name +
+                                  " = " + std::to_string(value));
+    }
+  }
+  for (const auto& [name, value] : o.integer_options) {
+    if (!opt.SetIntegerValue(name, value)) {
+      throw std::invalid_argument("IpoptOptions: Ipopt rejects integer option " + name +
+                                  " = " + std::to_string(value));
+    }
+  }
+  std::lock_guard<std::mutex> lock(MumpsLock());
+  if (app->Initialize() != Ipopt::Solve_Succeeded) {
+    throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
+                             o.linear_solver + "'?)");
+  }
+}
+
+Status MapIpoptStatus(Ipopt::ApplicationReturnStatus s, const char** message) {
+  *message = "";
+  switch (s) {
+    case Ipopt::Solve_Succeeded:
+      return Status::kConverged;
+    case Ipopt::Solved_To_Acceptable_Level:
+      *message = "Ipopt: solved to acceptable level";
+      return Status::kConverged;
+    case Ipopt::Search_Direction_Becomes_Too_Small:
+      // No progress possible from a point that is already optimal to
+      // rounding (typical from an exact warm start).
+      *message = "Ipopt: search direction too small";
+      return Status::kConverged;
+    case Ipopt::Maximum_Iterations_Exceeded:
+      *message = "Ipopt: maximum iterations";
+      return Status::kMaxIterations;
+    case Ipopt::Maximum_CpuTime_Exceeded:
+      *message = "Ipopt: maximum CPU time";
+      return Status::kMaxIterations;
+    case Ipopt::Invalid_Number_Detected:
+      *message = "Ipopt: invalid number in the problem's values";
+      return Status::kModelFailure;
+    case Ipopt::Infeasible_Problem_Detected:
+      *message = "Ipopt: infeasible problem";
+      return Status::kSolverFailure;
+    case Ipopt::Diverging_Iterates:
+      *message = "Ipopt: diverging iterates";
+      return Status::kSolverFailure;
+    case Ipopt::Restoration_Failed:
+      *message = "Ipopt: restoration failed";
+      return Status::kSolverFailure;
+    case Ipopt::Error_In_Step_Computation:
+      *message = "Ipopt: error in step computation";
+      return Status::kSolverFailure;
+    case Ipopt::Not_Enough_Degrees_Of_Freedom:
+      *message = "Ipopt: not enough degrees of freedom";
+      return Status::kSolverFailure;
+    default:
+      *message = "Ipopt: solver error";
+      return Status::kSolverFailure;
+  }
+}
+
 class IpoptSolver::Impl {
  public:
   Impl(int n, const IpoptOptions& o)
       : options(o), app(IpoptApplicationFactory()),
         tnlp(new BoxTnlp(n, o.hessian == "gauss-newton")) {
-    auto& opt = *app->Options();
-    opt.SetNumericValue("tol", o.tolerance);
-    opt.SetIntegerValue("max_iter", o.max_iterations);
-    opt.SetNumericValue("max_cpu_time", o.max_cpu_time);
-    opt.SetIntegerValue("print_level", o.print_level);
-    opt.SetStringValue("sb", "yes");  // no banner
-    opt.SetStringValue("linear_solver", o.linear_solver);
-    opt.SetStringValue("hessian_approximation",
-                       o.hessian == "gauss-newton" ? "exact" : "limited-memory");
-    opt.SetIntegerValue("min_refinement_steps", o.min_refinement_steps);
-    opt.SetNumericValue("warm_start_bound_push", o.warm_start_push);
-    opt.SetNumericValue("warm_start_mult_bound_push", o.warm_start_push);
-    for (const auto& [name, value] : o.string_options) {
-      if (!opt.SetStringValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
-                                    value + "'");
-      }
-    }
-    for (const auto& [name, value] : o.numeric_options) {
-      if (!opt.SetNumericValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects numeric option " + name +
-                                    " = " + std::to_string(value));
-      }
-    }
-    for (const auto& [name, value] : o.integer_options) {
-      if (!opt.SetIntegerValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects integer option " + name +
-                                    " = " + std::to_string(value));
-      }
-    }
-    std::lock_guard<std::mutex> lock(MumpsLock());
-    if (app->Initialize() != Ipopt::Solve_Succeeded) {
-      throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
-                               o.linear_solver + "'?)");
-    }
+    ConfigureAndInitialize(app, o);
   }
 
   IpoptOptions options;
@@ -331,46 +381,7 @@ IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
   }
   r.ipopt_status = static_cast<int>(s);
   r.iterations = t.iterations;
-  switch (s) {
-    case Ipopt::Solve_Succeeded:
-    case Ipopt::Solved_To_Acceptable_Level:
-      r.status = Status::kConverged;
-      r.message = s == Ipopt::Solve_Succeeded ? "" : "solved to acceptable level";
-      break;
-    case Ipopt::Maximum_Iterations_Exceeded:
-      r.status = Status::kMaxIterations;
-      r.message = "Ipopt: maximum iterations";
-      break;
-    case Ipopt::Maximum_CpuTime_Exceeded:
-      r.status = Status::kMaxIterations;
-      r.message = "Ipopt: maximum CPU time";
-      break;
-    case Ipopt::Invalid_Number_Detected:
-      r.status = Status::kModelFailure;
-      r.message = "Ipopt: invalid number in the problem's values";
-      break;
-    case Ipopt::Infeasible_Problem_Detected:
-      r.message = "Ipopt: infeasible problem";
-      break;
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-      // No progress possible from a point that is already optimal to
-      // rounding (typical from an exact warm start).
-      r.status = Status::kConverged;
-      r.message = "Ipopt: search direction too small";
-      break;
-    case Ipopt::Diverging_Iterates:
-      r.message = "Ipopt: diverging iterates";
-      break;
-    case Ipopt::Restoration_Failed:
-      r.message = "Ipopt: restoration failed";
-      break;
-    case Ipopt::Error_In_Step_Computation:
-      r.message = "Ipopt: error in step computation";
-      break;
-    default:
-      r.message = "Ipopt: solver error";
-      break;
-  }
+  r.status = MapIpoptStatus(s, &r.message);
   if (t.evaluation_failed && r.status != Status::kConverged) {
     r.status = Status::kModelFailure;
     r.message = "the problem could not be evaluated";

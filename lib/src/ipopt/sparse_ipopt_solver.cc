@@ -8,7 +8,7 @@
 #include <IpIpoptCalculatedQuantities.hpp>
 #include <IpTNLP.hpp>
 
-#include "ipopt/mumps_lock.h"
+#include "ipopt/ipopt_common.h"
 #include "nmpc/ipopt/sparse_nlp.h"
 
 namespace nmpc {
@@ -211,43 +211,8 @@ class SparseIpoptSolver::Impl {
  public:
   explicit Impl(const IpoptOptions& o) : options(o), app(IpoptApplicationFactory()),
                                          tnlp(new SparseTnlp) {
-    // The same settings as IpoptSolver's (ipopt_solver.cc), so that one
-    // IpoptOptions means the same in both.
-    auto& opt = *app->Options();
-    opt.SetNumericValue("tol", o.tolerance);
-    opt.SetIntegerValue("max_iter", o.max_iterations);
-    opt.SetNumericValue("max_cpu_time", o.max_cpu_time);
-    opt.SetIntegerValue("print_level", o.print_level);
-    opt.SetStringValue("sb", "yes");  // no banner
-    opt.SetStringValue("linear_solver", o.linear_solver);
-    opt.SetStringValue("hessian_approximation",
-                       o.hessian == "gauss-newton" ? "exact" : "limited-memory");
-    opt.SetIntegerValue("min_refinement_steps", o.min_refinement_steps);
-    opt.SetNumericValue("warm_start_bound_push", o.warm_start_push);
-    opt.SetNumericValue("warm_start_mult_bound_push", o.warm_start_push);
-    for (const auto& [name, value] : o.string_options) {
-      if (!opt.SetStringValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
-                                    value + "'");
-      }
-    }
-    for (const auto& [name, value] : o.numeric_options) {
-      if (!opt.SetNumericValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects numeric option " + name +
-                                    " = " + std::to_string(value));
-      }
-    }
-    for (const auto& [name, value] : o.integer_options) {
-      if (!opt.SetIntegerValue(name, value)) {
-        throw std::invalid_argument("IpoptOptions: Ipopt rejects integer option " + name +
-                                    " = " + std::to_string(value));
-      }
-    }
-    std::lock_guard<std::mutex> lock(MumpsLock());
-    if (app->Initialize() != Ipopt::Solve_Succeeded) {
-      throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +
-                               o.linear_solver + "'?)");
-    }
+    // The same settings as IpoptSolver's: one IpoptOptions means the same in both.
+    ConfigureAndInitialize(app, o);
   }
 
   IpoptOptions options;
@@ -317,51 +282,7 @@ SparseIpoptSolver::Result SparseIpoptSolver::Solve(SparseNlp* nlp, Eigen::Vector
   }
   r.ipopt_status = static_cast<int>(st);
   r.iterations = t.iterations;
-  switch (st) {
-    case Ipopt::Solve_Succeeded:
-      r.status = Status::kConverged;
-      break;
-    case Ipopt::Solved_To_Acceptable_Level:
-      r.status = Status::kConverged;
-      r.message = "Ipopt: solved to acceptable level";
-      break;
-    case Ipopt::Search_Direction_Becomes_Too_Small:
-      // No progress possible from a point that is already optimal to
-      // rounding (typical from an exact warm start).
-      r.status = Status::kConverged;
-      r.message = "Ipopt: search direction too small";
-      break;
-    case Ipopt::Maximum_Iterations_Exceeded:
-      r.status = Status::kMaxIterations;
-      r.message = "Ipopt: maximum iterations";
-      break;
-    case Ipopt::Maximum_CpuTime_Exceeded:
-      r.status = Status::kMaxIterations;
-      r.message = "Ipopt: maximum CPU time";
-      break;
-    case Ipopt::Invalid_Number_Detected:
-      r.status = Status::kModelFailure;
-      r.message = "Ipopt: invalid number in the problem's values";
-      break;
-    case Ipopt::Infeasible_Problem_Detected:
-      r.message = "Ipopt: infeasible problem";
-      break;
-    case Ipopt::Diverging_Iterates:
-      r.message = "Ipopt: diverging iterates";
-      break;
-    case Ipopt::Restoration_Failed:
-      r.message = "Ipopt: restoration failed";
-      break;
-    case Ipopt::Error_In_Step_Computation:
-      r.message = "Ipopt: error in step computation";
-      break;
-    case Ipopt::Not_Enough_Degrees_Of_Freedom:
-      r.message = "Ipopt: not enough degrees of freedom";
-      break;
-    default:
-      r.message = "Ipopt: solver error";
-      break;
-  }
+  r.status = MapIpoptStatus(st, &r.message);
   if (t.evaluation_failed && r.status != Status::kConverged) {
     r.status = Status::kModelFailure;
     r.message = "the problem could not be evaluated";

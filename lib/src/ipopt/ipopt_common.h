@@ -1,0 +1,33 @@
+// What every Ipopt solver of the library shares, private to lib/src/ipopt/
+// (defined in ipopt_solver.cc): the process-wide lock around every call
+// that can reach MUMPS (not thread-safe), the one mapping of IpoptOptions
+// onto an IpoptApplication, and of Ipopt's return status onto Status.
+#ifndef NMPC_SRC_IPOPT_IPOPT_COMMON_H_
+#define NMPC_SRC_IPOPT_IPOPT_COMMON_H_
+
+#include <mutex>
+
+#include <IpIpoptApplication.hpp>
+
+#include "nmpc/ipopt/ipopt_solver.h"
+
+namespace nmpc {
+
+std::mutex& MumpsLock();
+
+// Sets every option of `o` (the named ones, then string_options,
+// numeric_options, integer_options) and initialises Ipopt under the lock.
+// Throws std::invalid_argument naming an option Ipopt rejects,
+// std::runtime_error when Ipopt cannot be initialised.
+void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
+                            const IpoptOptions& o);
+
+// Ipopt's return status as the toolkit's, with a static message (empty
+// when solved): acceptable-level and too-small-direction solves are
+// converged, iteration and CPU caps kMaxIterations, invalid numbers
+// kModelFailure, the rest kSolverFailure.
+Status MapIpoptStatus(Ipopt::ApplicationReturnStatus s, const char** message);
+
+}  // namespace nmpc
+
+#endif  // NMPC_SRC_IPOPT_IPOPT_COMMON_H_
