@@ -216,12 +216,24 @@ TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
   {  // a hard rate bound the start violates beyond what the input can fix
     OcpConstraints<PendulumTracking> c = Rows();
     c.BoundState(1, -0.1, 0.1);
-    Solver s(PendulumTracking{}, c, Options());
+    SqpOptions no_elastic = Options();
+    no_elastic.elastic_penalty = 0.0;
+    Solver s(PendulumTracking{}, c, no_elastic);
     SetTarget(&s, 0.5);
     const OcpSummary& r = s.Solve(Eigen::Vector2d(0.0, 6.0));
     EXPECT_TRUE(IsFailure(r.status)) << r.BriefReport();
     EXPECT_TRUE(s.command().allFinite());
     EXPECT_LE(std::abs(s.command()[0]), 8.0);
+    // With the elastic QP (the default): infeasible, said so, and the
+    // command brakes as hard as the hard path row |u cos q| <= 5 lets it at
+    // q = 0 (the least-violating plan), not the fallback's.
+    Solver e(PendulumTracking{}, c, Options());
+    SetTarget(&e, 0.5);
+    const OcpSummary& re = e.Solve(Eigen::Vector2d(0.0, 6.0));
+    EXPECT_EQ(re.status, Status::kInfeasible) << re.BriefReport();
+    EXPECT_FALSE(IsFailure(re.status));
+    EXPECT_GT(re.inequality, 1.0);
+    EXPECT_NEAR(e.command()[0], -5.0, 1e-6);
     // Soft, the same problem has a solution and says how far it is violated.
     c.BoundState(1, -0.1, 0.1).Soft(100.0, 100.0);
     Solver soft(PendulumTracking{}, c, Options());

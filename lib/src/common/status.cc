@@ -10,6 +10,7 @@ const char* StatusName(Status status) {
     case Status::kModelFailure: return "model_failure";
     case Status::kInvalidInput: return "invalid_input";
     case Status::kSolverFailure: return "solver_failure";
+    case Status::kInfeasible: return "infeasible";
   }
   return "unknown";
 }

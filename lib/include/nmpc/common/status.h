@@ -15,6 +15,9 @@ enum class Status {
   kModelFailure,   // the model returned false or a non-finite value
   kInvalidInput,   // non-finite state or reference
   kSolverFailure,  // factorization or solver failed
+  kInfeasible,     // hard constraints could not be met: the command is the
+                   // least-violating plan's (not a failure; the summary
+                   // says how far they are violated)
 };
 
 // "success", "converged", "max_iterations", "model_failure", ...

@@ -105,6 +105,14 @@ struct SqpOptions {
   // interior point (8-15). Other inequalities always use the interior point.
   enum class InputBoxQp { kProjectedNewton, kInteriorPoint } input_box_qp =
       InputBoxQp::kProjectedNewton;
+  // When a QP with hard state, path or terminal rows fails (the linearised
+  // rows are infeasible), it is solved once more with those rows soft at
+  // this L1 weight (0: off), so that the step reduces their violation
+  // instead of the loop standing still; a solve whose hard rows stay
+  // violated then returns Status::kInfeasible with the least-violating
+  // plan's command (OcpSummary::inequality says how far). Without it such a
+  // step fails (kSolverFailure) and returns the fallback.
+  double elastic_penalty = 1e4;
   // Real-time iteration: also compute the KKT residuals in Feedback (a few
   // small products per stage after the command is known; off, they are 0).
   bool rti_residuals = false;
@@ -132,6 +140,9 @@ struct SqpOptions {
     if (max_line_search_steps < 0) return fail("max_line_search_steps must be >= 0");
     if (!(armijo > 0.0 && armijo < 0.5)) return fail("armijo must be in (0, 0.5)");
     if (!(cost_resolution >= 0.0)) return fail("cost_resolution must be >= 0");
+    if (!(elastic_penalty >= 0.0) || !std::isfinite(elastic_penalty)) {
+      return fail("elastic_penalty must be finite and >= 0");
+    }
     return qp.IsValid(why);
   }
 };
@@ -172,6 +183,9 @@ class SqpSolver {
     lam_.assign(n_ + 1, Qp::SideG::Zero());
     for (int k = 0; k <= n_; ++k) SetRowStructure(k);
     input_box_only_ = has_rows_ && options_.input_box_qp == SqpOptions::InputBoxQp::kProjectedNewton;
+    for (int i = 0; i < kNx; ++i) has_hard_state_rows_ |= constraints_.state()[i].active() && !constraints_.state()[i].soft;
+    for (int i = 0; i < kNh; ++i) has_hard_state_rows_ |= constraints_.path()[i].active() && !constraints_.path()[i].soft;
+    for (int i = 0; i < kNhN; ++i) has_hard_state_rows_ |= constraints_.terminal()[i].active() && !constraints_.terminal()[i].soft;
     for (int i = 0; i < kNx; ++i) input_box_only_ &= !constraints_.state()[i].active();
     for (int i = 0; i < kNh; ++i) input_box_only_ &= !constraints_.path()[i].active();
     for (int i = 0; i < kNhN; ++i) input_box_only_ &= !constraints_.terminal()[i].active();
@@ -266,6 +280,7 @@ class SqpSolver {
     }
     const auto start = Clock::now();
     summary_ = OcpSummary();
+    elastic_used_ = false;
     if (!BeginSolve(x0)) return Finish(start);
     // x_0 stays the warm start's (the state predicted at the last step):
     // the QP's dx_0 = x0 - x_0 embeds the measurement, and the linearised
@@ -408,6 +423,7 @@ class SqpSolver {
   const OcpSummary& Feedback(const State& x0) {
     const auto start = Clock::now();
     summary_ = OcpSummary();
+    elastic_used_ = false;
     summary_.iterations = 1;
     summary_.linearization_time = prepare_time_;
     if (!prepared_) {
@@ -701,7 +717,20 @@ class SqpSolver {
 
   // The QP of BuildQp by the method the rows allow.
   RiccatiQpInfo SolveQp() {
-    if (!input_box_only_) return qp_.Solve(options_.qp);
+    if (!input_box_only_) {
+      const RiccatiQpInfo qi = qp_.Solve(options_.qp);
+      if (qi.converged || !has_hard_state_rows_ || !(options_.elastic_penalty > 0.0)) return qi;
+      // The elastic QP: the hard non-input rows soft for this solve.
+      SetElastic(true);
+      RiccatiQpInfo elastic = qp_.Solve(options_.qp);
+      SetElastic(false);
+      elastic.iterations += qi.iterations;
+      if (elastic.converged) {
+        elastic_used_ = true;
+        elastic.message = "hard rows relaxed (elastic QP): locally infeasible";
+      }
+      return elastic;
+    }
     box_multipliers_valid_ = true;
     for (int k = 0; k < n_; ++k) {
       qp_.box_lo(k) = qp_.stage(k).lo.template segment<kNu>(kRowU);
@@ -717,6 +746,38 @@ class SqpSolver {
     ipm.iterations += box.iterations;
     return ipm;
   }
+  // Marks the hard state, path and terminal rows soft at the elastic
+  // weight, or back to what the constraints say.
+  void SetElastic(bool on) {
+    for (int k = 0; k <= n_; ++k) {
+      typename Qp::Stage& st = qp_.stage(k);
+      auto set = [&](int row, const InequalityBound& b) {
+        if (!b.active() || b.soft) return;
+        st.soft[row] = on;
+        st.l1[row] = on ? options_.elastic_penalty : 0.0;
+        st.l2[row] = 0.0;
+      };
+      if (k > 0) {
+        for (int i = 0; i < kNx; ++i) set(kRowX + i, constraints_.state()[i]);
+      }
+      if (k < n_) {
+        for (int i = 0; i < kNh; ++i) set(kRowH + i, constraints_.path()[i]);
+      } else {
+        for (int i = 0; i < kNhN; ++i) set(kRowH + i, constraints_.terminal()[i]);
+      }
+    }
+  }
+
+  // After a solve that needed the elastic QP: kInfeasible while hard rows
+  // stay violated.
+  void MarkInfeasible() {
+    if (elastic_used_ && summary_.inequality > options_.inequality_tolerance &&
+        !IsFailure(summary_.status)) {
+      summary_.status = Status::kInfeasible;
+      summary_.message = "hard rows violated: the least-violating plan (elastic QP)";
+    }
+  }
+
   double MaxMultiplier() const {
     double m = 0.0;
     for (int k = 0; k <= n_; ++k) {
@@ -797,6 +858,10 @@ class SqpSolver {
   }
 
   const OcpSummary& Accept(Clock::time_point start) {
+    if (elastic_used_ && options_.real_time_iteration && !options_.rti_residuals) {
+      Kkt(lin_, x_[0]);  // the violation at the linearisation
+    }
+    MarkInfeasible();
     command_ = u_[0].cwiseMax(u_lo_).cwiseMin(u_hi_);
     if (!command_.allFinite()) {
       return Fail(Status::kSolverFailure, "solution is not finite", start);
@@ -850,6 +915,7 @@ class SqpSolver {
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
   bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;
+  bool has_hard_state_rows_ = false, elastic_used_ = false;
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
   double prepare_time_ = 0.0;
   OcpSummary summary_;
