@@ -54,7 +54,7 @@ if(NMPC_WITH_IPOPT)
   target_include_directories(nmpc_ipopt_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(nmpc_ipopt_tests DISCOVERY_MODE PRE_TEST)
   add_test(NAME readme.constraint_example
-           COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/README.md
+           COMMAND ${CMAKE_COMMAND} -DREADME=${PROJECT_SOURCE_DIR}/docs/ipopt.md
                    -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/ipopt/constraint_example_test.cc
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_example.cmake)
 endif()
@@ -105,7 +105,7 @@ if(NMPC_BUILD_APPS)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.cmake)
   add_test(NAME readme.scenario_example
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
-                   -DREADME=${PROJECT_SOURCE_DIR}/README.md
+                   -DREADME=${PROJECT_SOURCE_DIR}/docs/scenarios_and_sweeps.md
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/readme_scenario
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_scenario.cmake)
   # A scenario file with an error: exit 2, the file, line and key named.
