@@ -28,7 +28,7 @@ long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
 #include "nmpc/control/ocp_nmpc.h"
 #include "nmpc/control/pd_id.h"
 #include "nmpc/sim/gp_training.h"
-#include "nmpc/model/pendulum.h"
+#include "common/pendulum_problem.h"
 #include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/paper_scenario.h"
 
@@ -171,34 +171,8 @@ TEST(NoAllocation, OcpNmpc) {
 
 // A general problem with state bounds and a path constraint (the interior
 // point in the Riccati recursion), by the SQP's own loop.
-struct SwingProblem {
-  static constexpr int kNx = 2, kNu = 1, kNr = 3, kNrN = 2, kNh = 1;
-  DiscreteModel<Pendulum> model{Pendulum{}, {0.05, 1, IntegrationMethod::kRk4}};
-  template <typename T>
-  bool Dynamics(const T* x, const T* u, const double*, T* xn) const { return model(x, u, xn); }
-  template <typename T>
-  bool Residual(const T* x, const T* u, const double*, T* r) const {
-    r[0] = T(3.0) * (x[0] - T(1.0));
-    r[1] = T(0.5) * x[1];
-    r[2] = T(0.3) * u[0];
-    return true;
-  }
-  template <typename T>
-  bool TerminalResidual(const T* x, const double*, T* r) const {
-    r[0] = T(10.0) * (x[0] - T(1.0));
-    r[1] = T(2.0) * x[1];
-    return true;
-  }
-  template <typename T>
-  bool PathConstraint(const T* x, const T* u, const double*, T* h) const {
-    using std::cos;
-    h[0] = u[0] * cos(x[0]);
-    return true;
-  }
-};
-
 TEST(NoAllocation, SqpSolverWithInequalities) {
-  OcpConstraints<SwingProblem> c;
+  OcpConstraints<PendulumTracking> c;
   c.BoundInput(0, -8.0, 8.0);
   c.BoundState(1, -2.0, 2.0);
   c.BoundPath(0, -5.0, 5.0).Soft(10.0, 10.0);
@@ -206,7 +180,8 @@ TEST(NoAllocation, SqpSolverWithInequalities) {
     SqpOptions o;
     o.horizon = 20;
     o.real_time_iteration = rti;
-    SqpSolver<SwingProblem> s(SwingProblem{}, c, o);
+    SqpSolver<PendulumTracking> s(PendulumTracking{}, c, o);
+    for (int k = 0; k <= o.horizon; ++k) s.SetParameter(k, Eigen::Matrix<double, 1, 1>(1.0));
     Eigen::Vector2d x(-M_PI / 2, 0.0), next;
     long seen = 0;
     g_eigen_violations = 0;
@@ -225,7 +200,7 @@ TEST(NoAllocation, SqpSolverWithInequalities) {
       g_counting = false;
       EXPECT_FALSE(IsFailure(s.summary().status)) << k;
       if (k >= 2) seen += g_allocations;
-      SwingProblem{}.Dynamics(x.data(), s.command().data(), nullptr, next.data());
+      PendulumTracking{}.Dynamics(x.data(), s.command().data(), nullptr, next.data());
       x = next;
     }
     EXPECT_EQ(seen, 0) << rti;

@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include <IpIpoptApplication.hpp>
+#include <IpTNLP.hpp>
 
 #include "nmpc/ipopt/ipopt_solver.h"
 
@@ -27,6 +28,18 @@ void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
 // converged, iteration and CPU caps kMaxIterations, invalid numbers
 // kModelFailure, the rest kSolverFailure.
 Status MapIpoptStatus(Ipopt::ApplicationReturnStatus s, const char** message);
+
+// One solve under the lock, warm (Ipopt's warm_start_init_point and the
+// options' warm mu_init) or cold (mu_init 0.1); an exception from Ipopt or
+// the problem becomes NonIpopt_Exception_Thrown.
+Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
+                                                 const Ipopt::SmartPtr<Ipopt::TNLP>& tnlp,
+                                                 const IpoptOptions& o, bool warm);
+
+// MapIpoptStatus, except that a solve whose problem failed to evaluate and
+// that did not converge is kModelFailure.
+Status StatusOfSolve(Ipopt::ApplicationReturnStatus s, bool evaluation_failed,
+                     const char** message);
 
 }  // namespace nmpc
 

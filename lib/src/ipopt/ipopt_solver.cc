@@ -330,6 +330,29 @@ Status MapIpoptStatus(Ipopt::ApplicationReturnStatus s, const char** message) {
   }
 }
 
+Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
+                                                 const Ipopt::SmartPtr<Ipopt::TNLP>& tnlp,
+                                                 const IpoptOptions& o, bool warm) {
+  app->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
+  app->Options()->SetNumericValue("mu_init", warm ? o.warm_start_mu : 0.1);
+  try {
+    std::lock_guard<std::mutex> lock(MumpsLock());
+    return app->OptimizeTNLP(tnlp);
+  } catch (...) {
+    return Ipopt::NonIpopt_Exception_Thrown;
+  }
+}
+
+Status StatusOfSolve(Ipopt::ApplicationReturnStatus s, bool evaluation_failed,
+                     const char** message) {
+  const Status status = MapIpoptStatus(s, message);
+  if (evaluation_failed && status != Status::kConverged) {
+    *message = "the problem could not be evaluated";
+    return Status::kModelFailure;
+  }
+  return status;
+}
+
 class IpoptSolver::Impl {
  public:
   Impl(int n, const IpoptOptions& o)
@@ -370,22 +393,11 @@ IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
   t.iterations = 0;
   t.solution.resize(0);
   const bool warm = impl_->options.warm_start && t.have_multipliers;
-  impl_->app->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-  impl_->app->Options()->SetNumericValue("mu_init", warm ? impl_->options.warm_start_mu : 0.1);
-  Ipopt::ApplicationReturnStatus s = Ipopt::Internal_Error;
-  try {
-    std::lock_guard<std::mutex> lock(MumpsLock());
-    s = impl_->app->OptimizeTNLP(impl_->tnlp);
-  } catch (...) {
-    s = Ipopt::NonIpopt_Exception_Thrown;
-  }
+  const Ipopt::ApplicationReturnStatus s =
+      OptimizeUnderLock(impl_->app, impl_->tnlp, impl_->options, warm);
   r.ipopt_status = static_cast<int>(s);
   r.iterations = t.iterations;
-  r.status = MapIpoptStatus(s, &r.message);
-  if (t.evaluation_failed && r.status != Status::kConverged) {
-    r.status = Status::kModelFailure;
-    r.message = "the problem could not be evaluated";
-  }
+  r.status = StatusOfSolve(s, t.evaluation_failed, &r.message);
   const bool have = t.solution.size() == U->size() && t.solution.allFinite();
   if (have && (r.status == Status::kConverged || r.status == Status::kMaxIterations)) {
     *U = t.solution;

@@ -271,22 +271,11 @@ SparseIpoptSolver::Result SparseIpoptSolver::Solve(SparseNlp* nlp, Eigen::Vector
                     mult.lambda.size() == s.m() && mult.z_lower.size() == s.n();
   t.use_multipliers = warm;
   if (warm) t.multipliers = mult;
-  impl_->app->Options()->SetStringValue("warm_start_init_point", warm ? "yes" : "no");
-  impl_->app->Options()->SetNumericValue("mu_init", warm ? impl_->options.warm_start_mu : 0.1);
-  Ipopt::ApplicationReturnStatus st = Ipopt::Internal_Error;
-  try {
-    std::lock_guard<std::mutex> lock(MumpsLock());
-    st = impl_->app->OptimizeTNLP(impl_->tnlp);
-  } catch (...) {
-    st = Ipopt::NonIpopt_Exception_Thrown;
-  }
+  const Ipopt::ApplicationReturnStatus st =
+      OptimizeUnderLock(impl_->app, impl_->tnlp, impl_->options, warm);
   r.ipopt_status = static_cast<int>(st);
   r.iterations = t.iterations;
-  r.status = MapIpoptStatus(st, &r.message);
-  if (t.evaluation_failed && r.status != Status::kConverged) {
-    r.status = Status::kModelFailure;
-    r.message = "the problem could not be evaluated";
-  }
+  r.status = StatusOfSolve(st, t.evaluation_failed, &r.message);
   const bool have = t.solution.size() == x->size() && t.solution.allFinite();
   if (have && (r.status == Status::kConverged || r.status == Status::kMaxIterations)) {
     *x = t.solution;

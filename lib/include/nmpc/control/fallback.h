@@ -28,6 +28,15 @@ JointVector<Model, double> FallbackTorque(const Model& nominal,
   return Joints::Zero();
 }
 
+// The same, clipped to |tau_i| <= limit_i (+inf: no limit).
+template <class Model>
+JointVector<Model, double> FallbackTorque(const Model& nominal,
+                                          const JointVector<Model, double>& q,
+                                          const JointVector<Model, double>* previous,
+                                          const JointVector<Model, double>& limit) {
+  return FallbackTorque(nominal, q, previous).cwiseMax(-limit).cwiseMin(limit);
+}
+
 // The plan a predictive controller starts from when it has no warm start:
 // gravity compensation at the measured q in each of the plan's kNq-sized
 // intervals, clipped to the limits (+inf where there are none).

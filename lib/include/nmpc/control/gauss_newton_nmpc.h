@@ -374,9 +374,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     has_warm_start_ = false;
     preparation_ = Preparation::kNone;
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
-                          has_previous_ ? &previous_ : nullptr)
-               .cwiseMax(-limit_)
-               .cwiseMin(limit_);
+                          has_previous_ ? &previous_ : nullptr, limit_);
     return s;
   }
 

@@ -229,9 +229,7 @@ class HybridMpc : public Controller<Model> {
     V_.setZero();
     AccumulateError(x, preview, &zeta_);
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
-                          has_previous_ ? &previous_ : nullptr)
-               .cwiseMax(-limit_)
-               .cwiseMin(limit_);
+                          has_previous_ ? &previous_ : nullptr, limit_);
     return s;
   }
 

@@ -119,7 +119,7 @@ class OcpNmpc : public Controller<Model> {
       s.message = "non-finite state or reference, or preview too short";
       return Fail(x, preview, tau, s);
     }
-    SetParameters(preview);
+    SetParameters(preview);  // again in a real-time iteration: a few copies
     if (!has_warm_start_) {
       // Gravity compensation at the measured q, as GravityPlan.
       guess_ = nominal_.Gravity(Joints(x.template head<kNq>())).cwiseMax(-limit_).cwiseMin(limit_);
@@ -149,9 +149,7 @@ class OcpNmpc : public Controller<Model> {
     AccumulateError(x, preview, &zeta_);
     has_warm_start_ = false;
     *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
-                          has_previous_ ? &previous_ : nullptr)
-               .cwiseMax(-limit_)
-               .cwiseMin(limit_);
+                          has_previous_ ? &previous_ : nullptr, limit_);
     return s;
   }
 

@@ -74,9 +74,7 @@ class PdId : public Controller<Model> {
       if (inverse_ && !inverse_->Evaluate(x, v, &eta)) {
         s.status = Status::kModelFailure;
         s.message = "learned inverse correction failed or is not finite";
-        *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
-                   .cwiseMax(-limit_)
-                   .cwiseMin(limit_);
+        *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr, limit_);
         return s;
       }
       if (inverse_) v -= eta;
@@ -91,9 +89,7 @@ class PdId : public Controller<Model> {
       s.status = Status::kModelFailure;
       s.message = "nominal inverse dynamics is not finite";
     }
-    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr)
-               .cwiseMax(-limit_)
-               .cwiseMin(limit_);
+    *tau = FallbackTorque(nominal_, q, has_previous_ ? &previous_ : nullptr, limit_);
     return s;
   }
 

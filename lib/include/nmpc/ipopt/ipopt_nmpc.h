@@ -271,9 +271,7 @@ class IpoptNmpc : public Controller<Model> {
     AccumulateError(x, preview, &zeta_);
     // The shifted previous solution, if there is one, else gravity compensation.
     const Joints previous = U_.template segment<kNq>(0);
-    *tau = FallbackTorque(nominal_, q, has_warm_start_ ? &previous : nullptr)
-               .cwiseMax(-limit_)
-               .cwiseMin(limit_);
+    *tau = FallbackTorque(nominal_, q, has_warm_start_ ? &previous : nullptr, limit_);
     has_warm_start_ = false;
     solver_.ResetWarmStart();
     return s;

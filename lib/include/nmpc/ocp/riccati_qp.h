@@ -135,9 +135,9 @@ class RiccatiQp {
     if (m == 0) {
       // An equality-constrained LQ problem: one factorisation and solve.
       info.iterations = 1;
-      if (!BuildAndFactorize(o, /*barrier=*/false)) return Failed(&info, "Riccati factorisation failed");
-      VectorPass(/*barrier=*/false);
-      ForwardPass(/*step=*/1.0, /*delta=*/false);
+      if (!BuildAndFactorize(o, Mode::kData)) return Failed(&info, "Riccati factorisation failed");
+      VectorPass();
+      ForwardPass(false);
       info.converged = true;  // exact (residuals: rounding; not computed)
       return info;
     }
@@ -163,9 +163,9 @@ class RiccatiQp {
       if (!std::isfinite(mu)) return Failed(&info, "QP iterate is not finite");
       // Predictor (affine scaling, sigma = 0).
       SetComplementarityTargets(0.0, /*corrector=*/false);
-      if (!BuildAndFactorize(o, /*barrier=*/true)) return Failed(&info, "Riccati factorisation failed");
-      VectorPass(/*barrier=*/true);
-      ForwardPass(1.0, /*delta=*/true);
+      if (!BuildAndFactorize(o, Mode::kBarrier)) return Failed(&info, "Riccati factorisation failed");
+      VectorPass();
+      ForwardPass(true);
       RecoverInequalitySteps();
       const double alpha_aff = MaxStep(1.0);
       const double mu_aff = ComplementarityAfter(alpha_aff) / m;
@@ -174,8 +174,8 @@ class RiccatiQp {
       SaveAffine();
       SetComplementarityTargets(std::max(sigma * mu, mu_floor), /*corrector=*/true);
       UpdateGradients();
-      VectorPass(/*barrier=*/true);
-      ForwardPass(1.0, /*delta=*/true);
+      VectorPass();
+      ForwardPass(true);
       RecoverInequalitySteps();
       const double alpha = std::min(1.0, o.fraction_to_boundary * MaxStep(1.0 / o.fraction_to_boundary));
       TakeStep(alpha);
@@ -194,8 +194,8 @@ class RiccatiQp {
   // (an adjoint pass), the held set (at a bound, gradient pointing out),
   // the LQ step on the rest, a projected backtracking search on the cost.
   // Converged when the free step vanishes (the KKT conditions). Warm: it
-  // starts from the previous solve's inputs, projected. Usually 1-3
-  // Riccati passes against an interior point's 8-15.
+  // starts from the previous solve's inputs, projected. Each iteration is
+  // one Riccati pass; the held set usually settles in a few.
   VecU& box_lo(int k) { return work_[k].box_lo; }
   VecU& box_hi(int k) { return work_[k].box_hi; }
   // Multipliers of the input box after SolveInputBox (columns: lower, upper).
@@ -209,7 +209,6 @@ class RiccatiQp {
       w.has.setConstant(false);
     }
     double cost = SimulateAndGradient(true);
-    masked_ = true;
     for (int it = 0; it < o.max_iterations; ++it) {
       info.iterations = it + 1;
       // Held set, and the LQ step about the simulated trajectory (zero
@@ -224,12 +223,11 @@ class RiccatiQp {
         w.be.setZero();
       }
       xbar0_work_.setZero();
-      if (!FactorizeOnly(o)) {
-        masked_ = false;
+      if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
         return Failed(&info, "Riccati factorisation failed");
       }
-      VectorPass(false);
-      ForwardPass(1.0, true);
+      VectorPass();
+      ForwardPass(true);
       double step = 0.0, scale = 1.0;
       for (int k = 0; k < n_; ++k) {
         step = std::max(step, work_[k].du.template lpNorm<Eigen::Infinity>());
@@ -268,7 +266,6 @@ class RiccatiQp {
         break;
       }
     }
-    masked_ = false;
     // Multipliers: costates as pi, the box's from the reduced gradient.
     for (int k = 0; k < n_; ++k) {
       Work& w = work_[k];
@@ -287,8 +284,8 @@ class RiccatiQp {
   // whole solution. False when R + B'PB is not positive definite.
   bool Factorize(const RiccatiQpOptions& o) {
     Initialize();
-    if (!BuildAndFactorize(o, false)) return false;
-    VectorPass(false);
+    if (!BuildAndFactorize(o, Mode::kData)) return false;
+    VectorPass();
     return true;
   }
   VecU FeedbackInput(const VecX& xbar0) const {
@@ -297,7 +294,7 @@ class RiccatiQp {
   void Expand(const VecX& xbar0) {
     xbar0_ = xbar0;
     xbar0_work_ = xbar0;
-    ForwardPass(1.0, false);
+    ForwardPass(false);
   }
 
  private:
@@ -520,10 +517,17 @@ class RiccatiQp {
     xbar0_work_ = xbar0_ - x_[0];
   }
 
-  bool BuildAndFactorize(const RiccatiQpOptions& o, bool barrier) {
+  // Where the factorisation's gradients come from: the stages' data (an LQ
+  // problem), the interior point's eliminated terms at the iterate, or as
+  // they are (the input-box method's, set by SimulateAndGradient), with the
+  // held inputs taken out.
+  enum class Mode { kData, kBarrier, kHeldInputs };
+
+  bool BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
+    const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
     if (barrier) {
       UpdateGradients();
-    } else if (!saved_gradients_) {
+    } else if (mode == Mode::kData) {
       for (int k = 0; k <= n_; ++k) {
         Work& w = work_[k];
         const Stage& st = stages_[k];
@@ -545,7 +549,7 @@ class RiccatiQp {
         w.Rt = st.R;
         w.Bw = st.B;
         if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
-        if (masked_) {
+        if (masked) {
           // Held inputs leave the LQ problem: identity rows of R, zero rows
           // of S and of the gradient, zero columns of B.
           const VecU& f = w.free;
@@ -618,23 +622,6 @@ class RiccatiQp {
     return true;
   }
 
-  // The Riccati factorisation of the current (masked) gradients, without
-  // rebuilding them.
-  bool FactorizeOnly(const RiccatiQpOptions& o) {
-    for (int k = 0; k < n_; ++k) {
-      Work& w = work_[k];
-      w.rt = w.rt.cwiseProduct(w.free);  // held entries: no gradient
-    }
-    const bool was = masked_;
-    // BuildAndFactorize(barrier = false) resets the gradients to the data's;
-    // keep the reduced ones: factorise by hand through the same code path.
-    saved_gradients_ = true;
-    const bool ok = BuildAndFactorize(o, false);
-    saved_gradients_ = false;
-    masked_ = was;
-    return ok;
-  }
-
   // x from xbar_0 and U (dynamics with b), the cost, and (with_gradient) the
   // costates pi_k and the gradients qt, rt of the cost at (x, U).
   double SimulateAndGradient(bool with_gradient) {
@@ -671,7 +658,7 @@ class RiccatiQp {
   }
 
   // Backward vector pass: p_k and the feedforward kff from the gradients.
-  void VectorPass(bool /*barrier*/) {
+  void VectorPass() {
     work_[n_].p = work_[n_].qt;
     for (int k = n_ - 1; k >= 0; --k) {
       Work& w = work_[k];
@@ -697,7 +684,7 @@ class RiccatiQp {
   // Forward pass from the initial residual: the step (delta = true, stored
   // in dx, du and the new multipliers in pi_new) or, for an LQ problem, the
   // solution itself.
-  void ForwardPass(double /*step*/, bool delta) {
+  void ForwardPass(bool delta) {
     VecX dx = xbar0_work_;
     for (int k = 0; k <= n_; ++k) {
       Work& w = work_[k];
@@ -838,7 +825,6 @@ class RiccatiQp {
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
   VecX xbar0_ = VecX::Zero(), xbar0_work_ = VecX::Zero();
-  bool masked_ = false, saved_gradients_ = false;
 };
 
 }  // namespace nmpc

@@ -100,9 +100,10 @@ struct SqpOptions {
   enum class WarmStart { kShift, kSimulate } warm_start = WarmStart::kShift;
   RiccatiQpOptions qp;
   // The QP method when the only inequalities are hard input bounds:
-  // projected Newton on the Riccati recursion (riccati_qp.h SolveInputBox;
-  // measured 1-3 Riccati passes a QP on the torque-limited arm) or the
-  // interior point (8-15). Other inequalities always use the interior point.
+  // projected Newton on the Riccati recursion (riccati_qp.h SolveInputBox:
+  // one Riccati pass per Newton step; the held set usually settles in a
+  // few) or the interior point (an iteration is a Riccati pass too, and it
+  // takes more of them). Other inequalities always use the interior point.
   enum class InputBoxQp { kProjectedNewton, kInteriorPoint } input_box_qp =
       InputBoxQp::kProjectedNewton;
   // When a QP with hard state, path or terminal rows fails (the linearised
@@ -181,15 +182,20 @@ class SqpSolver {
     lin_trial_.resize(n_ + 1);
     pi_.assign(n_ + 1, State::Zero());
     lam_.assign(n_ + 1, Qp::SideG::Zero());
-    for (int k = 0; k <= n_; ++k) SetRowStructure(k);
-    input_box_only_ = has_rows_ && options_.input_box_qp == SqpOptions::InputBoxQp::kProjectedNewton;
-    for (int i = 0; i < kNx; ++i) has_hard_state_rows_ |= constraints_.state()[i].active() && !constraints_.state()[i].soft;
-    for (int i = 0; i < kNh; ++i) has_hard_state_rows_ |= constraints_.path()[i].active() && !constraints_.path()[i].soft;
-    for (int i = 0; i < kNhN; ++i) has_hard_state_rows_ |= constraints_.terminal()[i].active() && !constraints_.terminal()[i].soft;
-    for (int i = 0; i < kNx; ++i) input_box_only_ &= !constraints_.state()[i].active();
-    for (int i = 0; i < kNh; ++i) input_box_only_ &= !constraints_.path()[i].active();
-    for (int i = 0; i < kNhN; ++i) input_box_only_ &= !constraints_.terminal()[i].active();
-    for (int i = 0; i < kNu; ++i) input_box_only_ &= !constraints_.input()[i].soft;
+    rows_.resize(n_ + 1);
+    bool only_hard_inputs = true;
+    for (int k = 0; k <= n_; ++k) {
+      ListRows(k);
+      SetRowStructure(k);
+      for (const Row& r : rows_[k]) {
+        has_rows_ = true;
+        const bool soft = Bound(r).soft;
+        only_hard_inputs &= r.kind == Row::kInput && !soft;
+        has_hard_state_rows_ |= r.kind != Row::kInput && !soft;
+      }
+    }
+    input_box_only_ = has_rows_ && only_hard_inputs &&
+                      options_.input_box_qp == SqpOptions::InputBoxQp::kProjectedNewton;
     u_lo_.setConstant(-INFINITY);
     u_hi_.setConstant(INFINITY);
     for (int i = 0; i < kNu; ++i) {
@@ -232,8 +238,7 @@ class SqpSolver {
     rollout_pending_ = true;
     prepared_ = false;
   }
-  // Forget the warm start (the next solve starts from u = 0, or the
-  // fallback's input, simulated).
+  // Forget the warm start (the next solve starts from u = 0, simulated).
   void Reset() {
     for (auto& u : u_) u.setZero();
     for (auto& p : pi_) p.setZero();
@@ -305,8 +310,8 @@ class SqpSolver {
       summary_.iterations = it;
       const Merit m0 = MeritOf(lin_, x_, u_, x0);
       summary_.cost = m0.cost;
-      // The KKT test once the steps are small (it costs about a tenth of an
-      // iteration; far from a solution it cannot pass).
+      // The KKT test once the steps are small (far from a solution it
+      // cannot pass, and it costs a pass over the stages).
       if (it > 1 && last_step <= 1e-4) {
         Kkt(lin_, x0);
         if (summary_.stationarity <= options_.stationarity_tolerance &&
@@ -443,8 +448,8 @@ class SqpSolver {
       summary_.linearization_time += Seconds(t);
     } else {
       ++summary_.evaluations;
+      SaveWarmStart();  // before anything can fail: Fail() restores it
       if (!x0.allFinite()) return Fail(Status::kInvalidInput, "non-finite state", start);
-      SaveWarmStart();
     }
     prepared_ = false;
     const auto t_qp = Clock::now();
@@ -521,64 +526,80 @@ class SqpSolver {
     return true;
   }
 
+  // One active inequality of a stage: which kind, which component, its
+  // row in the stage's QP rows (inputs, states, then path or terminal).
+  struct Row {
+    enum Kind { kInput, kState, kPath, kTerminal } kind;
+    int index, qp_row;
+  };
+
+  const InequalityBound& Bound(const Row& r) const {
+    switch (r.kind) {
+      case Row::kInput: return constraints_.input()[r.index];
+      case Row::kState: return constraints_.state()[r.index];
+      case Row::kPath: return constraints_.path()[r.index];
+      default: return constraints_.terminal()[r.index];
+    }
+  }
+
+  // The active rows of stage k, once at set-up: inputs for k < N, states for
+  // k >= 1 (x_0 is the measurement), path rows for k < N, terminal at N.
+  void ListRows(int k) {
+    auto add = [&](typename Row::Kind kind, int count, int first_row) {
+      for (int i = 0; i < count; ++i) {
+        const Row r{kind, i, first_row + i};
+        if (Bound(r).active()) rows_[k].push_back(r);
+      }
+    };
+    if (k < n_) add(Row::kInput, kNu, kRowU);
+    if (k > 0) add(Row::kState, kNx, kRowX);
+    if (k < n_) add(Row::kPath, kNh, kRowH);
+    if (k == n_) add(Row::kTerminal, kNhN, kRowH);
+  }
+
   // The rows' fixed structure: unit rows for the bounds, softness.
   void SetRowStructure(int k) {
     typename Qp::Stage& st = qp_.stage(k);
     st.C.setZero();
     st.D.setZero();
+    if (k < n_) st.D.template middleRows<kNu>(kRowU).setIdentity();
+    if (k > 0) st.C.template middleRows<kNx>(kRowX).setIdentity();
+    SetSoftness(k, /*elastic=*/false);
+  }
+
+  // Each row's softness as the constraints say or, elastic, with the hard
+  // state, path and terminal rows soft at the elastic weight.
+  void SetSoftness(int k, bool elastic) {
+    typename Qp::Stage& st = qp_.stage(k);
     st.soft.setConstant(false);
     st.l1.setZero();
     st.l2.setZero();
-    auto mark = [&](int row, const InequalityBound& b) {
-      if (!b.active()) return;
-      has_rows_ = true;
-      st.soft[row] = b.soft;
-      st.l1[row] = b.l1;
-      st.l2[row] = b.l2;
-    };
-    if (k < n_) {
-      for (int i = 0; i < kNu; ++i) {
-        st.D(kRowU + i, i) = 1.0;
-        mark(kRowU + i, constraints_.input()[i]);
+    for (const Row& r : rows_[k]) {
+      const InequalityBound& b = Bound(r);
+      if (b.soft) {
+        st.soft[r.qp_row] = true;
+        st.l1[r.qp_row] = b.l1;
+        st.l2[r.qp_row] = b.l2;
+      } else if (elastic && r.kind != Row::kInput) {
+        st.soft[r.qp_row] = true;
+        st.l1[r.qp_row] = options_.elastic_penalty;
       }
-    }
-    if (k > 0) {
-      for (int i = 0; i < kNx; ++i) {
-        st.C(kRowX + i, i) = 1.0;
-        mark(kRowX + i, constraints_.state()[i]);
-      }
-    }
-    if (k < n_) {
-      for (int i = 0; i < kNh; ++i) mark(kRowH + i, constraints_.path()[i]);
-    } else {
-      for (int i = 0; i < kNhN; ++i) mark(kRowH + i, constraints_.terminal()[i]);
     }
   }
 
-  // Every row's value g at w (for the merit and the QP's bounds) and its
-  // bound: calls fn(row, value, bound) for the active rows of stage k.
+  // Every active row's value g at w (for the merit and the QP's bounds):
+  // calls fn(qp_row, g, bound) for the rows of stage k.
   template <class Fn>
   void ForEachRow(const Linearization& l, const States& x, const Inputs& u, int k, Fn&& fn) const {
-    if (k < n_) {
-      for (int i = 0; i < kNu; ++i) {
-        const InequalityBound& b = constraints_.input()[i];
-        if (b.active()) fn(kRowU + i, u[k][i], b);
+    for (const Row& r : rows_[k]) {
+      double g = 0.0;
+      switch (r.kind) {
+        case Row::kInput: g = u[k][r.index]; break;
+        case Row::kState: g = x[k][r.index]; break;
+        case Row::kPath: g = l.h[r.index]; break;
+        case Row::kTerminal: g = l.hN[r.index]; break;
       }
-      for (int i = 0; i < kNh; ++i) {
-        const InequalityBound& b = constraints_.path()[i];
-        if (b.active()) fn(kRowH + i, l.h[i], b);
-      }
-    } else {
-      for (int i = 0; i < kNhN; ++i) {
-        const InequalityBound& b = constraints_.terminal()[i];
-        if (b.active()) fn(kRowH + i, l.hN[i], b);
-      }
-    }
-    if (k > 0) {
-      for (int i = 0; i < kNx; ++i) {
-        const InequalityBound& b = constraints_.state()[i];
-        if (b.active()) fn(kRowX + i, x[k][i], b);
-      }
+      fn(r.qp_row, g, Bound(r));
     }
   }
 
@@ -721,9 +742,9 @@ class SqpSolver {
       const RiccatiQpInfo qi = qp_.Solve(options_.qp);
       if (qi.converged || !has_hard_state_rows_ || !(options_.elastic_penalty > 0.0)) return qi;
       // The elastic QP: the hard non-input rows soft for this solve.
-      SetElastic(true);
+      for (int k = 0; k <= n_; ++k) SetSoftness(k, /*elastic=*/true);
       RiccatiQpInfo elastic = qp_.Solve(options_.qp);
-      SetElastic(false);
+      for (int k = 0; k <= n_; ++k) SetSoftness(k, /*elastic=*/false);
       elastic.iterations += qi.iterations;
       if (elastic.converged) {
         elastic_used_ = true;
@@ -746,28 +767,6 @@ class SqpSolver {
     ipm.iterations += box.iterations;
     return ipm;
   }
-  // Marks the hard state, path and terminal rows soft at the elastic
-  // weight, or back to what the constraints say.
-  void SetElastic(bool on) {
-    for (int k = 0; k <= n_; ++k) {
-      typename Qp::Stage& st = qp_.stage(k);
-      auto set = [&](int row, const InequalityBound& b) {
-        if (!b.active() || b.soft) return;
-        st.soft[row] = on;
-        st.l1[row] = on ? options_.elastic_penalty : 0.0;
-        st.l2[row] = 0.0;
-      };
-      if (k > 0) {
-        for (int i = 0; i < kNx; ++i) set(kRowX + i, constraints_.state()[i]);
-      }
-      if (k < n_) {
-        for (int i = 0; i < kNh; ++i) set(kRowH + i, constraints_.path()[i]);
-      } else {
-        for (int i = 0; i < kNhN; ++i) set(kRowH + i, constraints_.terminal()[i]);
-      }
-    }
-  }
-
   // After a solve that needed the elastic QP: kInfeasible while hard rows
   // stay violated.
   void MarkInfeasible() {
@@ -776,15 +775,6 @@ class SqpSolver {
       summary_.status = Status::kInfeasible;
       summary_.message = "hard rows violated: the least-violating plan (elastic QP)";
     }
-  }
-
-  double MaxMultiplier() const {
-    double m = 0.0;
-    for (int k = 0; k <= n_; ++k) {
-      if (k > 0) m = std::max(m, pi_[k].template lpNorm<Eigen::Infinity>());
-      m = std::max(m, lam_[k].template lpNorm<Eigen::Infinity>());
-    }
-    return m;
   }
 
   // KKT residuals of the NLP at the linearisation `lin` (of x_, u_ before
@@ -914,6 +904,7 @@ class SqpSolver {
   std::vector<typename Qp::SideG, Eigen::aligned_allocator<typename Qp::SideG>> lam_;
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
+  std::vector<std::vector<Row>> rows_;  // per stage, fixed at set-up
   bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;
   bool has_hard_state_rows_ = false, elastic_used_ = false;
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
