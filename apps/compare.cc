@@ -56,12 +56,13 @@ using nmpc::apps::MakeDirectory;
 bool WriteTrajectory(const std::string& path, const nmpc::ClosedLoopResult<TwoLinkArm>& r) {
   std::FILE* f = std::fopen(path.c_str(), "w");
   if (f == nullptr) return false;
-  std::fprintf(f, "t,q1,q2,q1_ref,q2_ref,dq1,dq2,tau1,tau2,control_ms,status,iterations,evaluations\n");
+  std::fprintf(f, "t,q1,q2,q1_ref,q2_ref,dq1,dq2,tau1,tau2,control_ms,status,linearizations,"
+               "qp_iterations,ipopt_iterations,evaluations\n");
   for (const auto& s : r.steps) {
-    std::fprintf(f, "%.2f,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.6f,%s,%d,%d\n", s.t,
+    std::fprintf(f, "%.2f,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.12g,%.6f,%s,%d,%d,%d,%d\n", s.t,
                  s.x[0], s.x[1], s.ref.q[0], s.ref.q[1], s.x[2], s.x[3], s.tau[0], s.tau[1],
-                 s.control_ms, nmpc::StatusName(s.summary.status), s.summary.iterations,
-                 s.summary.evaluations);
+                 s.control_ms, nmpc::StatusName(s.summary.status), s.summary.linearizations,
+                 s.summary.qp_iterations, s.summary.ipopt_iterations, s.summary.evaluations);
   }
   return std::fclose(f) == 0;
 }
@@ -76,14 +77,15 @@ bool WriteSummary(const std::string& path, const std::vector<RunRow>& rows) {
   if (f == nullptr) return false;
   std::fprintf(f,
                "scenario,controller,mismatch,rmse_q1,rmse_q2,mean_ms,median_ms,p99_ms,max_ms,"
-               "max_abs_tau1,max_abs_tau2,iterations_mean,failures,feedback_median_ms\n");
+               "max_abs_tau1,max_abs_tau2,linearizations_mean,qp_iterations_mean,"
+               "ipopt_iterations_mean,failures,feedback_median_ms\n");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
-    std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%d,%.6f\n",
+    std::fprintf(f, "%s,%s,%s,%.12g,%.12g,%.6f,%.6f,%.6f,%.6f,%.9g,%.9g,%.4f,%.4f,%.4f,%d,%.6f\n",
                  row.scenario.c_str(), row.controller.c_str(), row.trial.c_str(),
                  r.rmse[0], r.rmse[1], r.control_ms.mean, r.control_ms.median, r.control_ms.p99,
-                 r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.iterations_mean,
-                 r.failures, r.feedback_ms.median);
+                 r.control_ms.max, r.max_abs_tau[0], r.max_abs_tau[1], r.linearizations_mean,
+                 r.qp_iterations_mean, r.ipopt_iterations_mean, r.failures, r.feedback_ms.median);
   }
   return std::fclose(f) == 0;
 }
@@ -318,16 +320,21 @@ int Run(int argc, char** argv) {
   std::printf(
       "control time per step in ms (feedback: median of the phase after the state is\n"
       "measured; the whole step but for the real-time iterations)\n");
-  std::printf("%-15s %-15s %9s %11s %11s %9s %9s %9s %9s %9s %7s %5s %9s %9s\n", "scenario",
-              "controller", "mismatch", "rmse_q1", "rmse_q2", "mean", "median", "p99", "max",
-              "feedback", "iters", "fail", "max|tau1|", "max|tau2|");
+  std::printf(
+      "iterations a step: lin = linearisations (Gauss-Newton / SQP), qp = QP-solver\n"
+      "iterations (box QP, interior point), ipopt = Ipopt's iterations\n");
+  std::printf("%-15s %-15s %9s %11s %11s %9s %9s %9s %9s %9s %5s %6s %5s %5s %9s %9s\n",
+              "scenario", "controller", "mismatch", "rmse_q1", "rmse_q2", "mean", "median", "p99",
+              "max", "feedback", "lin", "qp", "ipopt", "fail", "max|tau1|", "max|tau2|");
   for (const RunRow& row : rows) {
     const auto& r = row.result;
     std::printf(
-        "%-15s %-15s %9s %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %9.4f %7.2f %5d %9.3f %9.3f\n",
+        "%-15s %-15s %9s %11.6f %11.6f %9.4f %9.4f %9.4f %9.4f %9.4f %5.2f %6.2f %5.2f %5d %9.3f "
+        "%9.3f\n",
         row.scenario.c_str(), row.controller.c_str(), row.trial.c_str(), r.rmse[0], r.rmse[1],
         r.control_ms.mean, r.control_ms.median, r.control_ms.p99, r.control_ms.max,
-        r.feedback_ms.median, r.iterations_mean, r.failures, r.max_abs_tau[0], r.max_abs_tau[1]);
+        r.feedback_ms.median, r.linearizations_mean, r.qp_iterations_mean,
+        r.ipopt_iterations_mean, r.failures, r.max_abs_tau[0], r.max_abs_tau[1]);
   }
   std::printf("\nwrote %s/summary.csv and %zu trajectories\n", out.c_str(), rows.size());
 

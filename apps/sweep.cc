@@ -32,7 +32,8 @@ struct SweepRow {
   std::string controller;
   std::array<double, kArmParameters> factors{};  // nominal / plant, per parameter
   double rmse_q1 = 0, rmse_q2 = 0, mean_ms = 0, median_ms = 0, max_ms = 0;
-  double max_abs_tau1 = 0, max_abs_tau2 = 0, iterations_mean = 0;
+  double max_abs_tau1 = 0, max_abs_tau2 = 0;
+  double linearizations_mean = 0, qp_iterations_mean = 0, ipopt_iterations_mean = 0;
   int failures = 0, diverged = 0;
 };
 
@@ -42,7 +43,7 @@ std::string RunsHeader() {
   std::string h = "scenario,seed,draw,controller";
   for (const char* p : ArmParameterNames()) h += std::string(",factor_") + p;
   return h + ",rmse_q1,rmse_q2,mean_ms,median_ms,max_ms,max_abs_tau1,max_abs_tau2,"
-             "iterations_mean,failures,diverged";
+             "linearizations_mean,qp_iterations_mean,ipopt_iterations_mean,failures,diverged";
 }
 
 bool WriteRuns(const std::string& path, const std::vector<SweepRow>& rows) {
@@ -52,9 +53,10 @@ bool WriteRuns(const std::string& path, const std::vector<SweepRow>& rows) {
   for (const SweepRow& r : rows) {
     std::fprintf(f, "%s,%llu,%ld,%s", r.scenario.c_str(), r.seed, r.draw, r.controller.c_str());
     for (double x : r.factors) std::fprintf(f, ",%.17g", x);
-    std::fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%d\n", r.rmse_q1,
+    std::fprintf(f, ",%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%.17g,%d,%d\n", r.rmse_q1,
                  r.rmse_q2, r.mean_ms, r.median_ms, r.max_ms, r.max_abs_tau1, r.max_abs_tau2,
-                 r.iterations_mean, r.failures, r.diverged);
+                 r.linearizations_mean, r.qp_iterations_mean, r.ipopt_iterations_mean,
+                 r.failures, r.diverged);
   }
   return std::fclose(f) == 0;
 }
@@ -73,8 +75,9 @@ std::vector<SweepRow> ReadRuns(const std::string& path) {
     std::vector<std::string> cells;
     std::stringstream ss(line);
     for (std::string c; std::getline(ss, c, ',');) cells.push_back(c);
-    if (cells.size() != 4 + kArmParameters + 10) {
-      throw std::runtime_error(where + "expected " + std::to_string(4 + kArmParameters + 10) +
+    constexpr size_t kColumns = 4 + kArmParameters + 12;
+    if (cells.size() != kColumns) {
+      throw std::runtime_error(where + "expected " + std::to_string(kColumns) +
                                " columns, got " + std::to_string(cells.size()));
     }
     size_t i = 0;
@@ -104,7 +107,8 @@ std::vector<SweepRow> ReadRuns(const std::string& path) {
     }
     for (double& f : r.factors) f = number("factor");
     for (double* v : {&r.rmse_q1, &r.rmse_q2, &r.mean_ms, &r.median_ms, &r.max_ms,
-                      &r.max_abs_tau1, &r.max_abs_tau2, &r.iterations_mean}) {
+                      &r.max_abs_tau1, &r.max_abs_tau2, &r.linearizations_mean,
+                      &r.qp_iterations_mean, &r.ipopt_iterations_mean}) {
       *v = number("value");
     }
     r.failures = static_cast<int>(whole("failures"));
@@ -325,7 +329,9 @@ std::vector<SweepRow> RunDraw(const std::vector<ArmScenario>& scenarios, const S
       row.max_ms = r.control_ms.max;
       row.max_abs_tau1 = r.max_abs_tau[0];
       row.max_abs_tau2 = r.max_abs_tau[1];
-      row.iterations_mean = r.iterations_mean;
+      row.linearizations_mean = r.linearizations_mean;
+      row.qp_iterations_mean = r.qp_iterations_mean;
+      row.ipopt_iterations_mean = r.ipopt_iterations_mean;
       row.failures = r.failures;
       row.diverged = r.plant_diverged ? 1 : 0;
       rows.push_back(std::move(row));

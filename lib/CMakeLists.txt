@@ -58,6 +58,10 @@ nmpc_require(yaml-cpp_FOUND "yaml-cpp" libyaml-cpp-dev)
 add_library(nmpc_scenario src/sim/scenario_file.cc)
 add_library(nmpc::scenario ALIAS nmpc_scenario)
 target_link_libraries(nmpc_scenario PUBLIC nmpc PRIVATE yaml-cpp)
+if(NMPC_WITH_IPOPT)  # a file's Ipopt options are checked by Ipopt at load
+  target_link_libraries(nmpc_scenario PRIVATE nmpc_ipopt)
+  target_compile_definitions(nmpc_scenario PRIVATE NMPC_SCENARIO_CHECKS_IPOPT=1)
+endif()
 set_target_properties(nmpc_scenario PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME scenario)
 list(APPEND _nmpc_targets nmpc_scenario)
 

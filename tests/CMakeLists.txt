@@ -11,7 +11,9 @@ add_executable(nmpc_tests
   control/box_qp_test.cc
   control/gauss_newton_nmpc_test.cc
   control/hybrid_mpc_test.cc
+  control/hybrid_mpc_transform_test.cc
   control/ocp_nmpc_test.cc
+  control/predictive_cost_reference_test.cc
   control/fault_injection_test.cc
   control/pd_id_test.cc
   control/tracking_residual_test.cc
@@ -32,6 +34,9 @@ add_executable(nmpc_tests
 )
 target_link_libraries(nmpc_tests PRIVATE nmpc::nmpc nmpc::scenario GTest::gtest_main)
 target_compile_definitions(nmpc_tests PRIVATE NMPC_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+if(NMPC_WITH_IPOPT)  # nmpc::scenario then checks a file's Ipopt options
+  target_compile_definitions(nmpc_tests PRIVATE NMPC_HAVE_IPOPT)
+endif()
 # tests/ for the shared test helpers, lib/src for the library's private parts.
 target_include_directories(nmpc_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}
                                               ${PROJECT_SOURCE_DIR}/lib/src)
@@ -49,7 +54,8 @@ gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
                      PROPERTIES FIXTURES_REQUIRED test_cache)
 
 if(NMPC_WITH_IPOPT)
-  add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc ipopt/constraint_example_test.cc ipopt/ocp_ipopt_test.cc)
+  add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc ipopt/constraint_example_test.cc ipopt/ocp_ipopt_test.cc
+                 ipopt/stage_constraint_jacobian_test.cc)
   target_link_libraries(nmpc_ipopt_tests PRIVATE nmpc::ipopt GTest::gtest_main)
   target_include_directories(nmpc_ipopt_tests PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   gtest_discover_tests(nmpc_ipopt_tests DISCOVERY_MODE PRE_TEST)

@@ -91,7 +91,7 @@ struct Hash {
 std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
                   const std::string& label) {
   Hash h;
-  h.Add("nmpc GP key v1");
+  h.Add("nmpc GP key v2");
   for (const TwoLinkArmParameters* p : {&s.plant, &nominal}) {
     for (int i = 0; i < kArmParameters; ++i) h.Add(ArmParameter(*p, i));
     h.Add(p->g);
@@ -100,6 +100,10 @@ std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
   h.Add(s.excitation.steps);
   h.Add(s.excitation.dt);
   h.Add(s.excitation.torque_noise_std);
+  h.Add(s.excitation.plant_substeps);
+  h.Add(s.excitation.prediction_substeps);
+  h.Add(static_cast<int>(s.excitation.prediction_method));
+  for (int i = 0; i < 4; ++i) h.Add(s.excitation.start[i]);
   h.Add(s.gp.ard);
   h.Add(s.gp.optimize);
   h.Add(s.gp.max_iterations);

@@ -9,10 +9,10 @@ foreach(run a b)
     message(FATAL_ERROR "run ${run} exited ${rc}\n${err}")
   endif()
 endforeach()
-# Drops the timing columns: 6-9 and 14 of summary.csv, 10 of a trajectory.
+# Drops the timing columns: 6-9 and 16 of summary.csv, 10 of a trajectory.
 include(${CMAKE_CURRENT_LIST_DIR}/strip_columns.cmake)
-strip_columns(${OUT}_a/summary.csv "5;6;7;8;13" sa)
-strip_columns(${OUT}_b/summary.csv "5;6;7;8;13" sb)
+strip_columns(${OUT}_a/summary.csv "5;6;7;8;15" sa)
+strip_columns(${OUT}_b/summary.csv "5;6;7;8;15" sb)
 if(NOT sa MATCHES "paper,nmpc,0.3,[0-9.e-]+,[0-9.e-]+,[0-9.e-]+")
   message(FATAL_ERROR "summary.csv rows not as expected:\n${sa}")
 endif()

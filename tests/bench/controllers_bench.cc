@@ -121,7 +121,7 @@ TEST_CASE("control step", "[controllers]") {
         }
         const auto s = c->Step(rec.states[k], rec.previews[k], &tau);
         ++k;
-        return s.iterations + tau[0];
+        return s.linearizations + tau[0];
       };
     }
   }
@@ -136,6 +136,8 @@ TEST_CASE("closed loop", "[controllers]") {
     std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
     std::printf("%-15s %-22s %9s %9s %9s %9s %9s %7s\n", "scenario", "", "median", "mean",
                 "p99", "max", "feedback", "iters");
+    std::printf("(iters: linearisations a step; for ipopt_* Ipopt's iterations, for mpc_* "
+                "box-QP iterations)\n");
   }
   for (const std::string scenario : {"paper", "torque_limited"}) {
     for (const std::string& name : Names()) {
@@ -152,7 +154,8 @@ TEST_CASE("closed loop", "[controllers]") {
           medians.push_back(run.control_ms.median);
           feedback.push_back(run.feedback_ms.median);
           mean += run.control_ms.mean / 5;
-          iters = run.iterations_mean;
+          iters = run.linearizations_mean + run.ipopt_iterations_mean;
+          if (iters == 0.0) iters = run.qp_iterations_mean;
           failures += run.failures;
           worst.p99 = std::max(worst.p99, run.control_ms.p99);
           worst.max = std::max(worst.max, run.control_ms.max);

@@ -63,7 +63,7 @@ Timing Measure(bool ocp, bool rti, bool limited, int horizon, int steps, int pas
     if (1e3 * run.control_ms.median < best.median_us) {
       best.median_us = 1e3 * run.control_ms.median;
       best.feedback_us = 1e3 * run.feedback_ms.median;
-      best.iterations = run.iterations_mean;
+      best.iterations = run.linearizations_mean;
       best.rmse_q1 = run.rmse[0];
     }
   }

@@ -260,7 +260,10 @@ TEST(FaultInjection, DegenerateGpTrainingSetIsRejectedAtSetUp) {
     GaussianProcess::Fit(X, y, GpOptions{});
     ADD_FAILURE() << "a degenerate training set was fitted";
   } catch (const std::invalid_argument& e) {
-    EXPECT_FALSE(std::string(e.what()).empty());
+    // Named: two of the rows, which are the same point.
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("GP data: rows ", 0), 0u) << what;
+    EXPECT_NE(what.find(" have identical inputs"), std::string::npos) << what;
   }
 }
 

@@ -82,7 +82,8 @@ TEST(GaussNewtonNmpc, ConvergedPlanSatisfiesTheFirstOrderCondition) {
   const Eigen::Vector2d zeta = nmpc.integral_state();
   const StepSummary s = nmpc.Step(x, preview, &tau);
   ASSERT_EQ(s.status, Status::kConverged) << s.message;
-  EXPECT_GT(s.iterations, 1);
+  EXPECT_GT(s.linearizations, 1);
+  EXPECT_EQ(s.qp_iterations, 0);  // no limits: no box QP
   Eigen::VectorXd r(80);
   Eigen::MatrixXd J(80, 20);
   // Gradient at the start (gravity compensation) and at the solution.
@@ -193,39 +194,10 @@ TEST(RealTimeIteration, IteratedOnAFixedProblemItReachesTheConvergedPlan) {
   }
 }
 
-// Drives two controllers with the same measured states: one through
-// Step(), the other through Prepare() then Feedback().
-void ExpectSplitEqualsStep(Controller<TwoLinkArm>* one_call, Controller<TwoLinkArm>* split,
-                           const Eigen::Vector2d& plant_limit) {
-  const TwoLinkArm plant;
-  const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
-  Eigen::Vector4d x = PaperLoopOptions().x0, next;
-  for (int k = 0; k < 300; ++k) {
-    const auto preview = Preview(0.01 * k, 10);
-    Eigen::Vector2d a, b;
-    const StepSummary sa = one_call->Step(x, preview, &a);
-    split->Prepare(preview);
-    const StepSummary sb = split->Feedback(x, preview, &b);
-    ASSERT_EQ(a, b) << "step " << k;  // bit for bit
-    ASSERT_EQ(sa.status, sb.status);
-    ASSERT_EQ(sa.cost, sb.cost);
-    const Eigen::Vector2d applied = a.cwiseMax(-plant_limit).cwiseMin(plant_limit);
-    ASSERT_TRUE(Discretize(plant, plant_d, x.data(), applied.data(), next.data()));
-    x = next;
-  }
-}
-
-TEST(RealTimeIteration, SplitCallGivesTheOneCallTorqueBitForBit) {
-  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
-  for (const std::string scenario : {"paper", "torque_limited"}) {
-    const Eigen::VectorXd limit = ScenarioTorqueLimit(scenario);
-    Nmpc a(nominal, RtiOptions(limit)), b(nominal, RtiOptions(limit));
-    ExpectSplitEqualsStep(&a, &b, ScenarioLoopOptions(scenario).torque_limit);
-    // A controller without a split does it all in Feedback.
-    Nmpc c(nominal, GaussNewtonNmpcOptions{}), d(nominal, GaussNewtonNmpcOptions{});
-    ExpectSplitEqualsStep(&c, &d, ScenarioLoopOptions(scenario).torque_limit);
-  }
-}
+// (No test that Prepare() + Feedback() equals Step(): Step is defined as
+// exactly that call pair, so such a test could not fail. The split is
+// checked against independent facts below: the feedback is affine in the
+// measured state and, at the predicted state, is the linearisation there.)
 
 TEST(RealTimeIteration, FeedbackIsAffineInTheMeasuredState) {
   // Prepared about the predicted state x^, the feedback phase is the
@@ -263,7 +235,7 @@ TEST(RealTimeIteration, TracksWithinHalfAPercentOfTheConvergedController) {
     const Eigen::Vector2d reference = loop.Run(converged.get()).rmse;
     const auto& run = loop.Run(rti.get());
     EXPECT_EQ(run.failures, 0);
-    EXPECT_EQ(run.iterations_mean, 1.0);
+    EXPECT_EQ(run.linearizations_mean, 1.0);
     for (int j = 0; j < 2; ++j) {
       EXPECT_LT(std::abs(run.rmse[j] - reference[j]), 0.005 * reference[j])
           << scenario << " joint " << j << ": " << run.rmse[j] << " vs " << reference[j];

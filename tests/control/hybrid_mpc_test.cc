@@ -142,8 +142,10 @@ TEST(HybridMpcTorqueLimits, KeepsTheArmWhereSaturationAloneLosesIt) {
   EXPECT_EQ(run.failures, 0);
   EXPECT_LE(run.max_abs_tau[0], 25.0);
   EXPECT_LE(run.max_abs_tau[1], 7.0);
-  EXPECT_LT(run.rmse.maxCoeff(), 0.5) << run.rmse.transpose();
-  EXPECT_GT(run.iterations_mean, 0.0);  // the QP was active
+  // Measured 0.186 rad (q1) at 30 %: within 10 %.
+  EXPECT_NEAR(run.rmse.maxCoeff(), 0.186, 0.0186) << run.rmse.transpose();
+  EXPECT_GT(run.qp_iterations_mean, 0.0);  // the QP was active
+  EXPECT_EQ(run.linearizations_mean, 0.0);
   // The unconstrained MPC with its output clipped (what the plant does to
   // it) loses the arm in the transient.
   HybridMpc<TwoLinkArm> clipped(nominal, HybridMpcOptions{});
@@ -160,7 +162,7 @@ TEST(HybridMpcTorqueLimits, InactiveLimitsChangeNothing) {
   const Eigen::Vector2d a = loop.Run(&free).rmse;
   const auto& run = loop.Run(&limited);
   EXPECT_EQ(run.rmse, a);
-  EXPECT_EQ(run.iterations_mean, 0.0);
+  EXPECT_EQ(run.qp_iterations_mean, 0.0);
 }
 
 TEST(HybridMpcTorqueLimits, EveryRecordedQpSolutionSatisfiesTheKktConditions) {

@@ -279,9 +279,11 @@ TEST(Soak, PdIdMpcNmpcRunLongWithoutAllocatingOrDrifting) {
     EXPECT_EQ(allocations, 0) << name;
     EXPECT_EQ(failures, 0) << name;
     EXPECT_EQ(bad_torques, 0) << name;
-    // After the first 5 s, within 1 rad of the reference for the whole run
-    // (measured at 20 % mismatch: pd_id 0.87 rad, mpc 0.03, nmpc 0.16).
-    EXPECT_LT(max_error, 1.0) << name;
+    // After the first 5 s, the largest error of the whole run stays within
+    // a quarter above what 20 000 steps measured at 20 % mismatch (pd_id
+    // 0.87 rad, mpc 0.03, nmpc 0.16): a controller that drifts fails.
+    const double measured = name[0] == 'p' ? 0.87 : name[0] == 'm' ? 0.03 : 0.16;
+    EXPECT_LT(max_error, 1.25 * measured) << name;
     std::printf("soak %-6s %ld steps: max |e| %.3f rad after 5 s, max |tau| %.1f N m\n", name,
                 steps, max_error, max_torque);
   }

@@ -157,7 +157,8 @@ TEST(GaussianProcess, SubsetKeepsHyperparametersAndApproximates) {
     const Eigen::Vector2d x(a, -a);
     worst = std::max(worst, std::abs(sub.Mean(x) - gp.Mean(x)));
   }
-  EXPECT_LT(worst, 0.1);
+  // Measured 0.0049 over this grid: within twice that.
+  EXPECT_LT(worst, 0.01);
 }
 
 class GpFileTest : public ::testing::Test {

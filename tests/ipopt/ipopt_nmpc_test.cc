@@ -232,7 +232,7 @@ TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
   const Eigen::Vector4d x(0.6, -0.1, 0.4, 0.2);
   const StepSummary s = c.Step(x, Preview(1.5), &a);
   ASSERT_EQ(s.status, Status::kConverged) << s.message;
-  std::printf("L-BFGS: %d Ipopt iterations\n", s.iterations);
+  std::printf("L-BFGS: %d Ipopt iterations\n", s.ipopt_iterations);
   gn.Step(x, Preview(1.5), &b);
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3);
 }

@@ -1,7 +1,9 @@
 #include "nmpc/sim/closed_loop.h"
 
+#include <algorithm>
 #include <cmath>
 #include <stdexcept>
+#include <vector>
 
 #include <gtest/gtest.h>
 
@@ -23,7 +25,9 @@ class Recorder : public Controller<TwoLinkArm> {
     last_preview = preview;
     *tau = Joints(1.0, -0.5);
     StepSummary s;
-    s.iterations = 2;
+    s.linearizations = 2;
+    s.qp_iterations = 5;
+    s.ipopt_iterations = 3;
     s.status = steps++ == 4 ? Status::kSolverFailure : Status::kSuccess;
     return s;
   }
@@ -41,7 +45,9 @@ TEST(ClosedLoop, RecordsStepsPreviewAndMetrics) {
   ASSERT_EQ(run.steps.size(), 10u);
   EXPECT_EQ(rec.resets, 1);
   EXPECT_EQ(run.failures, 1);
-  EXPECT_DOUBLE_EQ(run.iterations_mean, 2.0);
+  EXPECT_DOUBLE_EQ(run.linearizations_mean, 2.0);
+  EXPECT_DOUBLE_EQ(run.qp_iterations_mean, 5.0);
+  EXPECT_DOUBLE_EQ(run.ipopt_iterations_mean, 3.0);
   // Preview of the last step: t = 0.09 .. 0.12.
   ASSERT_EQ(rec.last_preview.size(), 4u);
   EXPECT_DOUBLE_EQ(rec.last_preview[3].q[0], M_PI / 3 * std::sin(0.12));
@@ -57,7 +63,13 @@ TEST(ClosedLoop, RecordsStepsPreviewAndMetrics) {
   EXPECT_NEAR(run.rmse[0], std::sqrt(s0 / 10), 1e-15);
   EXPECT_NEAR(run.rmse[1], std::sqrt(s1 / 10), 1e-15);
   EXPECT_EQ(run.max_abs_tau, Eigen::Vector2d(1.0, 0.5));
-  EXPECT_GE(run.control_ms.max, run.control_ms.median);
+  // The timing statistics are those of the recorded per-step times: the
+  // median of 10 is the mean of the 5th and 6th smallest.
+  std::vector<double> ms;
+  for (const auto& st : run.steps) ms.push_back(st.control_ms);
+  std::sort(ms.begin(), ms.end());
+  EXPECT_DOUBLE_EQ(run.control_ms.median, 0.5 * (ms[4] + ms[5]));
+  EXPECT_DOUBLE_EQ(run.control_ms.max, ms[9]);
 }
 
 TEST(ClosedLoop, RunsAreRepeatable) {

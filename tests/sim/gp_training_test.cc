@@ -74,10 +74,28 @@ TEST(GpTraining, DataSetsHaveTheDocumentedShapeAndAreSeeded) {
   // substeps) against the model's RK4 (1 step): tiny, not zero.
   const ArmTrainingData exact = CollectArmTrainingData(TwoLinkArm(), TwoLinkArm(), o);
   EXPECT_LT(exact.forward_targets.cwiseAbs().maxCoeff(), 1e-4);
+  EXPECT_GT(exact.forward_targets.cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_GT(a.forward_targets.cwiseAbs().maxCoeff(), 1e-2);
+  // ... and exactly zero when the prediction map is the plant's.
+  ExcitationOptions same = o;
+  same.prediction_substeps = same.plant_substeps;
+  EXPECT_EQ(CollectArmTrainingData(TwoLinkArm(), TwoLinkArm(), same)
+                .forward_targets.cwiseAbs()
+                .maxCoeff(),
+            0.0);
+  // The run starts where it is told: the first input is the start state.
+  ExcitationOptions moved = o;
+  moved.start << 0.4, -0.3, 0.2, 0.1;
+  const ArmTrainingData m = CollectArmTrainingData(TwoLinkArm(), Nominal(), moved);
+  EXPECT_EQ(m.forward_inputs.row(0).head<4>().transpose(), moved.start);
+  EXPECT_EQ(a.forward_inputs.row(0).head<4>().transpose(), Eigen::Vector4d(M_PI / 4, 0, 0, 0));
+  // Bad options are refused, naming the field.
+  ExcitationOptions bad = o;
+  bad.plant_substeps = 0;
+  EXPECT_THROW(CollectArmTrainingData(TwoLinkArm(), Nominal(), bad), std::invalid_argument);
 }
 
-TEST(GpTraining, ModelsAreTrainedQuicklyAndPredictTheResiduals) {
+TEST(GpTraining, ModelsPredictTheResidualsOfAFreshRun) {
   const ArmGpModels& m = Models();
   ASSERT_EQ(m.forward.size(), 2u);
   ASSERT_EQ(m.inverse.size(), 2u);

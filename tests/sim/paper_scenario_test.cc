@@ -1,8 +1,12 @@
 #include "nmpc/sim/paper_scenario.h"
 
+#include <algorithm>
+#include <cmath>
 #include <stdexcept>
 
 #include <gtest/gtest.h>
+
+#include "nmpc/sim/gp_training.h"
 
 namespace nmpc {
 namespace {
@@ -44,6 +48,60 @@ TEST(TorqueLimitedScenario, NoControllerCommandsBeyondTheLimits) {
   EXPECT_LT(run.rmse.mean(), 0.3);
   EXPECT_DOUBLE_EQ(run.max_abs_tau[1], 7.0);
   EXPECT_THROW(ScenarioLoopOptions("moon"), std::invalid_argument);
+}
+
+// The converged condensed NMPC (nmpc) against the closed-loop RMSE that two
+// other solvers give on the same problem (CasADi + Ipopt and acados v0.5.5,
+// horizon 10, one RK4 step per interval; figures as issues 13 and 14 quote
+// them, 6 digits): a 2x regression, or any change of the optimum, fails.
+TEST(PaperScenario, ConvergedNmpcMatchesTwoIndependentSolvers) {
+  const struct {
+    const char* scenario;
+    double delta, rmse_q1, rmse_q2;
+  } pins[] = {{"paper", 0.1, 0.111353, 0.033535},
+              {"paper", 0.0, 0.098763, 0.025002},
+              {"torque_limited", 0.1, 0.327344, 0.105896}};
+  for (const auto& p : pins) {
+    auto c = MakeArmController("nmpc", TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)),
+                               nullptr, ScenarioTorqueLimit(p.scenario));
+    ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), ScenarioLoopOptions(p.scenario));
+    const auto& run = loop.Run(c.get());
+    EXPECT_EQ(run.failures, 0);
+    EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta;
+    EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta;
+  }
+}
+
+// Every controller of the comparison, the GP ones included (small GPs:
+// the same code at any size), with the scenario's limits: no command beyond
+// them on any step, and no failure.
+TEST(TorqueLimitedScenario, EveryControllerKeepsItsCommandsWithinTheLimits) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.3));
+  ExcitationOptions e;
+  e.steps = 300;
+  const ArmGpModels gps = TrainArmGps(CollectArmTrainingData(TwoLinkArm(), nominal, e),
+                                      PaperGpOptions());
+  const ArmGpModels sparse = gps.Sparse(100);
+  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions("torque_limited");
+  o.steps = 300;  // the transient, where the limits bind
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
+  const Eigen::VectorXd limit = ScenarioTorqueLimit("torque_limited");
+  for (const std::string& name : ArmControllerNames()) {
+    auto c = MakeArmController(name, nominal, IsSparse(name) ? &sparse : &gps, limit);
+    const auto& run = loop.Run(c.get());
+    EXPECT_EQ(run.failures, 0) << name;
+    EXPECT_FALSE(run.plant_diverged) << name;
+    for (const auto& s : run.steps) {
+      ASSERT_TRUE(s.tau.allFinite()) << name << " at t = " << s.t;
+      ASSERT_LE(std::abs(s.tau[0]), limit[0]) << name << " at t = " << s.t;
+      ASSERT_LE(std::abs(s.tau[1]), limit[1]) << name << " at t = " << s.t;
+    }
+    // The limits bind in this transient for all but the GP-corrected
+    // inverse dynamics (gp_id peaks at 78 % of a limit here): the test
+    // exercises every constrained path.
+    const double peak = std::max(run.max_abs_tau[0] / limit[0], run.max_abs_tau[1] / limit[1]);
+    if (name.rfind("gp_id", 0) != 0) EXPECT_GT(peak, 0.99) << name << ": the limits never bound";
+  }
 }
 
 TEST(PaperScenario, MatchesScenarioMd) {

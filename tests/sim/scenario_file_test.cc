@@ -92,6 +92,10 @@ TEST_P(ShippedScenario, EqualsTheBuiltInScenario) {
   EXPECT_EQ(f.excitation.steps, b.excitation.steps);
   EXPECT_EQ(f.excitation.dt, b.excitation.dt);
   EXPECT_EQ(f.excitation.torque_noise_std, b.excitation.torque_noise_std);
+  EXPECT_EQ(f.excitation.plant_substeps, b.excitation.plant_substeps);
+  EXPECT_EQ(f.excitation.prediction_substeps, b.excitation.prediction_substeps);
+  EXPECT_EQ(f.excitation.prediction_method, b.excitation.prediction_method);
+  EXPECT_EQ(f.excitation.start, b.excitation.start);
   EXPECT_EQ(f.gp.ard, b.gp.ard);
   EXPECT_EQ(f.gp.hyperparameter_points, b.gp.hyperparameter_points);
   EXPECT_EQ(f.gp.max_iterations, b.gp.max_iterations);
@@ -276,6 +280,62 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"[1, 2", "YAML: "},
         Malformed{"- 1\n- 2", "(top level): expected a map of keys"},
         Malformed{"controllers: {nmpc: {armijo: 0.7}}", "controllers.nmpc.armijo: 0.7 is out"}));
+
+// The GPs learn on the scenario's plant (its substeps, from its start)
+// against the GP controllers' prediction map (controllers.nmpc.substeps).
+TEST(ScenarioFile, ExcitationRunFollowsTheScenario) {
+  const ArmScenario s = ParseArmScenario(
+      "plant_substeps: 25\n"
+      "dt: 0.02\n"
+      "start: {q: [0.3, -0.2], dq: [0.1, 0]}\n"
+      "controllers: {nmpc: {substeps: 3}}\n",
+      "e.yaml");
+  EXPECT_EQ(s.excitation.plant_substeps, 25);
+  EXPECT_EQ(s.excitation.prediction_substeps, 3);
+  EXPECT_EQ(s.excitation.dt, 0.02);
+  EXPECT_EQ(s.excitation.start, Eigen::Vector4d(0.3, -0.2, 0.1, 0.0));
+  // The paper's file keeps the values the library builds in.
+  const ArmScenario p = ParseArmScenario("", "p.yaml");
+  EXPECT_EQ(p.excitation.plant_substeps, 10);
+  EXPECT_EQ(p.excitation.prediction_substeps, 1);
+  EXPECT_EQ(p.excitation.start, Eigen::Vector4d(M_PI / 4, 0.0, 0.0, 0.0));
+}
+
+#ifdef NMPC_HAVE_IPOPT
+// Ipopt options a file names are checked by Ipopt at load, not at the first
+// ipopt_nmpc run.
+TEST(ScenarioFile, IpoptOptionsAreCheckedAtLoad) {
+  const struct {
+    const char* yaml;
+    const char* expected;
+  } bad[] = {
+      {"controllers: {ipopt_nmpc: {options: {no_such_option: 3}}}",
+       "controllers.ipopt_nmpc: Ipopt rejects integer option no_such_option = 3"},
+      {"controllers: {ipopt_nmpc: {options: {mu_strategy: sometimes}}}",
+       "controllers.ipopt_nmpc: Ipopt rejects string option mu_strategy = 'sometimes'"},
+      {"controllers: {ipopt_nmpc: {options: {tol: -1.5}}}",
+       "controllers.ipopt_nmpc: Ipopt rejects numeric option tol"},
+      {"controllers: {ipopt_nmpc: {linear_solver: fastest}}",
+       "controllers.ipopt_nmpc: Ipopt rejects linear_solver = 'fastest'"},
+      {"controllers: {ipopt_nmpc: {warm_start_push: 0.7}}",
+       "controllers.ipopt_nmpc: warm_start_push must be in (0, 0.5)"},
+  };
+  for (const auto& b : bad) {
+    try {
+      ParseArmScenario(b.yaml, "bad.yaml");
+      ADD_FAILURE() << "accepted: " << b.yaml;
+    } catch (const ScenarioError& e) {
+      EXPECT_NE(std::string(e.what()).find(b.expected), std::string::npos) << e.what();
+    }
+  }
+  // Good ones pass and reach the options.
+  const ArmScenario s = ParseArmScenario(
+      "controllers: {ipopt_nmpc: {options: {mu_strategy: adaptive, acceptable_iter: 4}}}",
+      "good.yaml");
+  EXPECT_EQ(s.ipopt_nmpc.ipopt.string_options.at("mu_strategy"), "adaptive");
+  EXPECT_EQ(s.ipopt_nmpc.ipopt.integer_options.at("acceptable_iter"), 4);
+}
+#endif
 
 TEST(ScenarioFile, MissingFileIsNamed) {
   try {

@@ -7,6 +7,7 @@ const char* StatusName(Status status) {
     case Status::kSuccess: return "success";
     case Status::kConverged: return "converged";
     case Status::kMaxIterations: return "max_iterations";
+    case Status::kLineSearchFailed: return "line_search_failed";
     case Status::kModelFailure: return "model_failure";
     case Status::kInvalidInput: return "invalid_input";
     case Status::kSolverFailure: return "solver_failure";

@@ -248,15 +248,21 @@ std::mutex& MumpsLock() {
   return lock;
 }
 
-void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
-                            const IpoptOptions& o) {
+namespace {
+
+// Sets every option of `o` on `app`; false, naming the first option Ipopt
+// rejects, when one is.
+bool ApplyOptions(Ipopt::IpoptApplication* app, const IpoptOptions& o, std::string* why) {
   auto& opt = *app->Options();
   opt.SetNumericValue("tol", o.tolerance);
   opt.SetIntegerValue("max_iter", o.max_iterations);
   opt.SetNumericValue("max_cpu_time", o.max_cpu_time);
   opt.SetIntegerValue("print_level", o.print_level);
   opt.SetStringValue("sb", "yes");  // no banner
-  opt.SetStringValue("linear_solver", o.linear_solver);
+  if (!opt.SetStringValue("linear_solver", o.linear_solver)) {
+    *why = "Ipopt rejects linear_solver = '" + o.linear_solver + "'";
+    return false;
+  }
   opt.SetStringValue("hessian_approximation",
                      o.hessian == "gauss-newton" ? "exact" : "limited-memory");
   opt.SetIntegerValue("min_refinement_steps", o.min_refinement_steps);
@@ -264,22 +270,47 @@ void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
   opt.SetNumericValue("warm_start_mult_bound_push", o.warm_start_push);
   for (const auto& [name, value] : o.string_options) {
     if (!opt.SetStringValue(name, value)) {
-      throw std::invalid_argument("IpoptOptions: Ipopt rejects string option " + name + " = '" +
-                                  value + "'");
+      *why = "Ipopt rejects string option " + name + " = '" + value + "'";
+      return false;
     }
   }
   for (const auto& [name, value] : o.numeric_options) {
     if (!opt.SetNumericValue(name, value)) {
-      throw std::invalid_argument("IpoptOptions: Ipopt rejects numeric option " + name +
-                                  " = " + std::to_string(value));
+      *why = "Ipopt rejects numeric option " + name + " = " + std::to_string(value);
+      return false;
     }
   }
   for (const auto& [name, value] : o.integer_options) {
     if (!opt.SetIntegerValue(name, value)) {
-      throw std::invalid_argument("IpoptOptions: Ipopt rejects integer option " + name +
-                                  " = " + std::to_string(value));
+      *why = "Ipopt rejects integer option " + name + " = " + std::to_string(value);
+      return false;
     }
   }
+  return true;
+}
+
+}  // namespace
+
+bool IpoptAccepts(const IpoptOptions& o, std::string* why) {
+  std::string w;
+  if (!o.IsValid(&w)) {
+    if (why) *why = w;
+    return false;
+  }
+  Ipopt::SmartPtr<Ipopt::IpoptApplication> app = IpoptApplicationFactory();
+  // Ipopt prints each rejected option; the caller reports it instead.
+  app->Jnlst()->DeleteAllJournals();
+  if (!ApplyOptions(GetRawPtr(app), o, &w)) {
+    if (why) *why = w;
+    return false;
+  }
+  return true;
+}
+
+void ConfigureAndInitialize(const Ipopt::SmartPtr<Ipopt::IpoptApplication>& app,
+                            const IpoptOptions& o) {
+  std::string why;
+  if (!ApplyOptions(GetRawPtr(app), o, &why)) throw std::invalid_argument("IpoptOptions: " + why);
   std::lock_guard<std::mutex> lock(MumpsLock());
   if (app->Initialize() != Ipopt::Solve_Succeeded) {
     throw std::runtime_error("Ipopt could not be initialised (linear_solver '" +

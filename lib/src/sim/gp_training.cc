@@ -4,6 +4,7 @@
 #include <cmath>
 #include <fstream>
 #include <random>
+#include <stdexcept>
 
 #include "nmpc/control/pd_id.h"
 #include "nmpc/model/integrator.h"
@@ -19,12 +20,34 @@ std::string GpPath(const std::string& dir, const std::string& key, int i) {
 
 }  // namespace
 
+bool ExcitationOptions::IsValid(std::string* why) const {
+  const auto fail = [why](const std::string& what) {
+    if (why) *why = what;
+    return false;
+  };
+  if (steps < 1) return fail("excitation steps = " + std::to_string(steps) + " must be >= 1");
+  if (!(torque_noise_std >= 0.0) || !std::isfinite(torque_noise_std)) {
+    return fail("excitation torque_noise_std must be finite and >= 0");
+  }
+  if (!start.allFinite()) return fail("excitation start must be finite");
+  std::string sub;
+  if (!Discretization{dt, plant_substeps, IntegrationMethod::kRk4}.IsValid(&sub)) {
+    return fail("excitation plant: " + sub);
+  }
+  if (!Discretization{dt, prediction_substeps, prediction_method}.IsValid(&sub)) {
+    return fail("excitation prediction: " + sub);
+  }
+  return true;
+}
+
 ArmTrainingData CollectArmTrainingData(const TwoLinkArm& plant, const TwoLinkArm& nominal,
                                        const ExcitationOptions& o) {
   constexpr int kSines = 5;
   const double w[kSines] = {0.35, 0.8, 1.55, 2.7, 4.1};
   const double a[kSines] = {0.45, 0.3, 0.2, 0.12, 0.06};
   const double scale[2] = {1.0, 0.6}, centre[2] = {0.1, 0.0};
+  std::string why;
+  if (!o.IsValid(&why)) throw std::invalid_argument(why);
   std::mt19937 rng(o.seed);
   std::uniform_real_distribution<double> phase(0.0, 2.0 * M_PI);
   std::normal_distribution<double> noise(0.0, o.torque_noise_std);
@@ -34,14 +57,14 @@ ArmTrainingData CollectArmTrainingData(const TwoLinkArm& plant, const TwoLinkArm
   }
   PdId<TwoLinkArm> pd(nominal, PdIdOptions{});
   ReferencePreview<TwoLinkArm> preview(1);
-  const Discretization plant_d{o.dt, 10, IntegrationMethod::kRk4};
-  const Discretization model_d{o.dt, 1, IntegrationMethod::kRk4};
+  const Discretization plant_d{o.dt, o.plant_substeps, IntegrationMethod::kRk4};
+  const Discretization model_d{o.dt, o.prediction_substeps, o.prediction_method};
   ArmTrainingData d;
   d.forward_inputs.resize(o.steps, 6);
   d.inverse_inputs.resize(o.steps, 6);
   d.forward_targets.resize(o.steps, 2);
   d.inverse_targets.resize(o.steps, 2);
-  Eigen::Vector4d x(M_PI / 4, 0.0, 0.0, 0.0), next, predicted;
+  Eigen::Vector4d x = o.start, next, predicted;
   for (int k = 0; k < o.steps; ++k) {
     const double t = k * o.dt;
     ReferenceSample<TwoLinkArm>& r = preview[0];

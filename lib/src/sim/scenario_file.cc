@@ -558,7 +558,28 @@ void Validate(const Where& w, const YAML::Mark& controllers, const YAML::Mark& f
   check(s->controllers.pd_id.IsValid(&why), controllers, "controllers.pd_id");
   check(s->controllers.mpc.IsValid(2, &why), controllers, "controllers.mpc");
   check(s->controllers.nmpc.IsValid(2, &why), controllers, "controllers.nmpc");
+#if NMPC_SCENARIO_CHECKS_IPOPT
+  check(s->ipopt_nmpc.IsValid(2, &why) && IpoptAccepts(s->ipopt_nmpc.ipopt, &why), controllers,
+        "controllers.ipopt_nmpc");
+#endif
+  std::string sub;
+  if (!s->excitation.IsValid(&sub)) {
+    why = sub;
+    check(false, file, "gp.excitation");
+  }
   check(s->loop.IsValid(&why), file, "scenario");
+}
+
+// The GPs learn the residual of the GP controllers' prediction map on the
+// scenario's plant, from its start: the excitation run takes those from the
+// loop and from controllers.nmpc.
+void SyncExcitation(ArmScenario* s) {
+  ExcitationOptions& e = s->excitation;
+  e.dt = s->loop.dt;
+  e.plant_substeps = s->loop.plant_substeps;
+  e.start = s->loop.x0;
+  e.prediction_substeps = s->controllers.nmpc.discretization.substeps;
+  e.prediction_method = s->controllers.nmpc.discretization.method;
 }
 
 }  // namespace
@@ -639,6 +660,7 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
     ReadGp(m, &s);
   }
   top.Finish();
+  SyncExcitation(&s);
   Validate(w, controllers_mark, root.Mark(), &s);
   return s;
 }

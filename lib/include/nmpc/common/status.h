@@ -12,6 +12,9 @@ enum class Status {
   kSuccess,        // computed (controllers without iterations)
   kConverged,      // iterative solve met its tolerance
   kMaxIterations,  // iteration cap reached; best iterate used (not a failure)
+  kLineSearchFailed,  // no step along the search direction decreased the
+                      // merit; the last accepted iterate is used (not a
+                      // failure)
   kModelFailure,   // the model returned false or a non-finite value
   kInvalidInput,   // non-finite state or reference
   kSolverFailure,  // factorization or solver failed

@@ -24,6 +24,12 @@ namespace nmpc {
 
 class BoxQp {
  public:
+  enum class Result {
+    kConverged,            // a KKT point (or no further move possible)
+    kMaxIterations,        // stopped at max_iterations: *d is feasible, not optimal
+    kNotPositiveDefinite,  // H is not positive definite on the free variables
+  };
+
   explicit BoxQp(int n, int max_iterations = 50) : max_iterations_(max_iterations) {
     Hr_.setZero(n, n);
     llt_.compute(Eigen::MatrixXd::Identity(n, n));
@@ -34,14 +40,16 @@ class BoxQp {
     hd_.setZero(n);
   }
 
-  // d: in, a starting point (projected onto the box); out, the solution.
-  // False when H is not positive definite on the free variables.
-  bool Solve(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& lo,
+  // d: in, a starting point (projected onto the box); out, the solution
+  // (for kMaxIterations the last iterate, inside the box, with a QP value no
+  // higher than the start's).
+  Result Solve(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& lo,
              const Eigen::VectorXd& hi, Eigen::VectorXd* d) {
     const int n = static_cast<int>(g.size());
     *d = d->cwiseMax(lo).cwiseMin(hi);
     iterations_ = 0;
-    for (int it = 0; it < max_iterations_; ++it) {
+    for (int it = 0;; ++it) {
+      if (it == max_iterations_) return Result::kMaxIterations;
       iterations_ = it + 1;
       grad_.noalias() = H * *d;
       grad_ += g;
@@ -54,7 +62,7 @@ class BoxQp {
       Hr_ = free_.asDiagonal() * H * free_.asDiagonal();
       Hr_.diagonal() += (1.0 - free_.array()).matrix();
       llt_.compute(Hr_);
-      if (llt_.info() != Eigen::Success) return false;
+      if (llt_.info() != Eigen::Success) return Result::kNotPositiveDefinite;
       step_ = -free_.cwiseProduct(grad_);
       llt_.solveInPlace(step_);
       if (step_.lpNorm<Eigen::Infinity>() <= 1e-13 * (1.0 + d->lpNorm<Eigen::Infinity>())) {
@@ -71,7 +79,7 @@ class BoxQp {
       d->swap(trial_);
       if (moved <= 1e-15 * (1.0 + d->lpNorm<Eigen::Infinity>())) break;
     }
-    return true;
+    return Result::kConverged;
   }
 
   int iterations() const { return iterations_; }

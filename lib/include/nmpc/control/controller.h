@@ -37,7 +37,13 @@ using ReferencePreview = std::vector<ReferenceSample<Model>>;
 
 struct StepSummary {
   Status status = Status::kSuccess;
-  int iterations = 0;            // linearizations (0 for direct controllers)
+  // What the step iterated, each counted on its own (0 where it does not
+  // apply): model linearisations (Gauss-Newton / SQP iterations; 1 for a
+  // real-time iteration), iterations of a QP solver (the box QP, the
+  // interior point), Ipopt's iterations.
+  int linearizations = 0;
+  int qp_iterations = 0;
+  int ipopt_iterations = 0;
   int evaluations = 0;           // predictions over the horizon, with or without Jacobians
   double cost = 0.0;             // predicted cost of the returned plan, if any
   const char* message = "";      // static text, empty on success

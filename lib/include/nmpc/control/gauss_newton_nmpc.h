@@ -185,7 +185,9 @@ class GaussNewtonNmpc : public Controller<Model> {
                        Joints* tau) override {
     if (!options_.real_time_iteration) return Converged(x, preview, tau);
     StepSummary s;
-    s.iterations = 1;
+    qp_iterations_ = 0;
+    qp_capped_ = false;
+    s.linearizations = 1;
     s.evaluations = 1;
     if (!IsFiniteInput(x, preview, p_ + 1)) {
       s.status = Status::kInvalidInput;
@@ -234,6 +236,8 @@ class GaussNewtonNmpc : public Controller<Model> {
   // one (almost every first trial) is the next iteration's linearisation.
   StepSummary Converged(const State& x, const ReferencePreview<Model>& preview, Joints* tau) {
     StepSummary s;
+    qp_iterations_ = 0;
+    qp_capped_ = false;
     if (!IsFiniteInput(x, preview, p_ + 1)) {
       s.status = Status::kInvalidInput;
       s.message = "non-finite state or reference, or preview too short";
@@ -248,7 +252,7 @@ class GaussNewtonNmpc : public Controller<Model> {
     }
     s.status = Status::kMaxIterations;
     for (int it = 1; it <= options_.max_iterations; ++it) {
-      s.iterations = it;
+      s.linearizations = it;
       const double cost = r_.squaredNorm();
       s.cost = cost;
       residual_.NormalEquations(J_, r_, &H_, &g_);
@@ -285,6 +289,7 @@ class GaussNewtonNmpc : public Controller<Model> {
         }
       }
       if (!accepted) {
+        s.status = Status::kLineSearchFailed;
         s.message = "line search found no decrease";
         break;
       }
@@ -339,7 +344,10 @@ class GaussNewtonNmpc : public Controller<Model> {
       lo_ = -upper_ - U_;
       hi_ = upper_ - U_;
       dU_.setZero();
-      if (!box_qp_.Solve(H_, g, lo_, hi_, &dU_)) return "box-constrained Gauss-Newton QP failed";
+      const BoxQp::Result r = box_qp_.Solve(H_, g, lo_, hi_, &dU_);
+      qp_iterations_ += box_qp_.iterations();
+      if (r == BoxQp::Result::kNotPositiveDefinite) return "box-constrained Gauss-Newton QP failed";
+      qp_capped_ = qp_capped_ || r == BoxQp::Result::kMaxIterations;
       return nullptr;
     }
     llt_.compute(H_);
@@ -352,6 +360,12 @@ class GaussNewtonNmpc : public Controller<Model> {
   // Returns u_k of the solved plan U_ and moves on to the next step.
   StepSummary Accept(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                      StepSummary s) {
+    s.qp_iterations = qp_iterations_;
+    if (qp_capped_ && s.status == Status::kConverged) {
+      // The last step was the box QP's feasible iterate, not its solution.
+      s.status = Status::kMaxIterations;
+      s.message = "a box-constrained QP stopped at its iteration cap";
+    }
     *tau = U_.template head<kNq>().cwiseMax(-limit_).cwiseMin(limit_);
     if (!tau->allFinite()) {
       s.status = Status::kSolverFailure;
@@ -390,6 +404,8 @@ class GaussNewtonNmpc : public Controller<Model> {
   typename TrackingResidualType::InitialValueGain K_, law_gain_;
   Eigen::VectorXd law_offset_;
   BoxQp box_qp_{kNq * options_.horizon};
+  int qp_iterations_ = 0;   // of the step so far
+  bool qp_capped_ = false;  // a QP of the step stopped at its cap
   bool constrained_ = false;
   Joints limit_;
   Eigen::VectorXd upper_, lo_, hi_;

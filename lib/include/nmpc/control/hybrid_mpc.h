@@ -183,12 +183,17 @@ class HybridMpc : public Controller<Model> {
       dV_.noalias() = gain_z_ * Z_;
       dV_.noalias() += gain_v_ * V_;
       if (constrained_ && !WithinLimits()) {
-        if (!SolveConstrained()) {
+        bool capped = false;
+        if (!SolveConstrained(&capped)) {
           s.status = Status::kSolverFailure;
           s.message = "torque-constrained QP failed";
           return Fail(x, preview, tau, s);
         }
-        s.iterations = box_qp_.iterations();
+        s.qp_iterations = box_qp_.iterations();
+        if (capped) {
+          s.status = Status::kMaxIterations;
+          s.message = "torque-constrained QP stopped at max_qp_iterations";
+        }
       }
       V_ += dV_;
       Joints a = V_.template head<kNq>(), eta = Joints::Zero();
@@ -250,8 +255,10 @@ class HybridMpc : public Controller<Model> {
   }
 
   // The QP in torque coordinates, started from the clipped unconstrained
-  // torques W_; leaves dV_ = T^-1 (W - c) - V_.
-  bool SolveConstrained() {
+  // torques W_; leaves dV_ = T^-1 (W - c) - V_. False when the QP cannot be
+  // solved; *capped when it stopped at max_qp_iterations (its feasible
+  // iterate is used).
+  bool SolveConstrained(bool* capped) {
     qp_active_ = true;
     for (int j = 0; j < p_; ++j) {
       const Eigen::Matrix<double, kNq, kNq> Mj = T_.template middleCols<kNq>(j * kNq);
@@ -274,7 +281,9 @@ class HybridMpc : public Controller<Model> {
             Tinv_.template middleCols<kNq>(b * kNq);
       }
     }
-    if (!box_qp_.Solve(Hw_, gw_, lo_, hi_, &W_) || !W_.allFinite()) return false;
+    const BoxQp::Result qp = box_qp_.Solve(Hw_, gw_, lo_, hi_, &W_);
+    *capped = qp == BoxQp::Result::kMaxIterations;
+    if (qp == BoxQp::Result::kNotPositiveDefinite || !W_.allFinite()) return false;
     for (int j = 0; j < p_; ++j) {
       const int c = j * kNq;
       dV_.template segment<kNq>(c) =

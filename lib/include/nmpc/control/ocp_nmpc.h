@@ -131,7 +131,8 @@ class OcpNmpc : public Controller<Model> {
     const OcpSummary& r = feedback ? solver_.Feedback(x0_) : solver_.Solve(x0_);
     s.status = r.status;
     s.message = r.message;
-    s.iterations = r.iterations;
+    s.linearizations = r.iterations;
+    s.qp_iterations = r.qp_iterations;
     s.evaluations = r.evaluations;
     s.cost = 2.0 * r.cost;  // |r|^2, GaussNewtonNmpc's convention
     if (IsFailure(r.status)) return Fail(x, preview, tau, s);

@@ -139,7 +139,7 @@ class IpoptNmpc : public Controller<Model> {
     problem_.Bind(&x, &zeta_, &preview);
     const IpoptSolver::Result r = solver_.Solve(&problem_, lower_, upper_, &U_);
     s.status = r.status;
-    s.iterations = r.iterations;
+    s.ipopt_iterations = r.iterations;
     s.evaluations = problem_.evaluations();
     s.cost = r.cost;
     s.message = r.message;

@@ -51,6 +51,11 @@ struct IpoptOptions {
   bool IsValid(std::string* why) const;
 };
 
+// IsValid, and Ipopt itself accepts every option (the linear solver's name,
+// each named option and its value), tried on a fresh IpoptApplication
+// without a solve: what a scenario file's reader checks at load.
+bool IpoptAccepts(const IpoptOptions& options, std::string* why);
+
 // The problem Ipopt solves: f(U), its gradient and (if asked) its Hessian,
 // within box bounds on U, and optionally general constraints
 // lo_c <= c(U) <= hi_c with their Jacobian (dense). The Hessian passed to

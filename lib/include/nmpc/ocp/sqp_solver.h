@@ -390,6 +390,7 @@ class SqpSolver {
       record.alpha = accepted ? alpha : 0.0;
       if (options_.log) options_.log(record);
       if (!accepted) {
+        summary_.status = Status::kLineSearchFailed;
         summary_.message = "line search found no decrease";
         break;
       }

@@ -76,7 +76,8 @@ struct ClosedLoopResult {
   JointVector<Model, double> max_abs_tau = JointVector<Model, double>::Zero();
   TimingStats control_ms;
   TimingStats feedback_ms;
-  double iterations_mean = 0.0;
+  // StepSummary's counts, averaged over the steps.
+  double linearizations_mean = 0.0, qp_iterations_mean = 0.0, ipopt_iterations_mean = 0.0;
   int failures = 0;          // steps whose status IsFailure()
   bool plant_diverged = false;  // the plant state became non-finite; run cut short
 };
@@ -106,7 +107,7 @@ class ClosedLoop {
     out.plant_diverged = false;
     out.max_abs_tau.setZero();
     Joints sq_err = Joints::Zero();
-    double iterations = 0.0;
+    double linearizations = 0.0, qp_iterations = 0.0, ipopt_iterations = 0.0;
     State x = options_.x0, next;
     int n = 0;
     for (int k = 0; k < options_.steps; ++k, ++n) {
@@ -128,7 +129,9 @@ class ClosedLoop {
       const Joints e = rec.ref.q - x.template head<Model::kNq>();
       sq_err += e.cwiseAbs2();
       out.max_abs_tau = out.max_abs_tau.cwiseMax(rec.tau.cwiseAbs());
-      iterations += rec.summary.iterations;
+      linearizations += rec.summary.linearizations;
+      qp_iterations += rec.summary.qp_iterations;
+      ipopt_iterations += rec.summary.ipopt_iterations;
       if (IsFailure(rec.summary.status)) ++out.failures;
       const Joints applied =
           rec.tau.cwiseMax(-options_.torque_limit).cwiseMin(options_.torque_limit);
@@ -148,7 +151,9 @@ class ClosedLoop {
     for (const StepRecord<Model>& r : out.steps) times_.push_back(r.feedback_ms);
     out.feedback_ms = ComputeTimingStats(times_);
     out.rmse = (sq_err / static_cast<double>(n)).cwiseSqrt();
-    out.iterations_mean = iterations / n;
+    out.linearizations_mean = linearizations / n;
+    out.qp_iterations_mean = qp_iterations / n;
+    out.ipopt_iterations_mean = ipopt_iterations / n;
     return out;
   }
 
