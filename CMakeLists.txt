@@ -5,10 +5,19 @@ if(NOT CMAKE_BUILD_TYPE AND NOT CMAKE_CONFIGURATION_TYPES)
   set(CMAKE_BUILD_TYPE Release CACHE STRING "Build type" FORCE)
 endif()
 
-option(NMPC_BUILD_TESTS "Build the GoogleTest suite" ON)
-option(NMPC_BUILD_BENCHMARKS "Build the Catch2 benchmarks" ON)
-option(NMPC_BUILD_APPS "Build the programs in apps/" ON)
-option(NMPC_BUILD_EXAMPLES "Build the examples in examples/ (run as tests)" ON)
+# NMPC_LIBRARY_ONLY: the libraries alone (no tests, benchmarks, programs or
+# examples), which need only Eigen and Ceres, plus Ipopt and yaml-cpp for
+# nmpc::ipopt and nmpc::scenario when those are found.
+option(NMPC_LIBRARY_ONLY "Build and install the libraries only" OFF)
+if(NMPC_LIBRARY_ONLY)
+  set(_nmpc_parts OFF)
+else()
+  set(_nmpc_parts ON)
+endif()
+option(NMPC_BUILD_TESTS "Build the GoogleTest suite" ${_nmpc_parts})
+option(NMPC_BUILD_BENCHMARKS "Build the Catch2 benchmarks" ${_nmpc_parts})
+option(NMPC_BUILD_APPS "Build the programs in apps/" ${_nmpc_parts})
+option(NMPC_BUILD_EXAMPLES "Build the examples in examples/ (run as tests)" ${_nmpc_parts})
 option(NMPC_SANITIZE "Build everything with AddressSanitizer and UBSan" OFF)
 option(NMPC_BUILD_FUZZERS "Build the libFuzzer targets of tests/fuzz (needs clang++)" OFF)
 
@@ -37,6 +46,14 @@ endif()
 option(NMPC_WITH_IPOPT "Build the Ipopt-based target nmpc::ipopt" ${_nmpc_ipopt_default})
 if(NMPC_WITH_IPOPT)
   nmpc_require(IPOPT_FOUND "Ipopt (pkg-config 'ipopt')" coinor-libipopt-dev)
+endif()
+
+find_package(yaml-cpp QUIET)
+option(NMPC_WITH_SCENARIO "Build the scenario-file target nmpc::scenario (yaml-cpp)"
+       ${yaml-cpp_FOUND})
+if(NMPC_WITH_SCENARIO OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS)
+  nmpc_require(yaml-cpp_FOUND "yaml-cpp" libyaml-cpp-dev)
+  set(NMPC_WITH_SCENARIO ON)
 endif()
 
 if(NMPC_SANITIZE)

@@ -1,3 +1,5 @@
+include(GNUInstallDirs)
+
 add_executable(nmpc_check_jacobians check_jacobians.cc)
 target_link_libraries(nmpc_check_jacobians PRIVATE nmpc::nmpc CLI11::CLI11)
 
@@ -13,3 +15,10 @@ if(NMPC_WITH_IPOPT)
   target_link_libraries(nmpc_compare PRIVATE nmpc::ipopt)
   target_compile_definitions(nmpc_compare PRIVATE NMPC_HAVE_IPOPT)
 endif()
+
+# cmake --install puts both programs in <prefix>/bin and the shipped scenario
+# files in <prefix>/share/nmpc/scenarios, where an installed nmpc_compare
+# looks first.
+install(TARGETS nmpc_check_jacobians nmpc_compare RUNTIME DESTINATION ${CMAKE_INSTALL_BINDIR})
+install(DIRECTORY ${PROJECT_SOURCE_DIR}/scenarios/ DESTINATION ${CMAKE_INSTALL_DATADIR}/nmpc/scenarios
+        FILES_MATCHING PATTERN "*.yaml")

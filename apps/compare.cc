@@ -29,6 +29,7 @@
 #include <cmath>
 #include <cstdio>
 #include <exception>
+#include <filesystem>
 #include <fstream>
 #include <map>
 #include <memory>
@@ -206,12 +207,25 @@ std::vector<nmpc::ArmScenario> LoadScenarios(const CLI::App& app,
 
 }  // namespace
 
+// The shipped scenario files: <prefix>/share/nmpc/scenarios beside an
+// installed nmpc_compare (<prefix>/bin), else the source tree's scenarios/.
+std::string ShippedScenarioDir() {
+  std::error_code error;
+  const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", error);
+  if (!error) {
+    const std::filesystem::path installed =
+        exe.parent_path().parent_path() / "share" / "nmpc" / "scenarios";
+    if (std::filesystem::is_directory(installed, error)) return installed.string();
+  }
+  return NMPC_SCENARIO_DIR;
+}
+
 int Run(int argc, char** argv) {
   CLI::App app{"Runs the paper's controllers on scenario files and compares them.",
                "nmpc_compare"};
   nmpc::apps::CompareFlags flags;
   flags.controllers = nmpc::apps::ControllerNames();  // all of them
-  flags.scenario_dir = NMPC_SCENARIO_DIR;
+  flags.scenario_dir = ShippedScenarioDir();
   nmpc::apps::AddCompareFlags(app, nmpc::apps::ControllerNames(), &flags);
   if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
   if (app.got_subcommand("merge")) {

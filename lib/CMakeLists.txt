@@ -45,16 +45,13 @@ if(NMPC_WITH_IPOPT)
   target_include_directories(nmpc_ipopt PRIVATE ${CMAKE_CURRENT_SOURCE_DIR}/src)
   target_link_libraries(nmpc_ipopt PUBLIC nmpc PRIVATE PkgConfig::IPOPT)
   set_target_properties(nmpc_ipopt PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME ipopt)
-  set(_nmpc_targets nmpc nmpc_ipopt)
-else()
-  set(_nmpc_targets nmpc)
 endif()
 set(NMPC_CONFIG_WITH_IPOPT ${NMPC_WITH_IPOPT})
+set(NMPC_CONFIG_WITH_SCENARIO ${NMPC_WITH_SCENARIO})
 
 # Scenario files (YAML, nmpc/sim/scenario_file.h): their own target, so that
 # only the programs that read them need yaml-cpp.
-find_package(yaml-cpp QUIET)
-nmpc_require(yaml-cpp_FOUND "yaml-cpp" libyaml-cpp-dev)
+if(NMPC_WITH_SCENARIO)
 add_library(nmpc_scenario src/sim/scenario_file.cc)
 add_library(nmpc::scenario ALIAS nmpc_scenario)
 target_link_libraries(nmpc_scenario PUBLIC nmpc PRIVATE yaml-cpp)
@@ -63,15 +60,34 @@ if(NMPC_WITH_IPOPT)  # a file's Ipopt options are checked by Ipopt at load
   target_compile_definitions(nmpc_scenario PRIVATE NMPC_SCENARIO_CHECKS_IPOPT=1)
 endif()
 set_target_properties(nmpc_scenario PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME scenario)
-list(APPEND _nmpc_targets nmpc_scenario)
+endif()
 
+# One export set per find_package component: the core (nmpcTargets), ipopt
+# (nmpcIpoptTargets) and scenario (nmpcScenarioTargets), so that a user of
+# the core alone needs neither Ipopt nor yaml-cpp.
 include(CMakePackageConfigHelpers)
-install(TARGETS ${_nmpc_targets} EXPORT nmpcTargets
-  ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
-  LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
-install(DIRECTORY include/nmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR})
-install(EXPORT nmpcTargets NAMESPACE nmpc::
-  DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nmpc)
+set(_nmpc_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/nmpc)
+foreach(_part nmpc:nmpcTargets nmpc_ipopt:nmpcIpoptTargets nmpc_scenario:nmpcScenarioTargets)
+  string(REPLACE ":" ";" _part ${_part})
+  list(GET _part 0 _target)
+  list(GET _part 1 _export)
+  if(TARGET ${_target})
+    install(TARGETS ${_target} EXPORT ${_export}
+      ARCHIVE DESTINATION ${CMAKE_INSTALL_LIBDIR}
+      LIBRARY DESTINATION ${CMAKE_INSTALL_LIBDIR})
+    install(EXPORT ${_export} NAMESPACE nmpc:: DESTINATION ${_nmpc_cmake_dir})
+  endif()
+endforeach()
+# The headers of a target that is not built are not installed (the Ipopt
+# options stay while nmpc::scenario, which reads them, is built).
+set(_nmpc_skip_headers)
+if(NOT NMPC_WITH_IPOPT AND NOT NMPC_WITH_SCENARIO)  # scenario_file.h uses IpoptOptions
+  list(APPEND _nmpc_skip_headers PATTERN "ipopt" EXCLUDE)
+endif()
+if(NOT NMPC_WITH_SCENARIO)
+  list(APPEND _nmpc_skip_headers PATTERN "scenario_file.h" EXCLUDE)
+endif()
+install(DIRECTORY include/nmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${_nmpc_skip_headers})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/nmpcConfig.cmake.in
   ${CMAKE_CURRENT_BINARY_DIR}/nmpcConfig.cmake
   INSTALL_DESTINATION ${CMAKE_INSTALL_LIBDIR}/cmake/nmpc)

@@ -1,11 +1,25 @@
-# A downstream project: finds the installed toolkit and uses its model API,
-# and nmpc::ipopt when the toolkit was built with Ipopt.
+# A downstream project: finds the installed toolkit and uses its model API
+# from the core alone (find_package(nmpc): no Ipopt, no yaml-cpp), then the
+# components, when WANT_COMPONENTS says the toolkit was built with them.
 cmake_minimum_required(VERSION 3.16)
 project(nmpc_consumer LANGUAGES CXX)
 find_package(nmpc REQUIRED)
+if(TARGET nmpc::ipopt OR TARGET nmpc::scenario)
+  message(FATAL_ERROR "find_package(nmpc) without components loaded a component target")
+endif()
 add_executable(consumer main.cc)
 target_link_libraries(consumer PRIVATE nmpc::nmpc)
+if(WANT_COMPONENTS)
+  find_package(nmpc REQUIRED COMPONENTS ${WANT_COMPONENTS})
+endif()
 if(TARGET nmpc::ipopt)
   add_executable(consumer_ipopt ipopt_main.cc)
   target_link_libraries(consumer_ipopt PRIVATE nmpc::ipopt)
+endif()
+if(TARGET nmpc::scenario)
+  add_executable(consumer_scenario scenario_main.cc)
+  target_link_libraries(consumer_scenario PRIVATE nmpc::scenario)
+endif()
+if(WANT_BOGUS)  # must fail: a component the toolkit does not have
+  find_package(nmpc REQUIRED COMPONENTS bogus)
 endif()

@@ -1,5 +1,6 @@
 # Installs the build tree into WORK_DIR/prefix, then configures, builds and
-# runs the consumer project in SOURCE_DIR against it.
+# runs the consumer project in SOURCE_DIR against it: the core alone, then
+# with the components the build has; runs the installed programs.
 file(REMOVE_RECURSE ${WORK_DIR})
 function(run)
   execute_process(COMMAND ${ARGN} RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
@@ -7,16 +8,40 @@ function(run)
     message(FATAL_ERROR "failed (${rc}): ${ARGN}\n${out}\n${err}")
   endif()
 endfunction()
-run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${WORK_DIR}/prefix)
+set(prefix ${WORK_DIR}/prefix)
+run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
+set(components scenario)
+if(EXPECT_IPOPT)
+  list(APPEND components ipopt)
+endif()
+string(REPLACE ";" "\\;" components_arg "${components}")
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build
-    -DCMAKE_PREFIX_PATH=${WORK_DIR}/prefix -DCMAKE_BUILD_TYPE=Release)
+    -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release
+    "-DWANT_COMPONENTS=${components_arg}")
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build)
 run(${WORK_DIR}/build/consumer)
-if(EXPECT_IPOPT AND NOT EXISTS ${WORK_DIR}/build/consumer_ipopt)
-  message(FATAL_ERROR "built with Ipopt, but the consumer found no nmpc::ipopt")
-endif()
-if(EXISTS ${WORK_DIR}/build/consumer_ipopt)
+run(${WORK_DIR}/build/consumer_scenario)
+if(EXPECT_IPOPT)
   run(${WORK_DIR}/build/consumer_ipopt)
-  message(STATUS "nmpc::ipopt consumer built and ran")
 endif()
-message(STATUS "consumer built and ran against ${WORK_DIR}/prefix")
+# A component the toolkit does not have fails the consumer's configure.
+execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/bogus
+                        -DCMAKE_PREFIX_PATH=${prefix} -DWANT_BOGUS=ON
+                RESULT_VARIABLE rc OUTPUT_VARIABLE out ERROR_VARIABLE err)
+if(rc EQUAL 0 OR NOT err MATCHES "no component 'bogus'")
+  message(FATAL_ERROR "find_package(nmpc COMPONENTS bogus) did not fail as expected:\n${err}")
+endif()
+# The installed programs. nmpc_compare finds its scenarios in
+# <prefix>/share/nmpc: a file only the prefix has is found by name.
+run(${prefix}/bin/nmpc_check_jacobians --help)
+if(NOT EXISTS ${prefix}/share/nmpc/scenarios/paper.yaml)
+  message(FATAL_ERROR "no scenario files in ${prefix}/share/nmpc/scenarios")
+endif()
+file(WRITE ${prefix}/share/nmpc/scenarios/installed_only.yaml "name: installed_only\n")
+run(${prefix}/bin/nmpc_compare --scenario installed_only --controllers pd_id --mismatch 0.1
+    --duration 0.05 --no-plots --out ${WORK_DIR}/compare)
+file(READ ${WORK_DIR}/compare/summary.csv summary)
+if(NOT summary MATCHES "\ninstalled_only,pd_id,0.1,")
+  message(FATAL_ERROR "the installed nmpc_compare did not run the installed scenario:\n${summary}")
+endif()
+message(STATUS "consumer (core, ${components}) and installed programs ran against ${prefix}")
