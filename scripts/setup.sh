@@ -16,6 +16,7 @@ packages=(
   libtbb-dev                     # oneTBB: the sweeps' thread pool (nmpc_compare --sweep)
   gnuplot-nox                    # plots of the comparison (PNG, no X needed)
   clang libclang-rt-14-dev       # libFuzzer targets (scripts/fuzz.sh)
+  valgrind                       # instruction counts (scripts/profile.sh)
 )
 
 missing=()

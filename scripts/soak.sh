@@ -1,8 +1,10 @@
 #!/usr/bin/env bash
-# The long soak: pd_id, mpc and nmpc for 1,000,000 control steps each (about
-# 3 hours of simulated time), counting allocations, checking every torque
-# and the tracking error (tests/control/no_allocation_test.cc, Soak.*). The
-# test command runs the same test with 20,000 steps.
+# The long soak: every controller but the Ipopt ones, without and with the
+# torque limits, for 1,000,000 control steps each (about 3 hours of
+# simulated time; the GP controllers a tenth of that), counting
+# allocations, checking every torque and the tracking error
+# (tests/control/no_allocation_test.cc, Soak.*). The test command runs the
+# same test with 20,000 steps.
 #   scripts/soak.sh [steps]
 set -euo pipefail
 cd "$(dirname "$0")/.."

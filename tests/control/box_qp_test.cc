@@ -22,17 +22,31 @@ TEST(BoxQp, InactiveBoundsGiveTheNewtonStep) {
   EXPECT_LT((d - H.llt().solve(-g)).norm(), 1e-10);
 }
 
+// A random 20-variable QP whose box [-0.3, 0.5] binds: H = A A' + 0.1 I, g ~ 5 N(0, 1).
+struct RandomQp {
+  Eigen::MatrixXd H;
+  Eigen::VectorXd g, lo, hi;
+};
+RandomQp MakeRandomQp(std::mt19937* rng) {
+  std::normal_distribution<double> n(0.0, 1.0);
+  Eigen::MatrixXd A(20, 20);
+  for (int i = 0; i < 400; ++i) A(i) = n(*rng);
+  RandomQp qp;
+  qp.H = A * A.transpose() + 0.1 * Eigen::MatrixXd::Identity(20, 20);
+  qp.g.resize(20);
+  for (int i = 0; i < 20; ++i) qp.g[i] = 5.0 * n(*rng);
+  qp.lo = Eigen::VectorXd::Constant(20, -0.3);
+  qp.hi = Eigen::VectorXd::Constant(20, 0.5);
+  return qp;
+}
+
 TEST(BoxQp, ActiveBoundsSatisfyKkt) {
   std::mt19937 rng(2);
-  std::normal_distribution<double> n(0.0, 1.0);
   BoxQp qp(20);
   for (int trial = 0; trial < 50; ++trial) {
-    Eigen::MatrixXd A(20, 20);
-    for (int i = 0; i < 400; ++i) A(i) = n(rng);
-    const Eigen::MatrixXd H = A * A.transpose() + 0.1 * Eigen::MatrixXd::Identity(20, 20);
-    Eigen::VectorXd g(20);
-    for (int i = 0; i < 20; ++i) g[i] = 5.0 * n(rng);
-    const Eigen::VectorXd lo = Eigen::VectorXd::Constant(20, -0.3), hi = Eigen::VectorXd::Constant(20, 0.5);
+    const RandomQp r = MakeRandomQp(&rng);
+    const Eigen::MatrixXd& H = r.H;
+    const Eigen::VectorXd &g = r.g, &lo = r.lo, &hi = r.hi;
     Eigen::VectorXd d = Eigen::VectorXd::Zero(20);
     ASSERT_EQ(qp.Solve(H, g, lo, hi, &d), BoxQp::Result::kConverged);
     const Eigen::VectorXd grad = H * d + g;
@@ -58,13 +72,9 @@ TEST(BoxQp, ActiveBoundsSatisfyKkt) {
 // iterate no worse than the start; the same problem converges uncapped.
 TEST(BoxQp, ReportsItsIterationCap) {
   std::mt19937 rng(3);
-  std::normal_distribution<double> n(0.0, 1.0);
-  Eigen::MatrixXd A(20, 20);
-  for (int i = 0; i < 400; ++i) A(i) = n(rng);
-  const Eigen::MatrixXd H = A * A.transpose() + 0.1 * Eigen::MatrixXd::Identity(20, 20);
-  Eigen::VectorXd g(20);
-  for (int i = 0; i < 20; ++i) g[i] = 5.0 * n(rng);
-  const Eigen::VectorXd lo = Eigen::VectorXd::Constant(20, -0.3), hi = Eigen::VectorXd::Constant(20, 0.5);
+  const RandomQp r = MakeRandomQp(&rng);
+  const Eigen::MatrixXd& H = r.H;
+  const Eigen::VectorXd &g = r.g, &lo = r.lo, &hi = r.hi;
   const auto value = [&](const Eigen::VectorXd& d) { return 0.5 * d.dot(H * d) + g.dot(d); };
   BoxQp full(20);
   Eigen::VectorXd best = Eigen::VectorXd::Zero(20);

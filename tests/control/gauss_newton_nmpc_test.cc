@@ -1,8 +1,11 @@
 #include "nmpc/control/gauss_newton_nmpc.h"
 
+#include <algorithm>
+#include <cstdio>
 #include <cmath>
 #include <stdexcept>
 
+#include <Eigen/QR>
 #include <gtest/gtest.h>
 
 #include "nmpc/check/jacobian_check.h"
@@ -42,36 +45,50 @@ TEST(GaussNewtonNmpc, CondensedSensitivityMatchesCentralDifferences) {
   EXPECT_EQ(J.block(0, 2, 6, 18).cwiseAbs().maxCoeff(), 0.0);
 }
 
-TEST(GaussNewtonNmpc, EveryIterationDecreasesTheCost) {
+// One Gauss-Newton iteration a step, in closed loop: the cost it reaches
+// is the one the linearised model predicts, |r + J dU|^2 with dU the
+// least-squares step, computed here with a plain dense QR from the
+// residual and Jacobian at the warm start. A wrong Jacobian, step or
+// cost in the controller would leave the actual cost far from the model's.
+TEST(GaussNewtonNmpc, OneIterationReachesTheLinearisedModelsCost) {
   GaussNewtonNmpcOptions o;
   o.max_iterations = 1;
   Nmpc nmpc(TwoLinkArm(TwoLinkArmParameters().Scaled(0.3)), o);
   ClosedLoopOptions<TwoLinkArm> lo = PaperLoopOptions();
   Eigen::Vector4d x = lo.x0;
   Eigen::VectorXd r(80);
+  Eigen::MatrixXd J(80, 20);
   Eigen::Vector2d tau;
   const TwoLinkArm plant;
   const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
   int checked = 0;
+  double worst = 0.0;
   for (int k = 0; k < 200; ++k) {
     const auto preview = Preview(0.01 * k, 10);
-    double before = INFINITY;
+    double before = NAN, model = NAN;
     if (nmpc.has_warm_start()) {
-      ASSERT_TRUE(nmpc.Residual(x, nmpc.integral_state(), preview, nmpc.warm_start(), &r,
-                                nullptr));
+      ASSERT_TRUE(nmpc.Residual(x, nmpc.integral_state(), preview, nmpc.warm_start(), &r, &J));
       before = r.squaredNorm();
+      const Eigen::VectorXd dU = J.colPivHouseholderQr().solve(-r);
+      model = (r + J * dU).squaredNorm();
     }
     const StepSummary s = nmpc.Step(x, preview, &tau);
     ASSERT_FALSE(IsFailure(s.status));
-    if (std::isfinite(before)) {
-      EXPECT_LE(s.cost, before) << "step " << k;
+    if (std::isfinite(before) && before - model > 1e-9 * before) {
+      // Within 3 % of the predicted decrease (measured: 0.3 % at worst).
+      const double miss = std::abs(s.cost - model) / (before - model);
+      worst = std::max(worst, miss);
+      EXPECT_LT(miss, 0.03) << "step " << k << ": cost " << s.cost << ", model " << model
+                           << ", before " << before;
       ++checked;
     }
     Eigen::Vector4d next;
     ASSERT_TRUE(Discretize(plant, plant_d, x.data(), tau.data(), next.data()));
     x = next;
   }
-  EXPECT_EQ(checked, 199);
+  EXPECT_GT(checked, 150);
+  std::printf("one GN iteration: worst miss of the model decrease %.3g over %d steps\n", worst,
+              checked);
 }
 
 TEST(GaussNewtonNmpc, ConvergedPlanSatisfiesTheFirstOrderCondition) {

@@ -17,6 +17,7 @@ long g_eigen_violations = 0;  // Eigen's checks, active here even under NDEBUG
   } while (false)
 
 #include <algorithm>
+#include <cmath>
 #include <cstdio>
 #include <cstdlib>
 #include <new>
@@ -117,40 +118,6 @@ TEST(NoAllocation, CountersSeeAnAllocation) {
   v.setZero();
 }
 
-TEST(NoAllocation, PdId) {
-  PdId<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), PdIdOptions{});
-  g_eigen_violations = 0;
-  EXPECT_EQ(CountAllocations(&c, 500), 0);
-  EXPECT_EQ(g_eigen_violations, 0);
-}
-
-TEST(NoAllocation, HybridMpc) {
-  HybridMpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), HybridMpcOptions{});
-  g_eigen_violations = 0;
-  EXPECT_EQ(CountAllocations(&c, 500), 0);
-  EXPECT_EQ(g_eigen_violations, 0);
-}
-
-TEST(NoAllocation, GaussNewtonNmpc) {
-  GaussNewtonNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)),
-                                GaussNewtonNmpcOptions{});
-  g_eigen_violations = 0;
-  EXPECT_EQ(CountAllocations(&c, 500), 0);
-  EXPECT_EQ(g_eigen_violations, 0);
-}
-
-TEST(NoAllocation, RealTimeIterationAndTorqueLimits) {
-  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
-  for (const char* name : {"nmpc_rti", "nmpc"}) {
-    for (const char* scenario : {"paper", "torque_limited"}) {
-      auto c = MakeArmController(name, nominal, nullptr, ScenarioTorqueLimit(scenario));
-      g_eigen_violations = 0;
-      EXPECT_EQ(CountAllocations(c.get(), 500), 0) << name << " " << scenario;
-      EXPECT_EQ(g_eigen_violations, 0) << name << " " << scenario;
-    }
-  }
-}
-
 // The paper's NMPC on the OCP layer: converged and real-time iteration,
 // without and with torque limits (the input-box QP), and with the interior
 // point forced for the box.
@@ -208,8 +175,8 @@ TEST(NoAllocation, SqpSolverWithInequalities) {
   }
 }
 
-// The GP controllers, with GPs of 300 points (the step's work is the same
-// code at any size).
+// The GP controllers' models: GPs of 300 points (the step's work is the
+// same code at any size) and their 100-point subsets for the *_sparse ones.
 const ArmGpModels& SmallGps() {
   static const ArmGpModels m = [] {
     ExcitationOptions o;
@@ -220,15 +187,34 @@ const ArmGpModels& SmallGps() {
   }();
   return m;
 }
+const ArmGpModels& SparseGps() {
+  static const ArmGpModels m = SmallGps().Sparse(100);
+  return m;
+}
 
-TEST(NoAllocation, GpControllers) {
-  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
-  for (const char* name : {"gp_id", "gp_mpc", "gp_nmpc", "gp_nmpc_rti"}) {
-    auto c = MakeArmController(name, nominal, &SmallGps());
-    g_eigen_violations = 0;
-    EXPECT_EQ(CountAllocations(c.get(), 200), 0) << name;
-    EXPECT_EQ(g_eigen_violations, 0) << name;
+std::unique_ptr<Controller<TwoLinkArm>> Make(const std::string& name, const char* scenario) {
+  return MakeArmController(name, TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)),
+                           IsSparse(name) ? &SparseGps() : &SmallGps(),
+                           ScenarioTorqueLimit(scenario));
+}
+
+// Every controller of the comparison (nmpc_compare's list but the Ipopt
+// ones: Ipopt allocates inside every solve, its vectors and MUMPS'
+// workspace, which no option turns off), without and with the torque
+// limits.
+TEST(NoAllocation, EveryControllerWithAndWithoutTorqueLimits) {
+  for (const std::string& name : ArmControllerNames()) {
+    for (const char* scenario : {"paper", "torque_limited"}) {
+      auto c = Make(name, scenario);
+      g_eigen_violations = 0;
+      EXPECT_EQ(CountAllocations(c.get(), NeedsGps(name) ? 200 : 500), 0) << name << " " << scenario;
+      EXPECT_EQ(g_eigen_violations, 0) << name << " " << scenario;
+    }
   }
+}
+
+TEST(NoAllocation, OcpGpNmpc) {
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
   for (bool rti : {false, true}) {
     GaussNewtonNmpcOptions o;
     o.real_time_iteration = rti;
@@ -239,53 +225,89 @@ TEST(NoAllocation, GpControllers) {
   }
 }
 
-// Soak: pd_id, mpc and nmpc on the paper's (periodic) reference for many
-// control steps, 20 % mismatch. No step allocates, every torque is finite
-// and bounded, the tracking error stays bounded. NMPC_SOAK_STEPS sets the
-// length: 20000 by default (ctest), 1000000 by scripts/soak.sh.
-TEST(Soak, PdIdMpcNmpcRunLongWithoutAllocatingOrDrifting) {
+// Soak: every controller but the Ipopt ones on the paper's (periodic)
+// reference for many control steps, 20 % mismatch, without and with the
+// torque limits. No step allocates, every torque is finite (and within the
+// limits when there are limits), the tracking error stays bounded.
+// NMPC_SOAK_STEPS sets the length: 20000 by default (ctest; the GP
+// controllers a tenth of it), 1000000 by scripts/soak.sh.
+struct SoakBound {
+  const char* name;
+  double paper, limited;  // rad: the largest |e| after 5 s may not exceed these
+};
+
+// 1.25 x the largest error after the first 5 s that 20 000 steps measured
+// (the GP ones: 2 000 steps), so that a controller that drifts fails.
+// gp_mpc and gp_mpc_sparse under the limits have no bound: they lose the
+// arm (41 rad after 5 s; issue 14's constrained GP-MPC item, open).
+constexpr double kNone = INFINITY;
+constexpr SoakBound kSoakBounds[] = {
+    {"pd_id", 1.25 * 0.874, 1.25 * 0.874},
+    {"mpc", 1.25 * 0.032, 1.25 * 0.125},
+    {"nmpc", 1.25 * 0.160, 1.25 * 0.134},
+    {"gp_id", 1.25 * 0.304, 1.25 * 0.304},
+    {"gp_mpc", 1.25 * 0.056, kNone},
+    {"gp_nmpc", 1.25 * 0.102, 1.25 * 0.076},
+    {"gp_id_sparse", 1.25 * 0.724, 1.25 * 0.724},
+    {"gp_mpc_sparse", 1.25 * 0.054, kNone},
+    {"gp_nmpc_sparse", 1.25 * 0.102, 1.25 * 0.076},
+    {"nmpc_rti", 1.25 * 0.160, 1.25 * 0.134},
+    {"gp_nmpc_rti", 1.25 * 0.102, 1.25 * 0.076},
+};
+
+TEST(Soak, EveryControllerRunsLongWithoutAllocatingOrDrifting) {
   long steps = 20000;
   if (const char* env = std::getenv("NMPC_SOAK_STEPS")) steps = std::atol(env);
   ASSERT_GT(steps, 1000) << "NMPC_SOAK_STEPS";
-  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
   const SinusoidReference<TwoLinkArm> ref = PaperReference();
   const TwoLinkArm plant;
   const Discretization plant_d{0.01, 10, IntegrationMethod::kRk4};
-  for (const char* name : {"pd_id", "mpc", "nmpc"}) {
-    auto c = MakeArmController(name, nominal, nullptr);
-    ReferencePreview<TwoLinkArm> preview(c->horizon() + 1);
-    Eigen::Vector4d x = PaperLoopOptions().x0, next;
-    Eigen::Vector2d tau;
-    long allocations = 0, failures = 0, bad_torques = 0;
-    double max_error = 0.0, max_torque = 0.0;
-    for (long k = 0; k < steps; ++k) {
-      for (size_t j = 0; j < preview.size(); ++j) {
-        preview[j] = ref.Sample(0.01 * static_cast<double>(k + static_cast<long>(j)));
+  for (const std::string& name : ArmControllerNames()) {
+    for (const char* scenario : {"paper", "torque_limited"}) {
+      const long n = NeedsGps(name) ? steps / 10 : steps;
+      auto c = Make(name, scenario);
+      const Eigen::Vector2d limit = ScenarioLoopOptions(scenario).torque_limit;
+      ReferencePreview<TwoLinkArm> preview(c->horizon() + 1);
+      Eigen::Vector4d x = PaperLoopOptions().x0, next;
+      Eigen::Vector2d tau;
+      long allocations = 0, failures = 0, bad_torques = 0;
+      double max_error = 0.0, max_torque = 0.0;
+      for (long k = 0; k < n; ++k) {
+        for (size_t j = 0; j < preview.size(); ++j) {
+          preview[j] = ref.Sample(0.01 * static_cast<double>(k + static_cast<long>(j)));
+        }
+        g_allocations = 0;
+        g_counting = k >= 2;
+        c->Prepare(preview);
+        const StepSummary s = c->Feedback(x, preview, &tau);
+        g_counting = false;
+        allocations += g_allocations;
+        if (IsFailure(s.status)) ++failures;
+        if (!tau.allFinite() || tau.cwiseAbs().maxCoeff() > 1e3 ||
+            (tau.cwiseAbs().array() > limit.array()).any()) {
+          ++bad_torques;
+        }
+        max_torque = std::max(max_torque, tau.cwiseAbs().maxCoeff());
+        if (k >= 500) {
+          max_error = std::max(max_error, (preview[0].q - x.head<2>()).cwiseAbs().maxCoeff());
+        }
+        ASSERT_TRUE(Discretize(plant, plant_d, x.data(), tau.data(), next.data()));
+        ASSERT_TRUE(next.allFinite()) << name << " step " << k;
+        x = next;
       }
-      g_allocations = 0;
-      g_counting = k >= 2;
-      c->Prepare(preview);
-      const StepSummary s = c->Feedback(x, preview, &tau);
-      g_counting = false;
-      allocations += g_allocations;
-      if (IsFailure(s.status)) ++failures;
-      if (!tau.allFinite() || tau.cwiseAbs().maxCoeff() > 1e3) ++bad_torques;
-      max_torque = std::max(max_torque, tau.cwiseAbs().maxCoeff());
-      if (k >= 500) max_error = std::max(max_error, (preview[0].q - x.head<2>()).cwiseAbs().maxCoeff());
-      ASSERT_TRUE(Discretize(plant, plant_d, x.data(), tau.data(), next.data()));
-      ASSERT_TRUE(next.allFinite()) << name << " step " << k;
-      x = next;
+      EXPECT_EQ(allocations, 0) << name << " " << scenario;
+      EXPECT_EQ(failures, 0) << name << " " << scenario;
+      EXPECT_EQ(bad_torques, 0) << name << " " << scenario;
+      int bounds = 0;
+      for (const SoakBound& b : kSoakBounds) {
+        if (name != b.name) continue;
+        ++bounds;
+        EXPECT_LT(max_error, scenario[0] == 'p' ? b.paper : b.limited) << name << " " << scenario;
+      }
+      EXPECT_EQ(bounds, 1) << name << ": give it a bound";
+      std::printf("soak %-15s %-14s %ld steps: max |e| %.3f rad after 5 s, max |tau| %.1f N m\n",
+                  name.c_str(), scenario, n, max_error, max_torque);
     }
-    EXPECT_EQ(allocations, 0) << name;
-    EXPECT_EQ(failures, 0) << name;
-    EXPECT_EQ(bad_torques, 0) << name;
-    // After the first 5 s, the largest error of the whole run stays within
-    // a quarter above what 20 000 steps measured at 20 % mismatch (pd_id
-    // 0.87 rad, mpc 0.03, nmpc 0.16): a controller that drifts fails.
-    const double measured = name[0] == 'p' ? 0.87 : name[0] == 'm' ? 0.03 : 0.16;
-    EXPECT_LT(max_error, 1.25 * measured) << name;
-    std::printf("soak %-6s %ld steps: max |e| %.3f rad after 5 s, max |tau| %.1f N m\n", name,
-                steps, max_error, max_torque);
   }
 }
 

@@ -1,0 +1,76 @@
+#!/usr/bin/env bash
+# The instruction-count command: installs what is missing (valgrind with
+# it), builds nmpc_compare (Release, build/), and counts with
+# `valgrind --tool=callgrind` the instructions of the control steps
+# (Prepare and Feedback, the state-to-torque work) over the first STEPS
+# steps of the paper scenario at 20 % mismatch (the transient included),
+# per controller, with and without the torque limits. For the real-time
+# iterations it also counts the feedback phase alone; for ipopt_nmpc the
+# share of the instructions inside MUMPS' own code. Instruction counts
+# repeat from run to run where wall-clock times on a shared machine do not:
+# they are what the docs compare designs by (docs/performance.md).
+#
+#   scripts/profile.sh [STEPS]      (default 100; about 3 min here)
+set -euo pipefail
+set -f  # no file-name globbing: the callgrind patterns hold '*'
+cd "$(dirname "$0")/.."
+scripts/setup.sh
+steps=${1:-100}
+case $steps in '' | *[!0-9]*) echo "profile.sh: STEPS must be a whole number" >&2; exit 2 ;; esac
+[ "$steps" -ge 1 ] || { echo "profile.sh: STEPS must be >= 1" >&2; exit 2; }
+command -v valgrind >/dev/null || { echo "profile.sh: valgrind is missing (apt-get install valgrind)" >&2; exit 2; }
+cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
+cmake --build build -j "$(nproc 2>/dev/null || echo 2)" --target nmpc_compare
+duration=$(awk -v n="$steps" 'BEGIN { printf "%.2f", n * 0.01 }')
+work=$(mktemp -d)
+trap 'rm -rf "$work"' EXIT
+
+# The functions that do a step's work: the NMPCs' real-time split
+# (nmpc_compare's loop calls Prepare, then Feedback); the others' Step.
+step_functions() {
+  case $1 in
+    nmpc | nmpc_rti | gp_nmpc*) echo '*::Prepare(*' '*::Feedback(*' ;;
+    *) echo '*::Step(*' ;;
+  esac
+}
+
+# instructions <controller> <scenario> <toggle patterns...>: total Ir / steps.
+instructions() {
+  local controller=$1 scenario=$2; shift 2
+  local toggles=()
+  for t in "$@"; do toggles+=("--toggle-collect=$t"); done
+  valgrind --tool=callgrind --callgrind-out-file="$work/cg.out" "${toggles[@]}" \
+    build/apps/nmpc_compare --controllers "$controller" --scenario "$scenario" --mismatch 0.2 \
+    --duration "$duration" --no-plots --out "$work/run" >/dev/null 2>&1
+  local total
+  total=$(sed -n 's/^summary: //p' "$work/cg.out")
+  echo $(( total / steps ))
+}
+
+echo "== machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
+echo "== instructions per control step (callgrind, first $steps steps, 20 % mismatch)"
+printf '%-12s %-16s %14s %14s\n' controller scenario "whole step" "feedback"
+for scenario in paper torque_limited; do
+  for c in nmpc nmpc_rti mpc pd_id; do
+    # shellcheck disable=SC2046  # the patterns are words
+    whole=$(instructions "$c" "$scenario" $(step_functions "$c"))
+    feedback=-
+    case $c in *_rti) feedback=$(instructions "$c" "$scenario" '*::Feedback(*') ;; esac
+    printf '%-12s %-16s %14s %14s\n' "$c" "$scenario" "$whole" "$feedback"
+  done
+done
+help=$(build/apps/nmpc_compare --help)
+if [[ $help == *ipopt_nmpc* ]]; then
+  echo "== ipopt_nmpc: instructions per step; the share of them inside MUMPS (dmumps_c,"
+  echo "   inclusive: BLAS and libgfortran calls included) and inside its per-call"
+  echo "   save/restore bookkeeping (dmumps_save_restore_structure, inclusive)"
+  for scenario in paper torque_limited; do
+    whole=$(instructions ipopt_nmpc "$scenario" '*::Step(*')
+    inclusive=$(callgrind_annotate --inclusive=yes --threshold=100 "$work/cg.out" 2>/dev/null)
+    share() {  # the inclusive percentage of the function named $1
+      echo "$inclusive" | awk -v f="$1" '$0 ~ (":" f " ") { gsub(/[(%)]/, "", $2); print $2; exit }'
+    }
+    printf '%-12s %-16s %14s   MUMPS %s %%, save/restore %s %%\n' ipopt_nmpc "$scenario" \
+      "$whole" "$(share dmumps_c)" "$(share __dmumps_save_restore_MOD_dmumps_save_restore_structure)"
+  done
+fi
