@@ -68,6 +68,10 @@ endif()
 add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)
 target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::nmpc GTest::gtest_main)
 target_include_directories(nmpc_no_allocation_test PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+if(NMPC_WITH_IPOPT)  # to measure where Ipopt allocates
+  target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::ipopt)
+  target_compile_definitions(nmpc_no_allocation_test PRIVATE NMPC_HAVE_IPOPT)
+endif()
 gtest_discover_tests(nmpc_no_allocation_test DISCOVERY_MODE PRE_TEST)
 
 # The Jacobian checker, as a user runs it: passes at the default tolerance,
