@@ -51,7 +51,7 @@ endif()
 find_package(yaml-cpp QUIET)
 option(NMPC_WITH_SCENARIO "Build the scenario-file target nmpc::scenario (yaml-cpp)"
        ${yaml-cpp_FOUND})
-if(NMPC_WITH_SCENARIO OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS)
+if(NMPC_WITH_SCENARIO OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS OR NMPC_BUILD_FUZZERS)
   nmpc_require(yaml-cpp_FOUND "yaml-cpp" libyaml-cpp-dev)
   set(NMPC_WITH_SCENARIO ON)
 endif()

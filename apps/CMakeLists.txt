@@ -8,9 +8,14 @@ nmpc_require(TBB_FOUND "oneTBB" libtbb-dev)
 add_executable(nmpc_compare compare.cc sweep.cc common/experiment.cc)
 target_include_directories(nmpc_compare PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(nmpc_compare PRIVATE nmpc::scenario CLI11::CLI11 TBB::tbb)
-# The shipped scenario files (scenarios/): --scenario <name> reads <dir>/<name>.yaml.
+# The shipped scenario files (scenarios/): --scenario <name> reads <dir>/<name>.yaml,
+# the installed ones (<datadir>/nmpc/scenarios, found relative to the installed
+# program) first.
+file(RELATIVE_PATH _nmpc_bin_to_scenarios ${CMAKE_INSTALL_FULL_BINDIR}
+     ${CMAKE_INSTALL_FULL_DATADIR}/nmpc/scenarios)
 target_compile_definitions(nmpc_compare PRIVATE
-                           NMPC_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios")
+                           NMPC_SCENARIO_DIR="${PROJECT_SOURCE_DIR}/scenarios"
+                           NMPC_INSTALLED_SCENARIO_DIR="${_nmpc_bin_to_scenarios}")
 if(NMPC_WITH_IPOPT)
   target_link_libraries(nmpc_compare PRIVATE nmpc::ipopt)
   target_compile_definitions(nmpc_compare PRIVATE NMPC_HAVE_IPOPT)

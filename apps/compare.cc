@@ -207,14 +207,14 @@ std::vector<nmpc::ArmScenario> LoadScenarios(const CLI::App& app,
 
 }  // namespace
 
-// The shipped scenario files: <prefix>/share/nmpc/scenarios beside an
-// installed nmpc_compare (<prefix>/bin), else the source tree's scenarios/.
+// The shipped scenario files: the installed ones (NMPC_INSTALLED_SCENARIO_DIR,
+// relative to the installed program: ../share/nmpc/scenarios by default),
+// else the source tree's scenarios/.
 std::string ShippedScenarioDir() {
   std::error_code error;
   const std::filesystem::path exe = std::filesystem::read_symlink("/proc/self/exe", error);
   if (!error) {
-    const std::filesystem::path installed =
-        exe.parent_path().parent_path() / "share" / "nmpc" / "scenarios";
+    const std::filesystem::path installed = exe.parent_path() / NMPC_INSTALLED_SCENARIO_DIR;
     if (std::filesystem::is_directory(installed, error)) return installed.string();
   }
   return NMPC_SCENARIO_DIR;

@@ -13,6 +13,7 @@
 #   scripts/profile.sh [STEPS]      (default 100; about 3 min here)
 set -euo pipefail
 set -f  # no file-name globbing: the callgrind patterns hold '*'
+shopt -s inherit_errexit  # a failed valgrind run inside $(...) stops the script
 cd "$(dirname "$0")/.."
 scripts/setup.sh
 steps=${1:-100}
@@ -26,7 +27,10 @@ work=$(mktemp -d)
 trap 'rm -rf "$work"' EXIT
 
 # The functions that do a step's work: the NMPCs' real-time split
-# (nmpc_compare's loop calls Prepare, then Feedback); the others' Step.
+# (nmpc_compare's loop calls Prepare, then Feedback); the others' Step (their
+# Feedback is the base class's call of Step). Callgrind toggles collection at
+# each entry of a matched function: a matched function calling another
+# matched one would turn it off, which none of these does.
 step_functions() {
   case $1 in
     nmpc | nmpc_rti | gp_nmpc*) echo '*::Prepare(*' '*::Feedback(*' ;;
@@ -39,9 +43,11 @@ instructions() {
   local controller=$1 scenario=$2; shift 2
   local toggles=()
   for t in "$@"; do toggles+=("--toggle-collect=$t"); done
+  rm -f "$work/cg.out"
   valgrind --tool=callgrind --callgrind-out-file="$work/cg.out" "${toggles[@]}" \
     build/apps/nmpc_compare --controllers "$controller" --scenario "$scenario" --mismatch 0.2 \
-    --duration "$duration" --no-plots --out "$work/run" >/dev/null 2>&1
+    --duration "$duration" --no-plots --out "$work/run" >"$work/log" 2>&1 ||
+    { echo "profile.sh: $controller on $scenario failed:" >&2; tail -5 "$work/log" >&2; exit 1; }
   local total
   total=$(sed -n 's/^summary: //p' "$work/cg.out")
   echo $(( total / steps ))

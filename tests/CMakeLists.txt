@@ -153,7 +153,7 @@ if(NOT NMPC_SANITIZE)
            COMMAND ${CMAKE_COMMAND} -DBUILD_DIR=${PROJECT_BINARY_DIR}
                    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
-                   -DEXPECT_IPOPT=${NMPC_WITH_IPOPT}
+                   -DEXPECT_IPOPT=${NMPC_WITH_IPOPT} -DEXPECT_APPS=${NMPC_BUILD_APPS}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_check.cmake)
 endif()
 

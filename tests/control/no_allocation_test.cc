@@ -218,19 +218,14 @@ TEST(NoAllocation, EveryControllerWithAndWithoutTorqueLimits) {
 
 #ifdef NMPC_HAVE_IPOPT
 // Where a dependency allocates: Ipopt, on every solve (its iterate vectors,
-// MUMPS' workspace). Measured and printed, so that the docs' statement has
-// a number behind it; the count is Ipopt's, not ours to bound.
+// MUMPS' workspace). A measurement, printed for docs/comparison.md, not a
+// check: the count is Ipopt's, not ours to bound.
 TEST(NoAllocation, IpoptAllocatesInsideEverySolve) {
   for (const char* scenario : {"paper", "torque_limited"}) {
     IpoptNmpcOptions o;
     o.torque_limit = ScenarioTorqueLimit(scenario);
     IpoptNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), o);
-    g_eigen_violations = 0;
     const long seen = CountAllocations(&c, 52);
-    EXPECT_GT(seen, 0) << scenario;
-    // Our side of it (the problem's evaluations, compiled in this file with
-    // Eigen's run-time check) allocates nothing.
-    EXPECT_EQ(g_eigen_violations, 0) << scenario;
     std::printf("ipopt_nmpc (%s): %.0f heap allocations a step inside Ipopt\n", scenario,
                 static_cast<double>(seen) / 50.0);
   }

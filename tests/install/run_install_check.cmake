@@ -12,7 +12,8 @@ set(prefix ${WORK_DIR}/prefix)
 run(${CMAKE_COMMAND} --install ${BUILD_DIR} --prefix ${prefix})
 set(components scenario)
 if(EXPECT_IPOPT)
-  list(APPEND components ipopt)
+  # ipopt first, alone: the scenario component would load nmpc::ipopt too.
+  set(components ipopt)
 endif()
 string(REPLACE ";" "\\;" components_arg "${components}")
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build
@@ -31,8 +32,12 @@ execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/bogus
 if(rc EQUAL 0 OR NOT err MATCHES "no component 'bogus'")
   message(FATAL_ERROR "find_package(nmpc COMPONENTS bogus) did not fail as expected:\n${err}")
 endif()
-# The installed programs. nmpc_compare finds its scenarios in
+# The installed programs (when built). nmpc_compare finds its scenarios in
 # <prefix>/share/nmpc: a file only the prefix has is found by name.
+if(NOT EXPECT_APPS)
+  message(STATUS "consumer (core, ${components}) ran against ${prefix}; no programs built")
+  return()
+endif()
 run(${prefix}/bin/nmpc_check_jacobians --help)
 if(NOT EXISTS ${prefix}/share/nmpc/scenarios/paper.yaml)
   message(FATAL_ERROR "no scenario files in ${prefix}/share/nmpc/scenarios")

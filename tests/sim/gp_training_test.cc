@@ -76,13 +76,19 @@ TEST(GpTraining, DataSetsHaveTheDocumentedShapeAndAreSeeded) {
   EXPECT_LT(exact.forward_targets.cwiseAbs().maxCoeff(), 1e-4);
   EXPECT_GT(exact.forward_targets.cwiseAbs().maxCoeff(), 1e-9);
   EXPECT_GT(a.forward_targets.cwiseAbs().maxCoeff(), 1e-2);
-  // ... and exactly zero when the prediction map is the plant's.
+  // ... and exactly zero when the prediction map is the plant's, at any
+  // number of substeps (3 and 3: the run uses the fields, not 10 and 1).
   ExcitationOptions same = o;
-  same.prediction_substeps = same.plant_substeps;
+  same.plant_substeps = same.prediction_substeps = 3;
   EXPECT_EQ(CollectArmTrainingData(TwoLinkArm(), TwoLinkArm(), same)
                 .forward_targets.cwiseAbs()
                 .maxCoeff(),
             0.0);
+  same.prediction_substeps = 10;  // 3 against 10 substeps: not zero
+  EXPECT_GT(CollectArmTrainingData(TwoLinkArm(), TwoLinkArm(), same)
+                .forward_targets.cwiseAbs()
+                .maxCoeff(),
+            1e-9);
   // The run starts where it is told: the first input is the start state.
   ExcitationOptions moved = o;
   moved.start << 0.4, -0.3, 0.2, 0.1;

@@ -30,6 +30,7 @@ bool ExcitationOptions::IsValid(std::string* why) const {
     return fail("excitation torque_noise_std must be finite and >= 0");
   }
   if (!start.allFinite()) return fail("excitation start must be finite");
+
   std::string sub;
   if (!Discretization{dt, plant_substeps, IntegrationMethod::kRk4}.IsValid(&sub)) {
     return fail("excitation plant: " + sub);

@@ -59,6 +59,8 @@ std::string FormatNumber(double v) {
   return buf;
 }
 
+void SyncExcitation(ArmScenario* s);  // below
+
 }  // namespace
 
 MismatchTrial UniformTrial(const TwoLinkArmParameters& plant, double delta) {
@@ -84,6 +86,7 @@ ArmScenario BuiltInArmScenario(const std::string& name) {
   s.reference = PaperReference();
   s.controllers.SetTorqueLimit(s.torque_limit);
   s.ipopt_nmpc.torque_limit = s.torque_limit;
+  SyncExcitation(&s);
   return s;
 }
 
@@ -562,12 +565,12 @@ void Validate(const Where& w, const YAML::Mark& controllers, const YAML::Mark& f
   check(s->ipopt_nmpc.IsValid(2, &why) && IpoptAccepts(s->ipopt_nmpc.ipopt, &why), controllers,
         "controllers.ipopt_nmpc");
 #endif
+  check(s->loop.IsValid(&why), file, "scenario");
   std::string sub;
-  if (!s->excitation.IsValid(&sub)) {
+  if (!s->excitation.IsValid(&sub)) {  // after the loop, whose dt and substeps it takes
     why = sub;
     check(false, file, "gp.excitation");
   }
-  check(s->loop.IsValid(&why), file, "scenario");
 }
 
 // The GPs learn the residual of the GP controllers' prediction map on the

@@ -41,8 +41,7 @@ class BoxQp {
   }
 
   // d: in, a starting point (projected onto the box); out, the solution
-  // (for kMaxIterations the last iterate, inside the box, with a QP value no
-  // higher than the start's).
+  // (for kMaxIterations the last iterate, inside the box).
   Result Solve(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& lo,
              const Eigen::VectorXd& hi, Eigen::VectorXd* d) {
     const int n = static_cast<int>(g.size());

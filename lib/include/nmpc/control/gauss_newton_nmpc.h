@@ -7,7 +7,10 @@
 // solves the Gauss-Newton system (J'J) dU = -J'r by Cholesky (J'J >= R > 0),
 // then backtracks (Armijo) until the cost decreases, and stops when
 // |alpha dU|_inf <= step_tolerance or the predicted decrease is below the
-// cost's resolution (converged), or at max_iterations. The next
+// cost's resolution (converged), or at max_iterations (max_iterations), or
+// when the line search finds no decrease (line_search_failed; the last
+// accepted plan is used); with torque limits, a box QP stopped at its own
+// cap makes a converged step max_iterations. The next
 // step warm-starts from the solution shifted by one interval, last entry
 // repeated; the very first from gravity compensation at the measured q.
 //
@@ -347,7 +350,7 @@ class GaussNewtonNmpc : public Controller<Model> {
       const BoxQp::Result r = box_qp_.Solve(H_, g, lo_, hi_, &dU_);
       qp_iterations_ += box_qp_.iterations();
       if (r == BoxQp::Result::kNotPositiveDefinite) return "box-constrained Gauss-Newton QP failed";
-      qp_capped_ = qp_capped_ || r == BoxQp::Result::kMaxIterations;
+      qp_capped_ = r == BoxQp::Result::kMaxIterations;  // the last QP's
       return nullptr;
     }
     llt_.compute(H_);
@@ -361,8 +364,9 @@ class GaussNewtonNmpc : public Controller<Model> {
   StepSummary Accept(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
                      StepSummary s) {
     s.qp_iterations = qp_iterations_;
-    if (qp_capped_ && s.status == Status::kConverged) {
-      // The last step was the box QP's feasible iterate, not its solution.
+    if (qp_capped_ && (s.status == Status::kConverged || s.status == Status::kSuccess)) {
+      // The last step was the box QP's feasible iterate, not its solution
+      // (a converged solve, or the real-time iteration's one QP).
       s.status = Status::kMaxIterations;
       s.message = "a box-constrained QP stopped at its iteration cap";
     }
@@ -405,7 +409,7 @@ class GaussNewtonNmpc : public Controller<Model> {
   Eigen::VectorXd law_offset_;
   BoxQp box_qp_{kNq * options_.horizon};
   int qp_iterations_ = 0;   // of the step so far
-  bool qp_capped_ = false;  // a QP of the step stopped at its cap
+  bool qp_capped_ = false;  // the step's last QP stopped at its cap
   bool constrained_ = false;
   Joints limit_;
   Eigen::VectorXd upper_, lo_, hi_;

@@ -65,7 +65,9 @@ struct HybridMpcOptions : PredictionOptions {
   bool inverse_in_prediction = true;
   // torque_limit: the torque along the prediction, linearised, is a box
   // constraint of the QP (see above); the applied torque is also clipped.
-  int max_qp_iterations = 50;  // projected-Newton iterations of that QP
+  // Projected-Newton iterations of that QP; a step whose QP stops at the
+  // cap uses its feasible iterate and reports max_iterations.
+  int max_qp_iterations = 50;
 
   bool IsValid(int joints, std::string* why) const;
 };
