@@ -253,6 +253,37 @@ TEST(FaultInjection, LearnedCorrectionFails) {
   }
 }
 
+// A learned correction whose Jacobian lies: it reverses the torque's effect
+// on the velocity (eta = -0.05 tau, five times the nominal dt M^-1 tau) but
+// reports a zero Jacobian. The Gauss-Newton direction from the nominal
+// sensitivity then raises the true cost at every trial step: the line
+// search fails, which the step reports as line_search_failed (not a
+// failure: the last accepted plan, here the gravity start, is applied).
+class LyingForward : public VelocityCorrection<TwoLinkArm> {
+ public:
+  bool Evaluate(const State&, const Joints& u, Joints* eta, Jacobian* jac) const override {
+    *eta = -0.05 * u;
+    if (jac) jac->setZero();
+    return true;
+  }
+};
+
+TEST(FaultInjection, WrongJacobianEndsInAFailedLineSearch) {
+  GaussNewtonNmpcOptions o;
+  o.cost_resolution = 0.0;  // no early stop: the line search must decide
+  GaussNewtonNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), o,
+                                std::make_shared<LyingForward>());
+  ReferencePreview<TwoLinkArm> preview(c.horizon() + 1);
+  for (size_t j = 0; j < preview.size(); ++j) preview[j] = PaperReference().Sample(0.01 * j);
+  Eigen::Vector2d tau;
+  const StepSummary s = c.Step(PaperLoopOptions().x0, preview, &tau);
+  EXPECT_EQ(s.status, Status::kLineSearchFailed) << s.message;
+  EXPECT_STREQ(StatusName(s.status), "line_search_failed");
+  EXPECT_FALSE(IsFailure(s.status));
+  EXPECT_EQ(s.linearizations, 1);  // the first direction already fails
+  EXPECT_TRUE(tau.allFinite());
+}
+
 TEST(FaultInjection, DegenerateGpTrainingSetIsRejectedAtSetUp) {
   Eigen::MatrixXd X = Eigen::MatrixXd::Zero(10, 2);  // ten copies of one point
   Eigen::VectorXd y = Eigen::VectorXd::LinSpaced(10, 0.0, 1.0);
