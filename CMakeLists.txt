@@ -51,6 +51,13 @@ if(NMPC_WITH_SCENARIO OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS OR NMPC_BUILD_FUZZE
   set(NMPC_WITH_SCENARIO ON)
 endif()
 
+find_package(urdfdom QUIET)
+option(NMPC_WITH_URDF "Build the URDF reader nmpc::urdf (liburdfdom-dev)" ${urdfdom_FOUND})
+if(NMPC_WITH_URDF OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS)
+  nmpc_require(urdfdom_FOUND "urdfdom" liburdfdom-dev)
+  set(NMPC_WITH_URDF ON)
+endif()
+
 if(NMPC_SANITIZE)
   add_compile_options(-fsanitize=address,undefined -fno-omit-frame-pointer
                       -fno-sanitize-recover=all)

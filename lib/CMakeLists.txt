@@ -14,6 +14,7 @@ add_library(nmpc
   src/model/autodiff_dynamics.cc
   src/model/integrator.cc
   src/model/pendulum.cc
+  src/model/serial_chain.cc
   src/model/two_link_arm.cc
   src/sim/gp_training.cc
   src/sim/metrics.cc
@@ -62,12 +63,23 @@ endif()
 set_target_properties(nmpc_scenario PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME scenario)
 endif()
 
+# URDF files (nmpc/urdf/urdf_chain.h): their own target, so that the core
+# builds and installs without urdfdom. The recursions are in the core.
+if(NMPC_WITH_URDF)
+  add_library(nmpc_urdf src/urdf/urdf_chain.cc)
+  add_library(nmpc::urdf ALIAS nmpc_urdf)
+  target_link_libraries(nmpc_urdf PUBLIC nmpc PRIVATE urdfdom::urdfdom_model)
+  set_target_properties(nmpc_urdf PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME urdf)
+endif()
+set(NMPC_CONFIG_WITH_URDF ${NMPC_WITH_URDF})
+
 # One export set per find_package component: the core (nmpcTargets), ipopt
-# (nmpcIpoptTargets) and scenario (nmpcScenarioTargets), so that a user of
+# (nmpcIpoptTargets), scenario (nmpcScenarioTargets) and urdf (nmpcUrdfTargets), so that a user of
 # the core alone needs neither Ipopt nor yaml-cpp.
 include(CMakePackageConfigHelpers)
 set(_nmpc_cmake_dir ${CMAKE_INSTALL_LIBDIR}/cmake/nmpc)
-foreach(_part nmpc:nmpcTargets nmpc_ipopt:nmpcIpoptTargets nmpc_scenario:nmpcScenarioTargets)
+foreach(_part nmpc:nmpcTargets nmpc_ipopt:nmpcIpoptTargets nmpc_scenario:nmpcScenarioTargets
+              nmpc_urdf:nmpcUrdfTargets)
   string(REPLACE ":" ";" _part ${_part})
   list(GET _part 0 _target)
   list(GET _part 1 _export)
@@ -86,6 +98,9 @@ if(NOT NMPC_WITH_IPOPT AND NOT NMPC_WITH_SCENARIO)  # scenario_file.h uses Ipopt
 endif()
 if(NOT NMPC_WITH_SCENARIO)
   list(APPEND _nmpc_skip_headers PATTERN "scenario_file.h" EXCLUDE)
+endif()
+if(NOT NMPC_WITH_URDF)
+  list(APPEND _nmpc_skip_headers PATTERN "urdf" EXCLUDE)
 endif()
 install(DIRECTORY include/nmpc DESTINATION ${CMAKE_INSTALL_INCLUDEDIR} ${_nmpc_skip_headers})
 configure_package_config_file(${PROJECT_SOURCE_DIR}/cmake/nmpcConfig.cmake.in

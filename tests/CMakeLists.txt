@@ -23,6 +23,7 @@ add_executable(nmpc_tests
   model/integrator_test.cc
   model/manipulator_test.cc
   model/pendulum_test.cc
+  model/serial_chain_test.cc
   model/two_link_arm_test.cc
   ocp/riccati_qp_test.cc
   ocp/sqp_solver_test.cc
@@ -64,6 +65,12 @@ if(NMPC_WITH_IPOPT)
                    -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/ipopt/constraint_example_test.cc
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_example.cmake)
 endif()
+
+# URDF files (nmpc::urdf): the shipped robots and the files the reader refuses.
+add_executable(nmpc_urdf_tests urdf/urdf_chain_test.cc)
+target_link_libraries(nmpc_urdf_tests PRIVATE nmpc::urdf GTest::gtest_main)
+target_compile_definitions(nmpc_urdf_tests PRIVATE NMPC_URDF_DIR="${PROJECT_SOURCE_DIR}/urdf")
+gtest_discover_tests(nmpc_urdf_tests DISCOVERY_MODE PRE_TEST)
 
 add_executable(nmpc_no_allocation_test control/no_allocation_test.cc)
 target_link_libraries(nmpc_no_allocation_test PRIVATE nmpc::nmpc GTest::gtest_main)

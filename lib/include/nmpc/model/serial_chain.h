@@ -1,0 +1,502 @@
+// A serial chain of rigid bodies: the dynamics of a fixed-base robot arm from
+// its joints and links, templated on the scalar (double and ceres::Jet).
+//
+// A chain has kNq moving joints (revolute or prismatic); each moves one rigid
+// body (its link and whatever is fixed to it). The description says, per
+// joint, where its frame sits in the previous body's frame, its axis, the
+// body's mass, centre of mass and inertia, and the joint's damping, Coulomb
+// friction, armature and limits; it is what a URDF file gives
+// (nmpc/urdf/urdf_chain.h reads one) or what a user writes by hand.
+//
+// SerialChain<N> satisfies the manipulator concept of manipulator.h (so every
+// controller that takes TwoLinkArm takes it) and the model concept of model.h:
+//
+//   M(q) ddq + C(q, dq) + G(q) + F(dq) = tau,   x = (q, dq), u = tau,
+//
+// with the recursions of rigid-body dynamics written on 3-vectors:
+//   - InverseDynamics: the recursive Newton-Euler algorithm (RNEA), one pass
+//     out (velocities, accelerations) and one pass in (forces), O(N);
+//   - MassMatrix: the composite-rigid-body algorithm (CRBA), O(N^2);
+//   - operator(): the bias C + G + F by one RNEA pass with ddq = 0, then
+//     ddq = M^{-1} (tau - bias) by a Cholesky factorisation of M.
+// Coriolis and Gravity are RNEA passes with gravity off or velocity off.
+// F(dq) = damping dq + friction tanh(dq / friction_velocity): Coulomb
+// friction smoothed so that Gauss-Newton and Ipopt see a differentiable model.
+//
+// Every joint frame is turned, once at construction, so that its axis is its
+// local z: then the joint's rotation costs one cosine, one sine and four
+// products per vector, whatever axis the file gives.
+#ifndef NMPC_MODEL_SERIAL_CHAIN_H_
+#define NMPC_MODEL_SERIAL_CHAIN_H_
+
+#include <array>
+#include <cmath>
+#include <limits>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include <Eigen/Cholesky>
+#include <Eigen/Core>
+
+#include "nmpc/common/scalar.h"
+#include "nmpc/model/manipulator.h"
+
+namespace nmpc {
+
+// One moving joint and the rigid body it moves. Units SI: m, kg, kg m^2, rad
+// (m for a prismatic joint), N m (N).
+struct ChainJoint {
+  enum class Type { kRevolute, kPrismatic };
+  std::string name;  // for messages (the URDF joint's name)
+  Type type = Type::kRevolute;
+
+  // The joint frame in the previous body's frame (the base's for the first
+  // joint) at q = 0: a rotation (its columns are the joint frame's axes) and
+  // the joint frame's origin.
+  Eigen::Matrix3d rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d translation = Eigen::Vector3d::Zero();
+  // The joint's axis in the joint frame (normalised at construction). The
+  // body's frame is the joint frame turned by q about the axis (revolute) or
+  // moved by q along it (prismatic).
+  Eigen::Vector3d axis = Eigen::Vector3d::UnitZ();
+
+  // The body, in its own frame: mass, centre of mass, inertia about the
+  // centre of mass.
+  double mass = 0.0;
+  Eigen::Vector3d com = Eigen::Vector3d::Zero();
+  Eigen::Matrix3d inertia = Eigen::Matrix3d::Zero();
+
+  double damping = 0.0;   // viscous: N m s / rad
+  double friction = 0.0;  // Coulomb: N m, smoothed by friction_velocity
+  double armature = 0.0;  // rotor inertia reflected to the joint: kg m^2
+
+  // Limits; infinite when none is given (a continuous joint).
+  double lower = -std::numeric_limits<double>::infinity();
+  double upper = std::numeric_limits<double>::infinity();
+  double velocity = std::numeric_limits<double>::infinity();  // |dq| bound
+  double effort = std::numeric_limits<double>::infinity();    // |tau| bound
+};
+
+struct SerialChainDescription {
+  std::vector<ChainJoint> joints;
+  // Gravity in the base frame, m / s^2.
+  Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);
+  // The tip frame (the end effector's) in the last body's frame.
+  Eigen::Matrix3d tip_rotation = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d tip_translation = Eigen::Vector3d::Zero();
+  // The velocity (rad/s or m/s) over which Coulomb friction goes from 0 to
+  // 76 % of its value (tanh(1)): small against the motions, large enough that
+  // a Jacobian at dq near 0 is not a step. 0.01 rad/s by default.
+  double friction_velocity = 0.01;
+  std::string base, tip;  // names, for messages
+
+  // False, naming the joint and the field: an empty chain, a non-finite
+  // value, a rotation that is not orthonormal, a zero axis, a negative mass,
+  // an inertia that is not symmetric positive definite (or breaks the
+  // triangle inequality of a real body) for a body with mass, a negative
+  // damping, friction or armature, lower > upper, a velocity or effort limit
+  // that is not positive, a friction_velocity that is not positive.
+  bool IsValid(std::string* why) const;
+
+  // The description with every dynamic parameter (masses, centres of mass,
+  // inertias, damping, friction, armature) times (1 + delta), the geometry
+  // kept: a model mismatch. Throws std::invalid_argument when 1 + delta <= 0.
+  SerialChainDescription Scaled(double delta) const;
+};
+
+namespace internal {
+
+// One joint and its body as the recursions use them: the joint frame turned so
+// that the axis is z, the body's inertial terms in that frame.
+struct ChainLink {
+  Eigen::Matrix3d rotation;     // joint frame (axis z) in the previous body's frame
+  Eigen::Vector3d translation;  // its origin in the previous body's frame
+  bool prismatic = false;
+  double mass = 0.0;
+  Eigen::Vector3d first_moment;  // mass * centre of mass
+  Eigen::Matrix3d inertia;       // about the body frame's origin
+  double damping = 0.0, friction = 0.0, armature = 0.0;
+};
+
+// Turns each joint frame to put its axis on z and expresses every body and
+// the next joint in the turned frame. Also returns the tip frame in the last
+// turned frame. Throws std::invalid_argument with IsValid's reason.
+std::vector<ChainLink> CompileChain(const SerialChainDescription& d,
+                                    Eigen::Matrix3d* tip_rotation,
+                                    Eigen::Vector3d* tip_translation);
+
+template <typename T>
+using Vec3 = Eigen::Matrix<T, 3, 1>;
+
+// E^T v for a constant rotation E and a vector of any scalar.
+template <typename T>
+Vec3<T> RotateTransposed(const Eigen::Matrix3d& E, const Vec3<T>& v) {
+  return Vec3<T>(E(0, 0) * v(0) + E(1, 0) * v(1) + E(2, 0) * v(2),
+                 E(0, 1) * v(0) + E(1, 1) * v(1) + E(2, 1) * v(2),
+                 E(0, 2) * v(0) + E(1, 2) * v(1) + E(2, 2) * v(2));
+}
+template <typename T>
+Vec3<T> Rotate(const Eigen::Matrix3d& E, const Vec3<T>& v) {
+  return Vec3<T>(E(0, 0) * v(0) + E(0, 1) * v(1) + E(0, 2) * v(2),
+                 E(1, 0) * v(0) + E(1, 1) * v(1) + E(1, 2) * v(2),
+                 E(2, 0) * v(0) + E(2, 1) * v(1) + E(2, 2) * v(2));
+}
+// Rz(q)^T v and Rz(q) v, given c = cos q and s = sin q.
+template <typename T>
+Vec3<T> TurnBack(const T& c, const T& s, const Vec3<T>& v) {
+  return Vec3<T>(c * v(0) + s * v(1), c * v(1) - s * v(0), v(2));
+}
+template <typename T>
+Vec3<T> Turn(const T& c, const T& s, const Vec3<T>& v) {
+  return Vec3<T>(c * v(0) - s * v(1), s * v(0) + c * v(1), v(2));
+}
+// a x b for any mix of double and Jet vectors.
+template <typename A, typename B,
+          typename R = typename Eigen::ScalarBinaryOpTraits<A, B>::ReturnType>
+Vec3<R> Cross(const Eigen::Matrix<A, 3, 1>& a, const Eigen::Matrix<B, 3, 1>& b) {
+  return Vec3<R>(a(1) * b(2) - a(2) * b(1), a(2) * b(0) - a(0) * b(2),
+                 a(0) * b(1) - a(1) * b(0));
+}
+
+}  // namespace internal
+
+template <int N>
+class SerialChain {
+ public:
+  static_assert(N >= 1, "SerialChain<N>: a chain has at least one moving joint");
+  static constexpr int kNq = N, kNx = 2 * N, kNu = N;
+  template <typename T>
+  using Vec = Eigen::Matrix<T, N, 1>;
+  using Limits = Eigen::Matrix<double, N, 1>;
+
+  // Throws std::invalid_argument when the description is not valid, when it
+  // has a number of joints other than N, or when M(0) is not positive
+  // definite (a joint that moves no mass and has no armature).
+  explicit SerialChain(const SerialChainDescription& d) : description_(d) {
+    if (static_cast<int>(d.joints.size()) != N) {
+      throw std::invalid_argument(
+          "SerialChain<" + std::to_string(N) + ">: the chain from '" + d.base + "' to '" +
+          d.tip + "' has " + std::to_string(d.joints.size()) +
+          " moving joints, the model was declared with " + std::to_string(N));
+    }
+    const std::vector<internal::ChainLink> links =
+        internal::CompileChain(d, &tip_rotation_, &tip_translation_);
+    for (int i = 0; i < N; ++i) {
+      links_[i] = links[i];
+      lower_(i) = d.joints[i].lower;
+      upper_(i) = d.joints[i].upper;
+      velocity_(i) = d.joints[i].velocity;
+      effort_(i) = d.joints[i].effort;
+    }
+    gravity_ = d.gravity;
+    friction_velocity_ = d.friction_velocity;
+    Eigen::LLT<Eigen::Matrix<double, N, N>> llt(MassMatrix<double>(Vec<double>::Zero()));
+    if (llt.info() != Eigen::Success) {
+      throw std::invalid_argument(
+          "SerialChain: the mass matrix at q = 0 is not positive definite: some joint "
+          "moves no mass (give its link an <inertial> or the joint an armature)");
+    }
+  }
+
+  const SerialChainDescription& description() const { return description_; }
+  // Position, velocity and torque bounds, one per joint (infinite: none).
+  const Limits& lower() const { return lower_; }
+  const Limits& upper() const { return upper_; }
+  const Limits& velocity_limit() const { return velocity_; }
+  const Limits& effort_limit() const { return effort_; }
+
+  // tau = M(q) ddq + C(q, dq) + G(q) + F(dq), by the recursive Newton-Euler
+  // algorithm.
+  template <typename T>
+  Vec<T> InverseDynamics(const Vec<T>& q, const Vec<T>& dq, const Vec<T>& ddq) const {
+    Vec<T> tau = Rnea(q, &dq, &ddq, true);
+    AddJointTerms(dq, &ddq, &tau);
+    return tau;
+  }
+
+  // The manipulator concept (manipulator.h).
+  template <typename T>
+  Eigen::Matrix<T, N, N> MassMatrix(const Vec<T>& q) const;
+  template <typename T>
+  Vec<T> Coriolis(const Vec<T>& q, const Vec<T>& dq) const {
+    return Rnea(q, &dq, static_cast<const Vec<T>*>(nullptr), false);
+  }
+  template <typename T>
+  Vec<T> Gravity(const Vec<T>& q) const {
+    return Rnea(q, static_cast<const Vec<T>*>(nullptr), static_cast<const Vec<T>*>(nullptr),
+                true);
+  }
+  template <typename T>
+  Vec<T> Friction(const Vec<T>& dq) const {
+    Vec<T> f = Vec<T>::Zero();
+    AddJointTerms(dq, static_cast<const Vec<T>*>(nullptr), &f);
+    return f;
+  }
+
+  // The model concept (model.h): xdot = (dq, M^{-1} (tau - C - G - F)), with
+  // C + G from one RNEA pass. False when M(q) is not positive definite.
+  template <typename T>
+  bool operator()(const T* x, const T* u, T* xdot) const {
+    const Eigen::Map<const Vec<T>> q(x), dq(x + N), tau(u);
+    const Vec<T> qv = q, dqv = dq;
+    Vec<T> rhs = Rnea(qv, &dqv, static_cast<const Vec<T>*>(nullptr), true);
+    AddJointTerms(dqv, static_cast<const Vec<T>*>(nullptr), &rhs);
+    rhs = tau - rhs;
+    const Eigen::Matrix<T, N, N> M = MassMatrix(qv);
+    Eigen::Map<Vec<T>> velocity(xdot), acceleration(xdot + N);
+    if constexpr (N == 1) {
+      if (!(ValuePart(M(0, 0)) > 0.0)) return false;
+      acceleration(0) = rhs(0) / M(0, 0);
+    } else {
+      Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
+      if (llt.info() != Eigen::Success) return false;
+      acceleration = llt.solve(rhs);
+    }
+    velocity = dqv;
+    return true;
+  }
+
+  // Energies (armature included in the kinetic one) and the tip frame in the
+  // base frame.
+  template <typename T>
+  T KineticEnergy(const Vec<T>& q, const Vec<T>& dq) const {
+    return T(0.5) * dq.dot(MassMatrix(q) * dq);
+  }
+  template <typename T>
+  T PotentialEnergy(const Vec<T>& q) const;
+  template <typename T>
+  void TipPose(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* rotation,
+               internal::Vec3<T>* position) const;
+
+ private:
+  template <typename T>
+  using Vec3 = internal::Vec3<T>;
+
+  // Body i's frame in body i-1's: x_parent = R x_child + r, R = E Rz(q).
+  template <typename T>
+  struct Joint {
+    T c, s;       // cos q, sin q (revolute); 1, 0 for a prismatic joint
+    Vec3<T> r;    // the child's origin in the parent's frame
+  };
+  template <typename T>
+  Joint<T> Place(int i, const T& qi) const {
+    using std::cos;
+    using std::sin;
+    const internal::ChainLink& l = links_[i];
+    Joint<T> j;
+    if (l.prismatic) {
+      j.c = T(1.0);
+      j.s = T(0.0);
+      j.r = Vec3<T>(l.translation(0) + l.rotation(0, 2) * qi,
+                    l.translation(1) + l.rotation(1, 2) * qi,
+                    l.translation(2) + l.rotation(2, 2) * qi);
+    } else {
+      j.c = cos(qi);
+      j.s = sin(qi);
+      j.r = Vec3<T>(T(l.translation(0)), T(l.translation(1)), T(l.translation(2)));
+    }
+    return j;
+  }
+  // Parent-frame vector to child frame, and back.
+  template <typename T>
+  Vec3<T> ToChild(int i, const Joint<T>& j, const Vec3<T>& v) const {
+    const Vec3<T> w = internal::RotateTransposed(links_[i].rotation, v);
+    return links_[i].prismatic ? w : internal::TurnBack(j.c, j.s, w);
+  }
+  template <typename T>
+  Vec3<T> ToParent(int i, const Joint<T>& j, const Vec3<T>& v) const {
+    return internal::Rotate(links_[i].rotation,
+                            links_[i].prismatic ? v : internal::Turn(j.c, j.s, v));
+  }
+
+  // RNEA without the joint terms: the joint forces that give the bodies the
+  // acceleration ddq (none when null) at velocity dq (none when null), with
+  // gravity or without.
+  template <typename T>
+  Vec<T> Rnea(const Vec<T>& q, const Vec<T>* dq, const Vec<T>* ddq, bool gravity) const;
+
+  template <typename T>
+  void AddJointTerms(const Vec<T>& dq, const Vec<T>* ddq, Vec<T>* tau) const {
+    using std::tanh;
+    for (int i = 0; i < N; ++i) {
+      const internal::ChainLink& l = links_[i];
+      if (l.damping != 0.0) (*tau)(i) += l.damping * dq(i);
+      if (l.friction != 0.0) {
+        (*tau)(i) += l.friction * tanh(dq(i) * (1.0 / friction_velocity_));
+      }
+      if (ddq != nullptr && l.armature != 0.0) (*tau)(i) += l.armature * (*ddq)(i);
+    }
+  }
+
+  SerialChainDescription description_;
+  std::array<internal::ChainLink, N> links_;
+  Eigen::Matrix3d tip_rotation_;
+  Eigen::Vector3d tip_translation_;
+  Eigen::Vector3d gravity_;
+  double friction_velocity_ = 0.01;
+  Limits lower_, upper_, velocity_, effort_;
+};
+
+template <int N>
+template <typename T>
+typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Vec<T>& q,
+                                                              const Vec<T>* dq,
+                                                              const Vec<T>* ddq,
+                                                              bool gravity) const {
+  using internal::Cross;
+  std::array<Joint<T>, N> joint;
+  std::array<Vec3<T>, N> force, moment;
+  const Vec3<T> zero = Vec3<T>::Zero();
+  // The base: at rest; gravity as an upward acceleration of the base.
+  Vec3<T> w = zero, dw = zero, a = zero;
+  if (gravity) a = Vec3<T>(T(-gravity_(0)), T(-gravity_(1)), T(-gravity_(2)));
+  for (int i = 0; i < N; ++i) {
+    const internal::ChainLink& l = links_[i];
+    joint[i] = Place(i, q(i));
+    const Joint<T>& j = joint[i];
+    // Acceleration of the child's origin, still in the parent's frame.
+    Vec3<T> a_parent = a + Cross(dw, j.r);
+    if (dq != nullptr) a_parent += Cross(w, Cross(w, j.r));
+    const Vec3<T> w_in = ToChild(i, j, w);
+    a = ToChild(i, j, a_parent);
+    dw = ToChild(i, j, dw);
+    w = w_in;
+    const T qd = dq != nullptr ? (*dq)(i) : T(0.0);
+    const T qdd = ddq != nullptr ? (*ddq)(i) : T(0.0);
+    if (l.prismatic) {
+      a(2) += qdd;
+      if (dq != nullptr) {  // 2 w x (z qd)
+        a(0) += 2.0 * w(1) * qd;
+        a(1) -= 2.0 * w(0) * qd;
+      }
+    } else {
+      dw(2) += qdd;
+      if (dq != nullptr) {  // w_in x (z qd)
+        dw(0) += w_in(1) * qd;
+        dw(1) -= w_in(0) * qd;
+        w(2) += qd;
+      }
+    }
+    // The body's inertial force and its moment about the body's origin.
+    const Vec3<T> Iw = l.inertia * w;
+    const Vec3<T> Idw = l.inertia * dw;
+    force[i] = l.mass * a + Cross(dw, l.first_moment);
+    moment[i] = Idw + Cross(l.first_moment, a);
+    if (dq != nullptr) {
+      force[i] += Cross(w, Cross(w, l.first_moment));
+      moment[i] += Cross(w, Iw);
+    }
+  }
+  Vec<T> tau;
+  for (int i = N - 1; i >= 0; --i) {
+    tau(i) = links_[i].prismatic ? force[i](2) : moment[i](2);
+    if (i > 0) {
+      const Vec3<T> f = ToParent(i, joint[i], force[i]);
+      force[i - 1] += f;
+      moment[i - 1] += ToParent(i, joint[i], moment[i]) + Cross(joint[i].r, f);
+    }
+  }
+  return tau;
+}
+
+template <int N>
+template <typename T>
+Eigen::Matrix<T, N, N> SerialChain<N>::MassMatrix(const Vec<T>& q) const {
+  using internal::Cross;
+  using Mat3 = Eigen::Matrix<T, 3, 3>;
+  std::array<Joint<T>, N> joint;
+  for (int i = 0; i < N; ++i) joint[i] = Place(i, q(i));
+  // Composite bodies, each in its own frame: mass, first moment, inertia about
+  // the origin.
+  std::array<T, N> mass;
+  std::array<Vec3<T>, N> h;
+  std::array<Mat3, N> inertia;
+  for (int i = 0; i < N; ++i) {
+    mass[i] = T(links_[i].mass);
+    h[i] = links_[i].first_moment.template cast<T>();
+    inertia[i] = links_[i].inertia.template cast<T>();
+  }
+  for (int i = N - 1; i > 0; --i) {
+    const Joint<T>& j = joint[i];
+    const Vec3<T> hp = ToParent(i, j, h[i]);
+    // R I R^T, column by column of R I^T = R I (I symmetric).
+    Mat3 RI, RIRt;
+    for (int c = 0; c < 3; ++c) RI.col(c) = ToParent(i, j, Vec3<T>(inertia[i].col(c)));
+    for (int r = 0; r < 3; ++r) RIRt.col(r) = ToParent(i, j, Vec3<T>(RI.row(r).transpose()));
+    // Shift to the parent's origin: - m [r]x[r]x - [r]x[h]x - [h]x[r]x.
+    const Vec3<T>& r = j.r;
+    const T rr = r.dot(r), rh = r.dot(hp);
+    for (int a = 0; a < 3; ++a) {
+      for (int b = 0; b < 3; ++b) {
+        T shift = -mass[i] * r(a) * r(b) - r(a) * hp(b) - hp(a) * r(b);
+        if (a == b) shift += mass[i] * rr + 2.0 * rh;
+        inertia[i - 1](a, b) += RIRt(a, b) + shift;
+      }
+    }
+    h[i - 1] += hp + mass[i] * r;
+    mass[i - 1] += mass[i];
+  }
+  Eigen::Matrix<T, N, N> M;
+  for (int i = 0; i < N; ++i) {
+    // The force and moment (about body i's origin) that give the composite
+    // body i a unit acceleration of joint i.
+    Vec3<T> f, n;
+    if (links_[i].prismatic) {
+      f = Vec3<T>(T(0.0), T(0.0), mass[i]);
+      n = Vec3<T>(h[i](1), -h[i](0), T(0.0));
+    } else {
+      f = Vec3<T>(-h[i](1), h[i](0), T(0.0));
+      n = inertia[i].col(2);
+    }
+    M(i, i) = (links_[i].prismatic ? f(2) : n(2)) + links_[i].armature;
+    for (int k = i; k > 0; --k) {
+      const Vec3<T> fp = ToParent(k, joint[k], f);
+      n = ToParent(k, joint[k], n) + Cross(joint[k].r, fp);
+      f = fp;
+      M(k - 1, i) = links_[k - 1].prismatic ? f(2) : n(2);
+      M(i, k - 1) = M(k - 1, i);
+    }
+  }
+  return M;
+}
+
+template <int N>
+template <typename T>
+void SerialChain<N>::TipPose(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* rotation,
+                             Vec3<T>* position) const {
+  Eigen::Matrix<T, 3, 3> R = Eigen::Matrix<T, 3, 3>::Identity();
+  Vec3<T> p = Vec3<T>::Zero();
+  for (int i = 0; i < N; ++i) {
+    const Joint<T> j = Place(i, q(i));
+    p += R * j.r;
+    Eigen::Matrix<T, 3, 3> next;
+    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
+    R = (R * next).eval();
+  }
+  *position = p + R * tip_translation_.template cast<T>();
+  *rotation = R * tip_rotation_.template cast<T>();
+}
+
+template <int N>
+template <typename T>
+T SerialChain<N>::PotentialEnergy(const Vec<T>& q) const {
+  Eigen::Matrix<T, 3, 3> R = Eigen::Matrix<T, 3, 3>::Identity();
+  Vec3<T> p = Vec3<T>::Zero();
+  T energy(0.0);
+  for (int i = 0; i < N; ++i) {
+    const Joint<T> j = Place(i, q(i));
+    p += R * j.r;
+    Eigen::Matrix<T, 3, 3> next;
+    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
+    R = (R * next).eval();
+    // - g . (m p + R h): the body's first moment about the base origin.
+    const Vec3<T> moment = links_[i].mass * p + R * links_[i].first_moment.template cast<T>();
+    energy -= gravity_.template cast<T>().dot(moment);
+  }
+  return energy;
+}
+
+}  // namespace nmpc
+
+#endif  // NMPC_MODEL_SERIAL_CHAIN_H_

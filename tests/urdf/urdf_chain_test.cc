@@ -1,0 +1,414 @@
+// Serial chains read from the shipped URDF files, against references that do
+// not use the recursions: the hand-derived TwoLinkArm, the mass matrix and
+// gravity from a plain forward-kinematics loop over the file's joints (body
+// Jacobians by finite differences), the Coriolis terms from the Christoffel
+// symbols of M, energy conservation under RK4, and finite-difference
+// Jacobians. Then the files the reader must refuse.
+#include "nmpc/urdf/urdf_chain.h"
+
+#include <cmath>
+#include <random>
+#include <string>
+
+#include <Eigen/Geometry>
+#include <ceres/jet.h>
+#include <gtest/gtest.h>
+
+#include "nmpc/check/jacobian_check.h"
+#include "nmpc/model/two_link_arm.h"
+
+namespace nmpc {
+namespace {
+
+const std::string kDir = NMPC_URDF_DIR;
+
+UrdfChainOptions Tip(const std::string& tip) {
+  UrdfChainOptions o;
+  o.tip = tip;
+  return o;
+}
+
+const std::vector<double> kPandaArmature = {0.6057, 0.6057, 0.4625, 0.4625,
+                                            0.2055, 0.2055, 0.2055};
+
+SerialChain<7> Panda(bool damping = true) {
+  UrdfChainOptions o = Tip("panda_link8");
+  o.armature = kPandaArmature;
+  SerialChainDescription d = ReadUrdfChain(kDir + "/panda.urdf", o).description;
+  if (!damping) {
+    for (ChainJoint& j : d.joints) j.damping = 0.0;
+  }
+  return SerialChain<7>(d);
+}
+
+Eigen::Matrix<double, 7, 1> ClassicPose() {
+  Eigen::Matrix<double, 7, 1> q;
+  q << 0.0, -M_PI / 4, 0.0, -3 * M_PI / 4, 0.0, M_PI / 2, M_PI / 4;
+  return q;
+}
+
+TEST(UrdfChain, TwoLinkFileEqualsTwoLinkArm) {
+  const SerialChain<2> chain = LoadUrdfChain<2>(kDir + "/two_link_arm.urdf", Tip("tip"));
+  const TwoLinkArm arm;
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> u(-3.0, 3.0);
+  for (int k = 0; k < 200; ++k) {
+    const Eigen::Vector2d q(u(rng), u(rng)), dq(u(rng), u(rng)), tau(u(rng), u(rng));
+    EXPECT_LT((chain.MassMatrix<double>(q) - arm.MassMatrix<double>(q)).cwiseAbs().maxCoeff(),
+              1e-12);
+    EXPECT_LT((chain.Coriolis<double>(q, dq) - arm.Coriolis<double>(q, dq)).cwiseAbs().maxCoeff(),
+              1e-12);
+    EXPECT_LT((chain.Gravity<double>(q) - arm.Gravity<double>(q)).cwiseAbs().maxCoeff(), 1e-12);
+    EXPECT_LT((chain.Friction<double>(dq) - arm.Friction<double>(dq)).cwiseAbs().maxCoeff(),
+              1e-12);
+    const Eigen::Vector4d x(q(0), q(1), dq(0), dq(1));
+    Eigen::Vector4d a, b;
+    ASSERT_TRUE(chain(x.data(), tau.data(), a.data()));
+    ASSERT_TRUE(arm(x.data(), tau.data(), b.data()));
+    EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-12);
+  }
+  // And the Jets' derivatives, at one state.
+  using Jet = ceres::Jet<double, 6>;
+  const double x[] = {0.4, -0.9, 1.3, -0.2}, t[] = {3.0, -1.0};
+  Jet xj[4], tj[2], fa[4], fb[4];
+  for (int i = 0; i < 4; ++i) xj[i] = Jet(x[i], i);
+  for (int i = 0; i < 2; ++i) tj[i] = Jet(t[i], 4 + i);
+  ASSERT_TRUE(chain(xj, tj, fa));
+  ASSERT_TRUE(arm(xj, tj, fb));
+  for (int i = 0; i < 4; ++i) {
+    EXPECT_NEAR(fa[i].a, fb[i].a, 1e-12);
+    EXPECT_LT((fa[i].v - fb[i].v).cwiseAbs().maxCoeff(), 1e-11) << i;
+  }
+  // The tip: the forward kinematics of the plane arm.
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  chain.TipPose<double>(Eigen::Vector2d(0.3, 0.5), &R, &p);
+  EXPECT_NEAR(p(0), 0.4 * std::cos(0.3) + 0.4 * std::cos(0.8), 1e-15);
+  EXPECT_NEAR(p(2), 0.4 * std::sin(0.3) + 0.4 * std::sin(0.8), 1e-15);
+  EXPECT_NEAR(p(1), 0.0, 1e-15);
+}
+
+// The two-link arm with link 1 cut in two halves joined by a turned fixed
+// joint, and a gripper on a prismatic joint off the path: the same dynamics,
+// the gripper left out and said so.
+TEST(UrdfChain, FixedLinksMergeAndBranchesAreLeftOut) {
+  const std::string xml = R"(<robot name="split">
+  <link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="a"/>
+    <axis xyz="0 -1 0"/><dynamics damping="1"/></joint>
+  <link name="a"><inertial><origin xyz="0.1 0 0"/><mass value="1.375"/>
+    <inertia ixx="0.005" ixy="0" ixz="0" iyy="0.06125" iyz="0" izz="0.06125"/></inertial></link>
+  <joint name="cut" type="fixed"><parent link="a"/><child link="b"/>
+    <origin xyz="0.2 0 0" rpy="0 0 1.5707963267948966"/></joint>
+  <link name="b"><inertial><origin xyz="0 -0.1 0"/><mass value="1.375"/>
+    <inertia ixx="0.06125" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.06125"/></inertial></link>
+  <joint name="j2" type="continuous"><parent link="a"/><child link="l2"/>
+    <origin xyz="0.4 0 0"/><axis xyz="0 -1 0"/><dynamics damping="1"/></joint>
+  <link name="l2"><inertial><origin xyz="0.2 0 0"/><mass value="2.75"/>
+    <inertia ixx="0.01" ixy="0" ixz="0" iyy="0.15" iyz="0" izz="0.15"/></inertial></link>
+  <joint name="grip" type="prismatic"><parent link="l2"/><child link="finger"/>
+    <limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
+  <link name="finger"><inertial><mass value="5"/>
+    <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+</robot>)";
+  const UrdfChain read = ParseUrdfChain(xml, "split.urdf", Tip("l2"));
+  ASSERT_EQ(read.left_out, std::vector<std::string>{"finger"});
+  const SerialChain<2> chain(read.description);
+  const TwoLinkArm arm;
+  for (const Eigen::Vector2d q : {Eigen::Vector2d(0.3, -1.2), Eigen::Vector2d(2.0, 0.7)}) {
+    const Eigen::Vector2d dq(0.5, -2.0);
+    EXPECT_LT((chain.MassMatrix<double>(q) - arm.MassMatrix<double>(q)).norm(), 1e-12);
+    EXPECT_LT((chain.Coriolis<double>(q, dq) - arm.Coriolis<double>(q, dq)).norm(), 1e-12);
+    EXPECT_LT((chain.Gravity<double>(q) - arm.Gravity<double>(q)).norm(), 1e-12);
+  }
+}
+
+TEST(UrdfChain, PandaLimitsComeFromTheFile) {
+  const SerialChain<7> panda = Panda();
+  Eigen::Matrix<double, 7, 1> effort, lower, upper;
+  effort << 87, 87, 87, 87, 12, 12, 12;
+  lower << -2.8973, -1.7628, -2.8973, -3.0718, -2.8973, -0.0175, -2.8973;
+  upper << 2.8973, 1.7628, 2.8973, -0.0698, 2.8973, 3.7525, 2.8973;
+  EXPECT_EQ(panda.effort_limit(), effort);
+  EXPECT_EQ(panda.lower(), lower);
+  EXPECT_EQ(panda.upper(), upper);
+  EXPECT_EQ(panda.velocity_limit()(0), 2.175);
+  EXPECT_EQ(panda.velocity_limit()(6), 2.61);
+  EXPECT_EQ(panda.description().joints[3].armature, 0.4625);
+  EXPECT_EQ(panda.description().joints[3].damping, 0.1);
+  // The flange in the classic pose (a plain product of the file's
+  // transforms, in the test below, gives the same point).
+  Eigen::Matrix3d R;
+  Eigen::Vector3d p;
+  panda.TipPose<double>(ClassicPose(), &R, &p);
+  EXPECT_GT(p(2), 0.3);  // above the base, in front of it
+  EXPECT_GT(p(0), 0.2);
+}
+
+// Forward kinematics straight from the description's URDF terms: each body
+// frame is parent * origin * Rot(axis, q). Returns the centres of mass and
+// the rotations of the bodies, and the tip.
+struct Kinematics {
+  std::vector<Eigen::Vector3d> com;
+  std::vector<Eigen::Matrix3d> rotation;
+  Eigen::Vector3d tip;
+};
+Kinematics PlainForwardKinematics(const SerialChainDescription& d, const Eigen::VectorXd& q) {
+  Kinematics k;
+  Eigen::Matrix3d R = Eigen::Matrix3d::Identity();
+  Eigen::Vector3d p = Eigen::Vector3d::Zero();
+  for (std::size_t i = 0; i < d.joints.size(); ++i) {
+    const ChainJoint& j = d.joints[i];
+    p += R * j.translation;
+    R = R * j.rotation;
+    if (j.type == ChainJoint::Type::kPrismatic) {
+      p += R * j.axis.normalized() * q(i);
+    } else {
+      R = R * Eigen::AngleAxisd(q(i), j.axis.normalized()).toRotationMatrix();
+    }
+    k.com.push_back(p + R * j.com);
+    k.rotation.push_back(R);
+  }
+  k.tip = p + R * d.tip_translation;
+  return k;
+}
+
+TEST(UrdfChain, PandaMassMatrixAndGravityEqualThoseOfPlainKinematics) {
+  const SerialChain<7> panda = Panda();
+  const SerialChainDescription& d = panda.description();
+  std::mt19937 rng(5);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::Matrix<double, 7, 1> q = ClassicPose();
+    for (int i = 0; i < 7; ++i) q(i) += 0.5 * u(rng);
+    // Body Jacobians by central differences of the plain kinematics.
+    const double h = 1e-6;
+    std::vector<Eigen::Matrix<double, 3, 7>> Jv(7), Jw(7);
+    for (int c = 0; c < 7; ++c) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp(c) += h;
+      qm(c) -= h;
+      const Kinematics kp = PlainForwardKinematics(d, qp), km = PlainForwardKinematics(d, qm);
+      const Kinematics k0 = PlainForwardKinematics(d, q);
+      for (int b = 0; b < 7; ++b) {
+        Jv[b].col(c) = (kp.com[b] - km.com[b]) / (2 * h);
+        const Eigen::Matrix3d W = (kp.rotation[b] - km.rotation[b]) / (2 * h) *
+                                  k0.rotation[b].transpose();  // [w]x
+        Jw[b].col(c) = Eigen::Vector3d(W(2, 1), W(0, 2), W(1, 0));
+      }
+    }
+    const Kinematics k0 = PlainForwardKinematics(d, q);
+    Eigen::Matrix<double, 7, 7> M = Eigen::Matrix<double, 7, 7>::Zero();
+    for (int b = 0; b < 7; ++b) {
+      const Eigen::Matrix3d I = k0.rotation[b] * d.joints[b].inertia * k0.rotation[b].transpose();
+      M += d.joints[b].mass * Jv[b].transpose() * Jv[b] + Jw[b].transpose() * I * Jw[b];
+      M(b, b) += d.joints[b].armature;
+    }
+    const Eigen::Matrix<double, 7, 7> crba = panda.MassMatrix<double>(q);
+    EXPECT_LT((crba - M).cwiseAbs().maxCoeff(), 1e-8) << "\n" << crba - M;
+    // The same M from the recursive Newton-Euler algorithm, one column per
+    // unit acceleration (velocity and gravity terms subtracted).
+    const Eigen::Matrix<double, 7, 1> zero = Eigen::Matrix<double, 7, 1>::Zero();
+    for (int c = 0; c < 7; ++c) {
+      const Eigen::Matrix<double, 7, 1> col =
+          panda.InverseDynamics<double>(q, zero, Eigen::Matrix<double, 7, 1>::Unit(c)) -
+          panda.Gravity<double>(q);
+      EXPECT_LT((col - crba.col(c)).cwiseAbs().maxCoeff(), 1e-13);
+    }
+    // Gravity: dV/dq with V = - sum m g . c.
+    Eigen::Matrix<double, 7, 1> G;
+    for (int c = 0; c < 7; ++c) {
+      Eigen::VectorXd qp = q, qm = q;
+      qp(c) += h;
+      qm(c) -= h;
+      double vp = 0.0, vm = 0.0;
+      const Kinematics kp = PlainForwardKinematics(d, qp), km = PlainForwardKinematics(d, qm);
+      for (int b = 0; b < 7; ++b) {
+        vp -= d.joints[b].mass * d.gravity.dot(kp.com[b]);
+        vm -= d.joints[b].mass * d.gravity.dot(km.com[b]);
+      }
+      G(c) = (vp - vm) / (2 * h);
+    }
+    EXPECT_LT((panda.Gravity<double>(q) - G).cwiseAbs().maxCoeff(), 1e-7);
+    // The tip.
+    Eigen::Matrix3d R;
+    Eigen::Vector3d p;
+    panda.TipPose<double>(q, &R, &p);
+    EXPECT_LT((p - k0.tip).norm(), 1e-14);
+  }
+}
+
+TEST(UrdfChain, PandaCoriolisEqualsTheChristoffelSymbolsOfM) {
+  const SerialChain<7> panda = Panda();
+  using Vec7 = Eigen::Matrix<double, 7, 1>;
+  const Vec7 q = ClassicPose() + 0.3 * Vec7::Ones();
+  Vec7 dq;
+  dq << 0.8, -0.5, 1.2, 0.3, -1.5, 0.9, 2.0;
+  // C_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) dq_j dq_k.
+  std::array<Eigen::Matrix<double, 7, 7>, 7> dM;
+  const double h = 1e-5;
+  for (int k = 0; k < 7; ++k) {
+    Vec7 qp = q, qm = q;
+    qp(k) += h;
+    qm(k) -= h;
+    dM[k] = (panda.MassMatrix<double>(qp) - panda.MassMatrix<double>(qm)) / (2 * h);
+  }
+  Vec7 C = Vec7::Zero();
+  for (int i = 0; i < 7; ++i) {
+    for (int j = 0; j < 7; ++j) {
+      for (int k = 0; k < 7; ++k) C(i) += (dM[k](i, j) - 0.5 * dM[i](j, k)) * dq(j) * dq(k);
+    }
+  }
+  EXPECT_LT((panda.Coriolis<double>(q, dq) - C).cwiseAbs().maxCoeff(), 1e-7)
+      << (panda.Coriolis<double>(q, dq) - C).transpose();
+  // And RNEA is M ddq + C + G + F.
+  Vec7 ddq;
+  ddq << -1.0, 2.0, 0.5, -0.3, 1.1, -2.2, 0.7;
+  const Vec7 tau = panda.MassMatrix<double>(q) * ddq + panda.Coriolis<double>(q, dq) +
+                   panda.Gravity<double>(q) + panda.Friction<double>(dq);
+  EXPECT_LT((panda.InverseDynamics<double>(q, dq, ddq) - tau).cwiseAbs().maxCoeff(), 1e-12);
+}
+
+// Without damping and torque the energy is conserved; RK4's drift falls
+// with the 4th power of the step.
+TEST(UrdfChain, PandaConservesEnergyWithFourthOrderDrift) {
+  const SerialChain<7> panda = Panda(/*damping=*/false);
+  using Vec14 = Eigen::Matrix<double, 14, 1>;
+  using Vec7 = Eigen::Matrix<double, 7, 1>;
+  Vec14 x0;
+  x0 << ClassicPose(), 1.0, -0.5, 0.8, 0.6, -1.2, 0.4, 1.5;
+  const Vec7 tau = Vec7::Zero();
+  const auto f = [&](const Vec14& x) {
+    Vec14 xdot;
+    EXPECT_TRUE(panda(x.data(), tau.data(), xdot.data()));
+    return xdot;
+  };
+  const auto energy = [&](const Vec14& x) {
+    const Vec7 q = x.head<7>(), dq = x.tail<7>();
+    return panda.KineticEnergy<double>(q, dq) + panda.PotentialEnergy<double>(q);
+  };
+  std::vector<double> drift;
+  for (int steps : {100, 200, 400}) {
+    const double h = 1.0 / steps;
+    Vec14 x = x0;
+    for (int s = 0; s < steps; ++s) {
+      const Vec14 k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2),
+                  k4 = f(x + h * k3);
+      x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
+    }
+    drift.push_back(std::abs(energy(x) - energy(x0)));
+  }
+  EXPECT_LT(drift[2], 1e-5);
+  EXPECT_GT(drift[0] / drift[1], 12.0);
+  EXPECT_LT(drift[0] / drift[1], 20.0);
+  EXPECT_GT(drift[1] / drift[2], 12.0);
+  EXPECT_LT(drift[1] / drift[2], 20.0);
+  std::printf("energy drift over 1 s at h = 10, 5, 2.5 ms: %.3g %.3g %.3g J\n", drift[0],
+              drift[1], drift[2]);
+}
+
+TEST(UrdfChain, PandaJetJacobianMatchesFiniteDifferences) {
+  const SerialChain<7> panda = Panda();
+  using Jet = ceres::Jet<double, 21>;
+  std::mt19937 rng(9);
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  for (int trial = 0; trial < 5; ++trial) {
+    Eigen::VectorXd z(21);
+    z << ClassicPose(), Eigen::VectorXd::Zero(14);
+    for (int i = 0; i < 21; ++i) z(i) += (i < 7 ? 0.5 : (i < 14 ? 2.0 : 20.0)) * u(rng);
+    Jet zj[21], fj[14];
+    for (int i = 0; i < 21; ++i) zj[i] = Jet(z(i), i);
+    ASSERT_TRUE(panda(zj, zj + 14, fj));
+    Eigen::MatrixXd exact(14, 21), fd;
+    for (int r = 0; r < 14; ++r) exact.row(r) = fj[r].v.transpose();
+    const VectorFunction xdot = [&](const Eigen::VectorXd& x, Eigen::VectorXd* y) {
+      y->resize(14);
+      return panda(x.data(), x.data() + 14, y->data());
+    };
+    ASSERT_TRUE(CentralDifference(xdot, z, 14, &fd));
+    const JacobianComparison c = CompareJacobians(exact, fd);
+    EXPECT_LT(c.max_rel_err, 1e-6) << "row " << c.worst_row << " col " << c.worst_col;
+  }
+}
+
+// ---- Files the reader refuses, each with the element named.
+
+std::string TwoLink(const std::string& link2_inertial, const std::string& extra = "",
+                    const std::string& joint2_type = "continuous") {
+  return R"(<robot name="t"><link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/></joint>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="j2" type=")" + joint2_type + R"("><parent link="l1"/><child link="l2"/><axis xyz="0 0 1"/></joint>
+  <link name="l2"><inertial>)" + link2_inertial + R"(</inertial></link>)" + extra + "</robot>";
+}
+const std::string kGoodInertial =
+    R"(<mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>)";
+
+void ExpectRefused(const std::string& xml, const UrdfChainOptions& options,
+                   const std::string& message) {
+  try {
+    ParseUrdfChain(xml, "bad.urdf", options);
+    ADD_FAILURE() << "accepted; expected: " << message;
+  } catch (const std::runtime_error& e) {
+    const std::string what = e.what();
+    EXPECT_EQ(what.rfind("bad.urdf: ", 0), 0u) << what;
+    EXPECT_NE(what.find(message), std::string::npos) << what;
+  }
+}
+
+TEST(UrdfChainRefuses, FilesThatAreNotAChainOrNotPhysical) {
+  EXPECT_NO_THROW(ParseUrdfChain(TwoLink(kGoodInertial), "good.urdf", Tip("l2")));
+  ExpectRefused("<robot name=\"x\"", Tip("l2"), "not a valid URDF");
+  ExpectRefused(TwoLink(kGoodInertial), Tip("hand"), "there is no link 'hand'");
+  UrdfChainOptions reversed = Tip("l1");
+  reversed.base = "l2";
+  ExpectRefused(TwoLink(kGoodInertial), reversed, "'l2' is not an ancestor of link 'l1'");
+  ExpectRefused(TwoLink(R"(<mass value="-1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>)"),
+                Tip("l2"), "link 'l2' <inertial> <mass value=\"-1\">");
+  ExpectRefused(TwoLink(R"(<mass value="1"/><inertia ixx="1" ixy="2" ixz="0" iyy="1" iyz="0" izz="1"/>)"),
+                Tip("l2"), "link 'l2' <inertial> <inertia> is not positive definite");
+  ExpectRefused(TwoLink(R"(<mass value="1"/><inertia ixx="0.1" ixy="0" ixz="0" iyy="0.1" iyz="0" izz="1"/>)"),
+                Tip("l2"), "link 'l2' <inertial> <inertia> is not a rigid body's");
+  // A joint whose child link is missing.
+  ExpectRefused(TwoLink(kGoodInertial, R"(<joint name="j3" type="fixed"><parent link="l2"/><child link="ghost"/></joint>)"),
+                Tip("l2"), "ghost");
+  // A loop: l1 is also the child of a joint on l2.
+  ExpectRefused(TwoLink(kGoodInertial, R"(<joint name="back" type="fixed"><parent link="l2"/><child link="l1"/></joint>)"),
+                Tip("l2"), "link 'l1' is the child of two joints ('back' and 'j1')");
+  ExpectRefused(TwoLink(kGoodInertial, "", "floating"), Tip("l2"), "joint 'j2' is floating");
+  ExpectRefused(TwoLink(kGoodInertial, "", "revolute"), Tip("l2"), "not a valid URDF");
+  const std::string zero_effort = R"(<robot name="t"><link name="base"/>
+  <joint name="j1" type="revolute"><parent link="base"/><child link="l1"/><axis xyz="0 0 1"/>
+  <limit lower="-1" upper="1" effort="0" velocity="1"/></joint>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link></robot>)";
+  ExpectRefused(zero_effort, Tip("l1"), "joint 'j1' <limit effort> must be > 0");
+  UrdfChainOptions armature = Tip("l2");
+  armature.armature = {0.1};
+  ExpectRefused(TwoLink(kGoodInertial), armature, "armature has 1 values, the chain has 2");
+  UrdfChainOptions no_tip;
+  ExpectRefused(TwoLink(kGoodInertial), no_tip, "tip");
+  // A value that does not parse as a number: urdfdom's own message.
+  ExpectRefused(TwoLink(R"(<mass value="nan"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/>)"),
+                Tip("l2"), "Could not parse inertial element for Link [l2]");
+}
+
+TEST(UrdfChainRefuses, AFileThatIsMissingOrHasAnotherJointCount) {
+  try {
+    ReadUrdfChain(kDir + "/no_such.urdf", Tip("tip"));
+    ADD_FAILURE();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("no_such.urdf: cannot open"), std::string::npos);
+  }
+  try {
+    LoadUrdfChain<3>(kDir + "/two_link_arm.urdf", Tip("tip"));
+    ADD_FAILURE();
+  } catch (const std::runtime_error& e) {
+    EXPECT_NE(std::string(e.what()).find("has 2 moving joints (joint1, joint2), the model was "
+                                         "declared with 3"),
+              std::string::npos)
+        << e.what();
+  }
+}
+
+}  // namespace
+}  // namespace nmpc
