@@ -1,7 +1,8 @@
 include(GNUInstallDirs)
 
-add_executable(nmpc_check_jacobians check_jacobians.cc)
-target_link_libraries(nmpc_check_jacobians PRIVATE nmpc::nmpc CLI11::CLI11)
+add_executable(nmpc_check_jacobians check_jacobians.cc check_jacobians_urdf.cc)
+target_include_directories(nmpc_check_jacobians PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
+target_link_libraries(nmpc_check_jacobians PRIVATE nmpc::nmpc nmpc::urdf CLI11::CLI11)
 
 find_package(TBB QUIET CONFIG)
 nmpc_require(TBB_FOUND "oneTBB" libtbb-dev)

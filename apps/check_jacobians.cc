@@ -2,6 +2,7 @@
 // against central finite differences at many seeded random points.
 //
 //   nmpc_check_jacobians [--tol 1e-6] [--samples 200] [--seed 1] [--json FILE]
+//   nmpc_check_jacobians --urdf FILE --tip LINK [--base LINK] [...]
 //
 // For each function it prints the largest absolute error, the largest
 // relative error |ad - fd| / max(1, |fd|) (absolute floor 1, see
@@ -16,6 +17,8 @@
 // carries rounding noise (about 1e-9 relative) that small steps amplify, so
 // GP rows use larger central-difference steps: 1e-4 for the mean gradient,
 // 4e-3 with one Richardson extrapolation for the GP-NMPC sensitivities.
+// With --urdf, only the serial chain of that file (f and Phi, 1 to 7 joints,
+// at points inside the file's limits): a file that cannot be read is status 2.
 #include <cmath>
 #include <cstdio>
 #include <fstream>
@@ -25,6 +28,7 @@
 #include <vector>
 
 #include "common/cli.h"
+#include "common/model_checks.h"
 
 #include "nmpc/check/jacobian_check.h"
 #include "nmpc/check/ocp_jacobian_check.h"
@@ -37,81 +41,14 @@
 
 namespace {
 
-// One checked function g(p) with its exact Jacobian, on points drawn by
-// `sample`. Its columns are reported in named blocks (e.g. _x and _u).
-struct Check {
-  std::string name;
-  int input_size = 0, output_size = 0;
-  std::function<void(std::mt19937*, Eigen::VectorXd*)> sample;
-  std::function<bool(const Eigen::VectorXd&, Eigen::VectorXd*, Eigen::MatrixXd*)> eval;
-  std::vector<std::pair<std::string, int>> blocks;  // suffix, column count
-  double fd_step = 1e-6;  // relative central-difference step
-  bool extrapolate = false;  // Richardson-extrapolated differences
-  // When set, the exact Jacobian is compared with this one instead of with
-  // finite differences (e.g. the GP's analytic gradient against its Jet path).
-  std::function<bool(const Eigen::VectorXd&, Eigen::MatrixXd*)> reference;
-};
+using nmpc::apps::AddModelChecks;
+using nmpc::apps::Check;
 
 struct Row {
   std::string function;
   nmpc::JacobianComparison cmp;
   bool passed = false;
 };
-
-template <class Model>
-void AddModelChecks(const std::string& prefix, const Model& model,
-                    std::vector<Check>* checks) {
-  constexpr int nx = Model::kNx, nu = Model::kNu, nq = Model::kNq;
-  using Dyn = nmpc::AutoDiffDynamics<Model>;
-  auto sample = [](std::mt19937* rng, Eigen::VectorXd* p) {
-    std::uniform_real_distribution<double> angle(-M_PI, M_PI), rate(-3, 3),
-        torque(-20, 20);
-    p->resize(nx + nu);
-    for (int i = 0; i < nq; ++i) {
-      (*p)[i] = angle(*rng);
-      (*p)[nq + i] = rate(*rng);
-    }
-    for (int j = 0; j < nu; ++j) (*p)[nx + j] = torque(*rng);
-  };
-  struct Variant {
-    const char* name;
-    bool discrete;
-    nmpc::IntegrationMethod method;
-  };
-  for (const Variant& v : {Variant{"f", false, nmpc::IntegrationMethod::kRk4},
-                           Variant{"phi_rk4", true, nmpc::IntegrationMethod::kRk4},
-                           Variant{"phi_euler", true, nmpc::IntegrationMethod::kEuler}}) {
-    nmpc::Discretization d;
-    d.method = v.method;
-    auto dyn = std::make_shared<Dyn>(model, d);
-    const bool discrete = v.discrete;
-    Check c;
-    c.name = prefix + "." + v.name;
-    c.input_size = nx + nu;
-    c.output_size = nx;
-    c.sample = sample;
-    c.eval = [dyn, discrete](const Eigen::VectorXd& p, Eigen::VectorXd* y,
-                             Eigen::MatrixXd* J) {
-      const typename Dyn::State x = p.head<nx>();
-      const typename Dyn::Input u = p.tail<nu>();
-      typename Dyn::State out;
-      typename Dyn::StateMatrix A;
-      typename Dyn::InputMatrix B;
-      const bool ok = J == nullptr
-                          ? (discrete ? dyn->Discrete(x, u, &out) : dyn->Continuous(x, u, &out))
-                          : (discrete ? dyn->Discrete(x, u, &out, &A, &B)
-                                      : dyn->Continuous(x, u, &out, &A, &B));
-      *y = out;
-      if (J != nullptr) {
-        J->resize(nx, nx + nu);
-        *J << A, B;
-      }
-      return ok;
-    };
-    c.blocks = {{"_x", nx}, {"_u", nu}};
-    checks->push_back(c);
-  }
-}
 
 // A GP trained on 300 points of the paper scenario's excitation run at 30 %
 // mismatch (the forward residual of joint 1, ARD), and its mean gradient:
@@ -319,6 +256,28 @@ bool WriteJson(const std::string& path, const std::vector<Row>& rows, double tol
   return static_cast<bool>(out);
 }
 
+// Prints the table (and writes it as JSON); the exit status.
+int Report(const std::vector<Row>& rows, int samples, unsigned seed, double tol,
+           const std::string& json) {
+  std::printf("%-34s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
+              "worst", "result");
+  bool all = true;
+  for (const Row& r : rows) {
+    std::printf("%-34s %12.3e %12.3e  (%d,%d)  %s\n", r.function.c_str(), r.cmp.max_abs_err,
+                r.cmp.max_rel_err, r.cmp.worst_row, r.cmp.worst_col,
+                r.passed ? "ok" : "FAIL");
+    all = all && r.passed;
+  }
+  std::printf("%zu functions, %d samples each, seed %u, tol %.1e: %s\n", rows.size(),
+              samples, seed, tol, all ? "all passed" : "SOME FAILED");
+  if (!json.empty() && !WriteJson(json, rows, tol)) {
+    std::fprintf(stderr, "nmpc_check_jacobians: cannot write --json file '%s'\n",
+                 json.c_str());
+    return 2;
+  }
+  return all ? 0 : 1;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
@@ -338,9 +297,30 @@ int main(int argc, char** argv) {
       ->capture_default_str();
   app.add_option("--seed", seed, "seed of the random points")->capture_default_str();
   app.add_option("--json", json, "also write the table to this file as JSON");
+  std::string urdf, tip, base;
+  auto* urdf_flag = app.add_option("--urdf", urdf,
+                                   "check only the serial chain of this URDF file (with --tip)");
+  app.add_option("--tip", tip, "the chain's tip link in --urdf")->needs(urdf_flag);
+  app.add_option("--base", base, "the chain's base link in --urdf (default: the root)")
+      ->needs(urdf_flag);
   if (const auto status = nmpc::apps::Parse(app, argc, argv)) return *status;
 
   std::vector<Check> checks;
+  std::vector<Row> rows;
+  if (!urdf.empty()) {
+    if (tip.empty()) {
+      std::fprintf(stderr, "nmpc_check_jacobians: --urdf needs --tip LINK\n");
+      return 2;
+    }
+    try {
+      nmpc::apps::AddUrdfChecks(urdf, base, tip, &checks);
+    } catch (const std::exception& e) {
+      std::fprintf(stderr, "nmpc_check_jacobians: %s\n", e.what());
+      return 2;
+    }
+    rows = RunChecks(checks, samples, seed, tol);
+    return Report(rows, samples, seed, tol, json);
+  }
   AddModelChecks("arm", nmpc::TwoLinkArm(), &checks);
   AddModelChecks("arm_nominal_0.3",
                  nmpc::TwoLinkArm(nmpc::TwoLinkArmParameters().Scaled(0.3)), &checks);
@@ -355,24 +335,8 @@ int main(int argc, char** argv) {
   AddGpChecks(gps, &checks);
   AddNmpcCheck(0.3, &gps, &checks);
 
-  std::vector<Row> rows = RunChecks(checks, samples, seed, tol);
+  rows = RunChecks(checks, samples, seed, tol);
   AddTrackingProblemRows("ocp_tracking", nullptr, samples, seed, tol, &rows);
   AddTrackingProblemRows("ocp_tracking_gp", &gps, samples, seed, tol, &rows);
-  std::printf("%-34s %12s %12s %8s  %s\n", "function", "max_abs_err", "max_rel_err",
-              "worst", "result");
-  bool all = true;
-  for (const Row& r : rows) {
-    std::printf("%-34s %12.3e %12.3e  (%d,%d)  %s\n", r.function.c_str(), r.cmp.max_abs_err,
-                r.cmp.max_rel_err, r.cmp.worst_row, r.cmp.worst_col,
-                r.passed ? "ok" : "FAIL");
-    all = all && r.passed;
-  }
-  std::printf("%zu functions, %d samples each, seed %u, tol %.1e: %s\n", rows.size(),
-              samples, seed, tol, all ? "all passed" : "SOME FAILED");
-  if (!json.empty() && !WriteJson(json, rows, tol)) {
-    std::fprintf(stderr, "nmpc_check_jacobians: cannot write --json file '%s'\n",
-                 json.c_str());
-    return 2;
-  }
-  return all ? 0 : 1;
+  return Report(rows, samples, seed, tol, json);
 }

@@ -70,6 +70,9 @@ if(NMPC_WITH_URDF)
   add_library(nmpc::urdf ALIAS nmpc_urdf)
   target_link_libraries(nmpc_urdf PUBLIC nmpc PRIVATE urdfdom::urdfdom_model)
   set_target_properties(nmpc_urdf PROPERTIES POSITION_INDEPENDENT_CODE ON EXPORT_NAME urdf)
+  # The shipped robots, for users of the installed toolkit: <prefix>/share/nmpc/urdf.
+  install(DIRECTORY ${PROJECT_SOURCE_DIR}/urdf/ DESTINATION ${CMAKE_INSTALL_DATADIR}/nmpc/urdf
+          FILES_MATCHING PATTERN "*.urdf")
 endif()
 set(NMPC_CONFIG_WITH_URDF ${NMPC_WITH_URDF})
 

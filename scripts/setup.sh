@@ -17,6 +17,7 @@ packages=(
   gnuplot-nox                    # plots of the comparison (PNG, no X needed)
   clang libclang-rt-14-dev       # libFuzzer targets (scripts/fuzz.sh)
   valgrind                       # instruction counts (scripts/profile.sh)
+  liburdfdom-dev                 # urdfdom 3.0: robots from URDF files (nmpc::urdf)
 )
 
 missing=()

@@ -92,7 +92,29 @@ if(NMPC_BUILD_APPS)
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/jacobians.json
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/check_jacobians_json.cmake)
-  foreach(bad "--tol;-1" "--tol;abc" "--tol;nan" "--samples;0" "--no-such-flag")
+  # A user's robot: the shipped URDF files pass; a bad file or tip is status 2, named.
+  add_test(NAME app.check_jacobians.urdf_panda
+           COMMAND nmpc_check_jacobians --urdf ${PROJECT_SOURCE_DIR}/urdf/panda.urdf
+                   --tip panda_link8 --samples 50)
+  add_test(NAME app.check_jacobians.urdf_two_link
+           COMMAND nmpc_check_jacobians --urdf ${PROJECT_SOURCE_DIR}/urdf/two_link_arm.urdf
+                   --tip tip --samples 50)
+  add_test(NAME app.check_jacobians.urdf_bad_tip
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
+                   "-DARGS=--urdf;${PROJECT_SOURCE_DIR}/urdf/panda.urdf;--tip;hand"
+                   -DSTATUS=2 "-DMESSAGE=panda.urdf: there is no link 'hand' (the tip)"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  add_test(NAME app.check_jacobians.urdf_no_tip
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
+                   "-DARGS=--urdf;${PROJECT_SOURCE_DIR}/urdf/panda.urdf"
+                   -DSTATUS=2 "-DMESSAGE=--urdf needs --tip LINK"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  add_test(NAME app.check_jacobians.urdf_not_a_urdf
+           COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
+                   "-DARGS=--urdf;${CMAKE_CURRENT_SOURCE_DIR}/apps/bad_scenario.yaml;--tip;x"
+                   -DSTATUS=2 "-DMESSAGE=bad_scenario.yaml: not a valid URDF"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  foreach(bad "--tol;-1" "--tol;abc" "--tol;nan" "--samples;0" "--no-such-flag" "--tip;x")
     string(REPLACE ";" "_" name "${bad}")
     add_test(NAME app.check_jacobians.bad_flag${name}
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_check_jacobians>
@@ -161,6 +183,7 @@ if(NOT NMPC_SANITIZE)
                    -DSOURCE_DIR=${CMAKE_CURRENT_SOURCE_DIR}/install
                    -DWORK_DIR=${CMAKE_CURRENT_BINARY_DIR}/install_check
                    -DEXPECT_IPOPT=${NMPC_WITH_IPOPT} -DEXPECT_APPS=${NMPC_BUILD_APPS}
+                   -DEXPECT_URDF=${NMPC_WITH_URDF}
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/install/run_install_check.cmake)
 endif()
 

@@ -18,12 +18,15 @@ endif()
 string(REPLACE ";" "\\;" components_arg "${components}")
 run(${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/build
     -DCMAKE_PREFIX_PATH=${prefix} -DCMAKE_BUILD_TYPE=Release
-    "-DWANT_COMPONENTS=${components_arg}")
+    "-DWANT_COMPONENTS=${components_arg}" -DWANT_URDF=${EXPECT_URDF})
 run(${CMAKE_COMMAND} --build ${WORK_DIR}/build)
 run(${WORK_DIR}/build/consumer)
 run(${WORK_DIR}/build/consumer_scenario)
 if(EXPECT_IPOPT)
   run(${WORK_DIR}/build/consumer_ipopt)
+endif()
+if(EXPECT_URDF)  # the robot files are installed in <prefix>/share/nmpc/urdf
+  run(${WORK_DIR}/build/consumer_urdf ${prefix}/share/nmpc/urdf/panda.urdf)
 endif()
 # A component the toolkit does not have fails the consumer's configure.
 execute_process(COMMAND ${CMAKE_COMMAND} -S ${SOURCE_DIR} -B ${WORK_DIR}/bogus
@@ -39,6 +42,8 @@ if(NOT EXPECT_APPS)
   return()
 endif()
 run(${prefix}/bin/nmpc_check_jacobians --help)
+run(${prefix}/bin/nmpc_check_jacobians --urdf ${prefix}/share/nmpc/urdf/panda.urdf
+    --tip panda_link8 --samples 5)
 if(NOT EXISTS ${prefix}/share/nmpc/scenarios/paper.yaml)
   message(FATAL_ERROR "no scenario files in ${prefix}/share/nmpc/scenarios")
 endif()
