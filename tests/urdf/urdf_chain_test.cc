@@ -328,6 +328,19 @@ TEST(UrdfChain, PandaJetJacobianMatchesFiniteDifferences) {
     ASSERT_TRUE(CentralDifference(xdot, z, 14, &fd));
     const JacobianComparison c = CompareJacobians(exact, fd);
     EXPECT_LT(c.max_rel_err, 1e-6) << "row " << c.worst_row << " col " << c.worst_col;
+    // operator() on Jets takes the implicit-function path (RNEA on Jets, M^-1
+    // in doubles); the plain path pushes the Jets through CRBA and Cholesky.
+    Jet plain[14];
+    ASSERT_TRUE(panda.ForwardDynamics(zj, zj + 14, plain));
+    double value[14];
+    ASSERT_TRUE(panda.ForwardDynamics(z.data(), z.data() + 14, value));
+    for (int r = 0; r < 14; ++r) {
+      EXPECT_EQ(fj[r].a, value[r]) << r;  // the values are the double path's
+      EXPECT_NEAR(fj[r].a, plain[r].a, 1e-12 * std::max(1.0, std::abs(value[r]))) << r;
+      EXPECT_LT((fj[r].v - plain[r].v).cwiseAbs().maxCoeff(),
+                1e-12 * std::max(1.0, plain[r].v.cwiseAbs().maxCoeff()))
+          << r;
+    }
   }
 }
 

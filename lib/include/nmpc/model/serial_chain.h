@@ -18,7 +18,8 @@
 //     out (velocities, accelerations) and one pass in (forces), O(N);
 //   - MassMatrix: the composite-rigid-body algorithm (CRBA), O(N^2);
 //   - operator(): the bias C + G + F by one RNEA pass with ddq = 0, then
-//     ddq = M^{-1} (tau - bias) by a Cholesky factorisation of M.
+//     ddq = M^{-1} (tau - bias) by a Cholesky factorisation of M; on Jets,
+//     the derivatives of that from one RNEA pass on Jets (see operator()).
 // Coriolis and Gravity are RNEA passes with gravity off or velocity off.
 // F(dq) = damping dq + friction tanh(dq / friction_velocity): Coulomb
 // friction smoothed so that Gauss-Newton and Ipopt see a differentiable model.
@@ -34,6 +35,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -128,6 +130,12 @@ std::vector<ChainLink> CompileChain(const SerialChainDescription& d,
 
 template <typename T>
 using Vec3 = Eigen::Matrix<T, 3, 1>;
+
+// True for ceres::Jet<double, K> (not for nested Jets).
+template <typename T>
+struct IsDoubleJet : std::false_type {};
+template <int K>
+struct IsDoubleJet<ceres::Jet<double, K>> : std::true_type {};
 
 // E^T v for a constant rotation E and a vector of any scalar.
 template <typename T>
@@ -236,8 +244,26 @@ class SerialChain {
 
   // The model concept (model.h): xdot = (dq, M^{-1} (tau - C - G - F)), with
   // C + G from one RNEA pass. False when M(q) is not positive definite.
+  //
+  // For T = ceres::Jet<double, K> it does not push the Jets through the CRBA
+  // and the Cholesky factorisation: with ddq = FD(q, dq, tau) in doubles and
+  // ID the inverse dynamics, ID(q, dq, FD(q, dq, tau)) = tau gives
+  //   dFD/d(q, dq) = -M^{-1} dID/d(q, dq),   dFD/dtau = M^{-1},
+  // where dID/d(q, dq) comes from one RNEA pass on Jets of width 2N, whatever
+  // K the caller uses (21 for the Panda's x and u). The chain rule then maps
+  // the caller's derivative parts. ForwardDynamics is the plain path on any
+  // scalar (tests check that the two agree).
   template <typename T>
   bool operator()(const T* x, const T* u, T* xdot) const {
+    if constexpr (internal::IsDoubleJet<T>::value) {
+      return JetForwardDynamics(x, u, xdot);
+    } else {
+      return ForwardDynamics(x, u, xdot);
+    }
+  }
+
+  template <typename T>
+  bool ForwardDynamics(const T* x, const T* u, T* xdot) const {
     const Eigen::Map<const Vec<T>> q(x), dq(x + N), tau(u);
     const Vec<T> qv = q, dqv = dq;
     Vec<T> rhs = Rnea(qv, &dqv, static_cast<const Vec<T>*>(nullptr), true);
@@ -256,6 +282,12 @@ class SerialChain {
     velocity = dqv;
     return true;
   }
+
+  // d(xdot)/d(x, u) at doubles, as operator() on Jets uses it: rows N..2N-1
+  // of [A B] (the velocity rows are [0 I 0]). False when M(q) is not
+  // positive definite.
+  bool AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
+                            Eigen::Matrix<double, N, 3 * N>* jacobian) const;
 
   // Energies (armature included in the kinetic one) and the tip frame in the
   // base frame.
@@ -327,6 +359,25 @@ class SerialChain {
       }
       if (ddq != nullptr && l.armature != 0.0) (*tau)(i) += l.armature * (*ddq)(i);
     }
+  }
+
+  template <typename Jet>
+  bool JetForwardDynamics(const Jet* x, const Jet* u, Jet* xdot) const {
+    double xa[2 * N], ua[N];
+    for (int i = 0; i < 2 * N; ++i) xa[i] = x[i].a;
+    for (int i = 0; i < N; ++i) ua[i] = u[i].a;
+    Vec<double> ddq;
+    Eigen::Matrix<double, N, 3 * N> J;
+    if (!AccelerationJacobian(xa, ua, &ddq, &J)) return false;
+    for (int i = 0; i < N; ++i) {
+      xdot[i] = x[N + i];
+      Jet& out = xdot[N + i];
+      out.a = ddq(i);
+      out.v.setZero();
+      for (int j = 0; j < 2 * N; ++j) out.v += J(i, j) * x[j].v;
+      for (int j = 0; j < N; ++j) out.v += J(i, 2 * N + j) * u[j].v;
+    }
+    return true;
   }
 
   SerialChainDescription description_;
@@ -459,6 +510,34 @@ Eigen::Matrix<T, N, N> SerialChain<N>::MassMatrix(const Vec<T>& q) const {
     }
   }
   return M;
+}
+
+template <int N>
+bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
+                                          Eigen::Matrix<double, N, 3 * N>* jacobian) const {
+  using Jet = ceres::Jet<double, 2 * N>;
+  const Eigen::Map<const Vec<double>> q(x), dq(x + N), tau(u);
+  const Vec<double> qv = q, dqv = dq;
+  Vec<double> rhs = Rnea(qv, &dqv, static_cast<const Vec<double>*>(nullptr), true);
+  AddJointTerms(dqv, static_cast<const Vec<double>*>(nullptr), &rhs);
+  rhs = tau - rhs;
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(MassMatrix(qv));
+  if (llt.info() != Eigen::Success) return false;
+  *ddq = llt.solve(rhs);
+  // dID/d(q, dq) at ddq, by one RNEA pass on Jets of width 2N.
+  Vec<Jet> qj, dqj, ddqj;
+  for (int i = 0; i < N; ++i) {
+    qj(i) = Jet(q(i), i);
+    dqj(i) = Jet(dq(i), N + i);
+    ddqj(i) = Jet((*ddq)(i));
+  }
+  Vec<Jet> id = Rnea(qj, &dqj, &ddqj, true);
+  AddJointTerms(dqj, &ddqj, &id);
+  Eigen::Matrix<double, N, 3 * N> D;
+  for (int i = 0; i < N; ++i) D.row(i).template head<2 * N>() = -id(i).v.transpose();
+  D.template rightCols<N>().setIdentity();
+  *jacobian = llt.solve(D);
+  return true;
 }
 
 template <int N>
