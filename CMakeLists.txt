@@ -53,7 +53,8 @@ endif()
 
 find_package(urdfdom QUIET)
 option(NMPC_WITH_URDF "Build the URDF reader nmpc::urdf (liburdfdom-dev)" ${urdfdom_FOUND})
-if(NMPC_WITH_URDF OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS)
+if(NMPC_WITH_URDF OR NMPC_BUILD_APPS OR NMPC_BUILD_TESTS OR NMPC_BUILD_BENCHMARKS
+   OR NMPC_BUILD_FUZZERS)
   nmpc_require(urdfdom_FOUND "urdfdom" liburdfdom-dev)
   set(NMPC_WITH_URDF ON)
 endif()

@@ -26,9 +26,9 @@ void AddChain(const SerialChainDescription& d, std::vector<Check>* checks) {
   AddModelChecks("urdf", chain, checks, box);
   // A URDF has no rotor inertia: a light wrist link (0.54 kg on the Panda) at
   // its torque limit accelerates at 1e4 rad/s^2, where a 1e-6 step's rounding
-  // (eps |f| / h) reaches 1e-5. Measured on the Panda over 200 points, the
-  // worst relative error of f_x with one Richardson extrapolation: 1.4e-6 at
-  // a step of 3e-3 (truncation), 1.1e-7 at 1e-3, 2.8e-6 at 1e-4 (rounding).
+  // (eps |f| / h) reaches 1e-5. A step of 1e-3 with one Richardson
+  // extrapolation is the best of 3e-3, 1e-3 and 1e-4 on the Panda
+  // (tests/urdf/urdf_chain_test.cc, PandaFiniteDifferenceStepSweep).
   for (std::size_t i = first; i < checks->size(); ++i) {
     (*checks)[i].fd_step = 1e-3;
     (*checks)[i].extrapolate = true;

@@ -6,7 +6,10 @@
 #   2. the horizon table of the paper's NMPC (nmpc_horizon_bench: condensed
 #      against the OCP layer's Riccati SQP at horizons 10-80, converged and
 #      real-time iteration, with and without torque limits),
-#   3. the examples' closed loops (their median and worst step), and the
+#   3. the joints table (nmpc_joints_bench: the hand-written two-link arm
+#      against URDF chains of 2, 3 and 7 joints: xdot and RK4 with their Jet
+#      Jacobians, converged and real-time-iteration NMPC steps),
+#   4. the examples' closed loops (their median and worst step), and the
 #      compile time of each example file.
 set -euo pipefail
 cd "$(dirname "$0")/.."
@@ -14,12 +17,14 @@ scripts/setup.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
 examples=$(sed -n 's/^foreach(example \(.*\))$/\1/p' examples/CMakeLists.txt)
-cmake --build build -j "$jobs" --target nmpc_bench nmpc_horizon_bench $examples
+cmake --build build -j "$jobs" --target nmpc_bench nmpc_horizon_bench nmpc_joints_bench $examples
 echo "== machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
 echo "== per-step benchmarks (nmpc_bench)"
 build/tests/bench/nmpc_bench "$@"
 echo "== horizon table (nmpc_horizon_bench)"
 build/tests/bench/nmpc_horizon_bench
+echo "== joints table (nmpc_joints_bench)"
+build/tests/bench/nmpc_joints_bench
 echo "== examples (their own closed loops)"
 for e in $examples; do
   if [ -x "build/examples/$e" ]; then echo "-- $e"; "build/examples/$e"; fi

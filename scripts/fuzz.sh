@@ -17,10 +17,13 @@ CXX=clang++ CC=clang cmake -S . -B build-fuzz -DCMAKE_BUILD_TYPE=RelWithDebInfo 
   -DNMPC_BUILD_FUZZERS=ON -DNMPC_BUILD_TESTS=OFF -DNMPC_BUILD_BENCHMARKS=OFF \
   -DNMPC_BUILD_APPS=OFF -DNMPC_WITH_IPOPT=OFF >/dev/null
 cmake --build build-fuzz -j "$jobs"
-for target in gp_file cli scenario_file; do
+for target in gp_file cli scenario_file urdf; do
   mkdir -p "build-fuzz/corpus/$target"
   echo "== fuzzing $target for $seconds s"
-  (cd build-fuzz && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 \
+  # urdfdom leaks what it built when it refuses some files: tests/fuzz/urdfdom.supp.
+  suppressions=
+  [ "$target" = urdf ] && suppressions=suppressions=../tests/fuzz/urdfdom.supp
+  (cd build-fuzz && ASAN_OPTIONS=detect_leaks=1 UBSAN_OPTIONS=print_stacktrace=1 LSAN_OPTIONS=$suppressions \
     "./tests/fuzz/nmpc_fuzz_$target" -max_total_time="$seconds" -max_len=4096 \
       -timeout=10 -rss_limit_mb=2048 -print_final_stats=1 \
       "corpus/$target" "../tests/fuzz/corpus/$target" 2>&1 | tail -n 12)

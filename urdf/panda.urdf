@@ -10,7 +10,8 @@
      of 0.1 N m s/rad on every joint and no Coulomb friction. Franka's
      reflected rotor inertias (armature) are not a URDF element: give them as
      UrdfChainOptions::armature (0.6057 0.6057 0.4625 0.4625 0.2055 0.2055
-     0.2055 kg m^2; scenarios/panda.yaml does). No hand: the chain ends at
+     0.2055 kg m^2, as tests/urdf/urdf_chain_test.cc and
+     tests/bench/joints_bench.cc do). No hand: the chain ends at
      the flange, panda_link8. -->
 <robot name="panda">
   <link name="panda_link0"/>

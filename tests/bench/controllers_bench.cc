@@ -23,6 +23,7 @@
 #include <chrono>
 
 #include "common/recorded_qps.h"
+#include "common/machine.h"
 #include "nmpc/control/box_qp.h"
 #include "nmpc/sim/paper_scenario.h"
 #ifdef NMPC_HAVE_IPOPT
@@ -96,15 +97,6 @@ Recording Record(const std::string& name) {
   return r;
 }
 
-std::string CpuName() {
-  std::ifstream f("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(f, line)) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown CPU";
-}
-
 }  // namespace
 
 TEST_CASE("control step", "[controllers]") {
@@ -131,7 +123,7 @@ TEST_CASE("closed loop", "[controllers]") {
   static bool printed = false;
   if (!printed) {
     printed = true;
-    std::printf("\nmachine: %s, %u hardware threads\n", CpuName().c_str(),
+    std::printf("\nmachine: %s, %u hardware threads\n", nmpc::testing::CpuName().c_str(),
                 std::max(1u, std::thread::hardware_concurrency()));
     std::printf("per control step over 5 runs of 1000 steps, 20%% mismatch (us):\n");
     std::printf("%-15s %-22s %9s %9s %9s %9s %9s %7s\n", "scenario", "", "median", "mean",

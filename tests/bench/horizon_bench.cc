@@ -18,6 +18,7 @@
 #include <string>
 #include <vector>
 
+#include "common/machine.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/control/ocp_nmpc.h"
 #include "nmpc/sim/paper_scenario.h"
@@ -25,15 +26,6 @@
 namespace {
 
 using nmpc::TwoLinkArm;
-
-std::string Machine() {
-  std::ifstream cpu("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(cpu, line)) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown CPU";
-}
 
 struct Timing {
   double median_us = 0.0, feedback_us = 0.0, iterations = 0.0;
@@ -94,7 +86,7 @@ int main(int argc, char** argv) {
     return 2;
   }
   std::printf("machine: %s; paper scenario, delta = 0.1, %d steps, best median of %d passes\n",
-              Machine().c_str(), steps, passes);
+              nmpc::testing::CpuName().c_str(), steps, passes);
   for (bool limited : {false, true}) {
     std::printf("\n%s\n", limited ? "torque-limited (|tau1| <= 25, |tau2| <= 7 N m)" : "unconstrained");
     std::printf("| horizon | condensed nmpc | ocp nmpc (Riccati) | condensed nmpc_rti (feedback) | ocp nmpc_rti (feedback) |\n");

@@ -22,6 +22,7 @@
 #include <string>
 #include <vector>
 
+#include "common/machine.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/model/autodiff_dynamics.h"
 #include "nmpc/model/two_link_arm.h"
@@ -30,15 +31,6 @@
 #include "nmpc/urdf/urdf_chain.h"
 
 namespace {
-
-std::string Machine() {
-  std::ifstream cpu("/proc/cpuinfo");
-  std::string line;
-  while (std::getline(cpu, line)) {
-    if (line.rfind("model name", 0) == 0) return line.substr(line.find(':') + 2);
-  }
-  return "unknown CPU";
-}
 
 // Median of `rounds` timings of `batch` calls, in microseconds per call.
 template <class F>
@@ -145,7 +137,7 @@ int main(int argc, char** argv) {
   }
   const std::string dir = NMPC_URDF_DIR;
   std::printf("machine: %s; medians; nmpc and rti over %d closed-loop steps, best of %d\n",
-              Machine().c_str(), steps, passes);
+              nmpc::testing::CpuName().c_str(), steps, passes);
   std::printf("%-22s %6s %9s %9s %10s %6s %10s %9s %11s %10s\n", "model", "joints",
               "xdot+J us", "rk4+J us", "nmpc us", "lin", "rti us", "fb us", "nmpc rmse",
               "rti rmse");

@@ -344,6 +344,105 @@ TEST(UrdfChain, PandaJetJacobianMatchesFiniteDifferences) {
   }
 }
 
+// The step nmpc_check_jacobians --urdf uses (1e-3, one Richardson
+// extrapolation), against a larger and a smaller one, at points inside the
+// Panda's limits without armature (the hardest case: 1e4 rad/s^2).
+TEST(UrdfChain, PandaFiniteDifferenceStepSweep) {
+  UrdfChainOptions o = Tip("panda_link8");
+  const SerialChain<7> panda(ReadUrdfChain(kDir + "/panda.urdf", o).description);
+  using Jet = ceres::Jet<double, 21>;
+  std::vector<double> worst;
+  for (double step : {3e-3, 1e-3, 1e-4}) {
+    std::mt19937 rng(1);
+    std::uniform_real_distribution<double> unit(0.0, 1.0);
+    double w = 0.0;
+    for (int t = 0; t < 200; ++t) {
+      Eigen::VectorXd z(21);
+      for (int i = 0; i < 7; ++i) {
+        z(i) = panda.lower()(i) + (panda.upper()(i) - panda.lower()(i)) * unit(rng);
+        z(7 + i) = (2 * unit(rng) - 1) * panda.velocity_limit()(i);
+        z(14 + i) = (2 * unit(rng) - 1) * panda.effort_limit()(i);
+      }
+      Jet zj[21], fj[14];
+      for (int i = 0; i < 21; ++i) zj[i] = Jet(z(i), i);
+      ASSERT_TRUE(panda(zj, zj + 14, fj));
+      Eigen::MatrixXd exact(14, 21), fd;
+      for (int r = 0; r < 14; ++r) exact.row(r) = fj[r].v.transpose();
+      const VectorFunction f = [&](const Eigen::VectorXd& x, Eigen::VectorXd* y) {
+        y->resize(14);
+        return panda(x.data(), x.data() + 14, y->data());
+      };
+      ASSERT_TRUE(ExtrapolatedCentralDifference(f, z, 14, &fd, step));
+      w = std::max(w, CompareJacobians(exact, fd).max_rel_err);
+    }
+    worst.push_back(w);
+  }
+  std::printf("worst relative error of f_x, f_u over 200 points at steps 3e-3, 1e-3, 1e-4: "
+              "%.2g %.2g %.2g\n", worst[0], worst[1], worst[2]);
+  EXPECT_LT(worst[1], 1e-6);
+  EXPECT_LT(worst[1], worst[0]);
+  EXPECT_LT(worst[1], worst[2]);
+}
+
+// The hand-written forward-mode derivatives of the RNEA against the RNEA on
+// Jets, on the Panda (revolute) and on a chain with prismatic joints and
+// Coulomb friction.
+template <int N>
+void ExpectDerivativesMatchJets(const SerialChain<N>& chain, std::mt19937* rng) {
+  using Jet = ceres::Jet<double, 2 * N>;
+  using Vec = Eigen::Matrix<double, N, 1>;
+  std::uniform_real_distribution<double> u(-2.0, 2.0);
+  for (int trial = 0; trial < 20; ++trial) {
+    Vec q, dq, ddq;
+    for (int i = 0; i < N; ++i) {
+      q(i) = u(*rng);
+      dq(i) = u(*rng);
+      ddq(i) = 5.0 * u(*rng);
+    }
+    Eigen::Matrix<Jet, N, 1> qj, dqj, ddqj;
+    for (int i = 0; i < N; ++i) {
+      qj(i) = Jet(q(i), i);
+      dqj(i) = Jet(dq(i), N + i);
+      ddqj(i) = Jet(ddq(i));
+    }
+    const Eigen::Matrix<Jet, N, 1> id = chain.InverseDynamics(qj, dqj, ddqj);
+    Eigen::Matrix<double, N, 2 * N> by_jets, by_hand;
+    for (int i = 0; i < N; ++i) by_jets.row(i) = id(i).v.transpose();
+    chain.InverseDynamicsDerivatives(q, dq, ddq, &by_hand);
+    EXPECT_LT((by_hand - by_jets).cwiseAbs().maxCoeff(),
+              1e-12 * std::max(1.0, by_jets.cwiseAbs().maxCoeff()))
+        << "\n" << by_hand - by_jets;
+  }
+}
+
+TEST(UrdfChain, HandWrittenRneaDerivativesEqualTheJets) {
+  std::mt19937 rng(21);
+  ExpectDerivativesMatchJets(Panda(), &rng);
+  // Prismatic joints between revolute ones, turned axes, Coulomb friction.
+  const std::string xml = R"(<robot name="mixed"><link name="base"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="a"/>
+    <origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.5"/><axis xyz="1 1 0"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/><dynamics damping="0.5" friction="0.3"/></joint>
+  <link name="a"><inertial><origin xyz="0.05 -0.02 0.1" rpy="0.1 0.2 0.3"/><mass value="2"/>
+    <inertia ixx="0.03" ixy="0.001" ixz="0" iyy="0.02" iyz="0.002" izz="0.025"/></inertial></link>
+  <joint name="turn" type="continuous"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0.3 0" rpy="1.0 0 0.4"/><axis xyz="0 0.6 0.8"/><dynamics friction="0.2"/></joint>
+  <link name="b"><inertial><origin xyz="0.2 0 0.05"/><mass value="1.5"/>
+    <inertia ixx="0.01" ixy="0" ixz="0.002" iyy="0.03" iyz="0" izz="0.03"/></inertial></link>
+  <joint name="slide2" type="prismatic"><parent link="b"/><child link="c"/>
+    <origin xyz="0.4 0 0" rpy="0 0.7 0"/><axis xyz="0 0 -1"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/></joint>
+  <link name="c"><inertial><origin xyz="0 0.1 0.1"/><mass value="0.8"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.006"/></inertial></link>
+  <joint name="turn2" type="revolute"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.2"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>
+  <link name="d"><inertial><origin xyz="0 0.15 0"/><mass value="0.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
+</robot>)";
+  const SerialChain<4> mixed(ParseUrdfChain(xml, "mixed.urdf", Tip("d")).description);
+  ExpectDerivativesMatchJets(mixed, &rng);
+}
+
 // ---- Files the reader refuses, each with the element named.
 
 std::string TwoLink(const std::string& link2_inertial, const std::string& extra = "",

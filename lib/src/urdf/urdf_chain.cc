@@ -276,6 +276,21 @@ class Capture : public console_bridge::OutputHandler {
   std::string messages_;
 };
 
+// urdfdom's links hold their children by shared_ptr: a file with a loop (a
+// link that is its own descendant) makes a cycle that would never be freed.
+// Cutting every link's edges on the way out frees any model.
+struct ReleaseModel {
+  urdf::ModelInterfaceSharedPtr model;
+  ~ReleaseModel() {
+    if (!model) return;
+    for (auto& [name, link] : model->links_) {
+      link->child_links.clear();
+      link->child_joints.clear();
+      link->parent_joint.reset();
+    }
+  }
+};
+
 std::mutex& ParserMutex() {
   static std::mutex m;
   return m;
@@ -305,7 +320,8 @@ UrdfChain ParseUrdfChain(const std::string& xml, const std::string& source,
                          const UrdfChainOptions& options) {
   std::string why;
   if (!options.IsValid(&why)) throw std::runtime_error(source + ": UrdfChainOptions: " + why);
-  urdf::ModelInterfaceSharedPtr model;
+  ReleaseModel release;
+  urdf::ModelInterfaceSharedPtr& model = release.model;
   std::string messages;
   {
     const std::lock_guard<std::mutex> lock(ParserMutex());

@@ -40,6 +40,7 @@
 
 #include <Eigen/Cholesky>
 #include <Eigen/Core>
+#include <Eigen/Geometry>
 
 #include "nmpc/common/scalar.h"
 #include "nmpc/model/manipulator.h"
@@ -283,6 +284,14 @@ class SerialChain {
     return true;
   }
 
+  // d tau / d(q, dq) of InverseDynamics at (q, dq, ddq): the RNEA's
+  // forward-mode derivatives written out on 3 x 2N matrices (each vector of
+  // the recursion carries its derivatives by q and dq), in doubles. Tests
+  // check it against the RNEA on Jets.
+  void InverseDynamicsDerivatives(const Vec<double>& q, const Vec<double>& dq,
+                                  const Vec<double>& ddq,
+                                  Eigen::Matrix<double, N, 2 * N>* derivatives) const;
+
   // d(xdot)/d(x, u) at doubles, as operator() on Jets uses it: rows N..2N-1
   // of [A B] (the velocity rows are [0 I 0]). False when M(q) is not
   // positive definite.
@@ -341,6 +350,11 @@ class SerialChain {
     return internal::Rotate(links_[i].rotation,
                             links_[i].prismatic ? v : internal::Turn(j.c, j.s, v));
   }
+
+  // Each body's frame in the base's, base to tip: visit(i, R_i, p_i); R and p
+  // end as the last body's.
+  template <typename T, class Visit>
+  void WalkBodies(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* R, Vec3<T>* p, Visit&& visit) const;
 
   // RNEA without the joint terms: the joint forces that give the bodies the
   // acceleration ddq (none when null) at velocity dq (none when null), with
@@ -513,9 +527,113 @@ Eigen::Matrix<T, N, N> SerialChain<N>::MassMatrix(const Vec<T>& q) const {
 }
 
 template <int N>
+void SerialChain<N>::InverseDynamicsDerivatives(const Vec<double>& q, const Vec<double>& dq,
+                                                const Vec<double>& ddq,
+                                                Eigen::Matrix<double, N, 2 * N>* out) const {
+  using V = Eigen::Vector3d;
+  using D = Eigen::Matrix<double, 3, 2 * N>;  // d/dq in columns 0..N-1, d/ddq in N..2N-1
+  const auto skew = [](const V& v) {
+    Eigen::Matrix3d S;
+    S << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
+    return S;
+  };
+  std::array<Joint<double>, N> joint;
+  std::array<Eigen::Matrix3d, N> to_parent;  // E Rz(q) (E for a prismatic joint)
+  std::array<V, N> force, moment;
+  std::array<D, N> dforce, dmoment;
+  V w = V::Zero(), dw = V::Zero(), a = -gravity_;
+  D Dw = D::Zero(), Ddw = D::Zero(), Da = D::Zero();
+  for (int i = 0; i < N; ++i) {
+    const internal::ChainLink& l = links_[i];
+    joint[i] = Place(i, q(i));
+    const Joint<double>& j = joint[i];
+    Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
+    if (!l.prismatic) Rz << j.c, -j.s, 0.0, j.s, j.c, 0.0, 0.0, 0.0, 1.0;
+    to_parent[i] = l.rotation * Rz;
+    const Eigen::Matrix3d RT = to_parent[i].transpose();
+    // The acceleration of the child's origin in the parent's frame.
+    const V t = w.cross(j.r);
+    D Dt = -skew(j.r) * Dw;
+    D Dap = Da - skew(j.r) * Ddw - skew(t) * Dw;
+    if (l.prismatic) {  // r moves with q_i along E z
+      const V rq = l.rotation.col(2);
+      Dt.col(i) += w.cross(rq);
+      Dap.col(i) += dw.cross(rq);
+    }
+    Dap += skew(w) * Dt;
+    const V ap = a + dw.cross(j.r) + w.cross(t);
+    // To the child's frame; a revolute joint's turn adds d/dq_i (y1, -y0, 0).
+    const auto to_child = [&](const V& v, const D& Dv, V* y, D* Dy) {
+      *y = RT * v;
+      *Dy = RT * Dv;
+      if (!l.prismatic) Dy->col(i) += V((*y)(1), -(*y)(0), 0.0);
+    };
+    V w_in;
+    D Dw_in;
+    to_child(w, Dw, &w_in, &Dw_in);
+    to_child(ap, Dap, &a, &Da);
+    to_child(V(dw), D(Ddw), &dw, &Ddw);
+    w = w_in;
+    Dw = Dw_in;
+    const double qd = dq(i), qdd = ddq(i);
+    if (l.prismatic) {
+      a(2) += qdd;
+      a(0) += 2.0 * w(1) * qd;
+      a(1) -= 2.0 * w(0) * qd;
+      Da.row(0) += (2.0 * qd) * Dw.row(1);
+      Da.row(1) -= (2.0 * qd) * Dw.row(0);
+      Da(0, N + i) += 2.0 * w(1);
+      Da(1, N + i) -= 2.0 * w(0);
+    } else {
+      dw(2) += qdd;
+      dw(0) += w_in(1) * qd;
+      dw(1) -= w_in(0) * qd;
+      Ddw.row(0) += qd * Dw_in.row(1);
+      Ddw.row(1) -= qd * Dw_in.row(0);
+      Ddw(0, N + i) += w_in(1);
+      Ddw(1, N + i) -= w_in(0);
+      w(2) += qd;
+      Dw(2, N + i) += 1.0;
+    }
+    const V& h = l.first_moment;
+    const Eigen::Matrix3d& I = l.inertia;
+    const V Iw = I * w, u = w.cross(h);
+    const Eigen::Matrix3d Sw = skew(w), Sh = skew(h);
+    force[i] = l.mass * a + dw.cross(h) + w.cross(u);
+    dforce[i] = l.mass * Da - Sh * Ddw - skew(u) * Dw - Sw * (Sh * Dw);
+    moment[i] = I * dw + h.cross(a) + w.cross(Iw);
+    dmoment[i] = I * Ddw + Sh * Da - skew(Iw) * Dw + Sw * (I * Dw);
+  }
+  for (int i = N - 1; i >= 0; --i) {
+    const internal::ChainLink& l = links_[i];
+    out->row(i) = l.prismatic ? dforce[i].row(2) : dmoment[i].row(2);
+    const double qd = dq(i);
+    if (l.damping != 0.0) (*out)(i, N + i) += l.damping;
+    if (l.friction != 0.0) {
+      const double th = std::tanh(qd / friction_velocity_);
+      (*out)(i, N + i) += l.friction * (1.0 - th * th) / friction_velocity_;
+    }
+    if (i == 0) break;
+    const Joint<double>& j = joint[i];
+    const Eigen::Matrix3d& R = to_parent[i];
+    const V f = R * force[i], m = R * moment[i];
+    D Df = R * dforce[i], Dm = R * dmoment[i];
+    if (!l.prismatic) {  // d(E Rz v)/dq_i = E (-(Rz v)_1, (Rz v)_0, 0)
+      const V rf = internal::Turn(j.c, j.s, force[i]), rm = internal::Turn(j.c, j.s, moment[i]);
+      Df.col(i) += l.rotation * V(-rf(1), rf(0), 0.0);
+      Dm.col(i) += l.rotation * V(-rm(1), rm(0), 0.0);
+    }
+    force[i - 1] += f;
+    dforce[i - 1] += Df;
+    moment[i - 1] += m + j.r.cross(f);
+    dmoment[i - 1] += Dm + skew(j.r) * Df;
+    if (l.prismatic) dmoment[i - 1].col(i) += l.rotation.col(2).cross(f);
+  }
+}
+
+template <int N>
 bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
                                           Eigen::Matrix<double, N, 3 * N>* jacobian) const {
-  using Jet = ceres::Jet<double, 2 * N>;
   const Eigen::Map<const Vec<double>> q(x), dq(x + N), tau(u);
   const Vec<double> qv = q, dqv = dq;
   Vec<double> rhs = Rnea(qv, &dqv, static_cast<const Vec<double>*>(nullptr), true);
@@ -524,35 +642,38 @@ bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<
   const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(MassMatrix(qv));
   if (llt.info() != Eigen::Success) return false;
   *ddq = llt.solve(rhs);
-  // dID/d(q, dq) at ddq, by one RNEA pass on Jets of width 2N.
-  Vec<Jet> qj, dqj, ddqj;
-  for (int i = 0; i < N; ++i) {
-    qj(i) = Jet(q(i), i);
-    dqj(i) = Jet(dq(i), N + i);
-    ddqj(i) = Jet((*ddq)(i));
-  }
-  Vec<Jet> id = Rnea(qj, &dqj, &ddqj, true);
-  AddJointTerms(dqj, &ddqj, &id);
+  Eigen::Matrix<double, N, 2 * N> did;
+  InverseDynamicsDerivatives(qv, dqv, *ddq, &did);
   Eigen::Matrix<double, N, 3 * N> D;
-  for (int i = 0; i < N; ++i) D.row(i).template head<2 * N>() = -id(i).v.transpose();
+  D.template leftCols<2 * N>() = -did;
   D.template rightCols<N>().setIdentity();
   *jacobian = llt.solve(D);
   return true;
 }
 
 template <int N>
+template <typename T, class Visit>
+void SerialChain<N>::WalkBodies(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* R, Vec3<T>* p,
+                                Visit&& visit) const {
+  R->setIdentity();
+  p->setZero();
+  for (int i = 0; i < N; ++i) {
+    const Joint<T> j = Place(i, q(i));
+    *p += *R * j.r;
+    Eigen::Matrix<T, 3, 3> next;
+    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
+    *R = (*R * next).eval();
+    visit(i, *R, *p);
+  }
+}
+
+template <int N>
 template <typename T>
 void SerialChain<N>::TipPose(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* rotation,
                              Vec3<T>* position) const {
-  Eigen::Matrix<T, 3, 3> R = Eigen::Matrix<T, 3, 3>::Identity();
-  Vec3<T> p = Vec3<T>::Zero();
-  for (int i = 0; i < N; ++i) {
-    const Joint<T> j = Place(i, q(i));
-    p += R * j.r;
-    Eigen::Matrix<T, 3, 3> next;
-    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
-    R = (R * next).eval();
-  }
+  Eigen::Matrix<T, 3, 3> R;
+  Vec3<T> p;
+  WalkBodies(q, &R, &p, [](int, const Eigen::Matrix<T, 3, 3>&, const Vec3<T>&) {});
   *position = p + R * tip_translation_.template cast<T>();
   *rotation = R * tip_rotation_.template cast<T>();
 }
@@ -560,19 +681,14 @@ void SerialChain<N>::TipPose(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* rotation,
 template <int N>
 template <typename T>
 T SerialChain<N>::PotentialEnergy(const Vec<T>& q) const {
-  Eigen::Matrix<T, 3, 3> R = Eigen::Matrix<T, 3, 3>::Identity();
-  Vec3<T> p = Vec3<T>::Zero();
+  Eigen::Matrix<T, 3, 3> R;
+  Vec3<T> p;
   T energy(0.0);
-  for (int i = 0; i < N; ++i) {
-    const Joint<T> j = Place(i, q(i));
-    p += R * j.r;
-    Eigen::Matrix<T, 3, 3> next;
-    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
-    R = (R * next).eval();
+  WalkBodies(q, &R, &p, [&](int i, const Eigen::Matrix<T, 3, 3>& Ri, const Vec3<T>& pi) {
     // - g . (m p + R h): the body's first moment about the base origin.
-    const Vec3<T> moment = links_[i].mass * p + R * links_[i].first_moment.template cast<T>();
+    const Vec3<T> moment = links_[i].mass * pi + Ri * links_[i].first_moment.template cast<T>();
     energy -= gravity_.template cast<T>().dot(moment);
-  }
+  });
   return energy;
 }
 
