@@ -67,7 +67,7 @@ if(NMPC_WITH_IPOPT)
 endif()
 
 # URDF files (nmpc::urdf): the shipped robots and the files the reader refuses.
-add_executable(nmpc_urdf_tests urdf/urdf_chain_test.cc)
+add_executable(nmpc_urdf_tests urdf/urdf_chain_test.cc urdf/urdf_controllers_test.cc)
 target_link_libraries(nmpc_urdf_tests PRIVATE nmpc::urdf GTest::gtest_main)
 target_compile_definitions(nmpc_urdf_tests PRIVATE NMPC_URDF_DIR="${PROJECT_SOURCE_DIR}/urdf")
 gtest_discover_tests(nmpc_urdf_tests DISCOVERY_MODE PRE_TEST)
