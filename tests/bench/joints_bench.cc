@@ -9,7 +9,8 @@
 //   rti:      a real-time-iteration step, and its feedback phase alone,
 // the NMPC ones over a closed loop of `steps` periods tracking a sinusoid of
 // 0.3 rad per joint about the Panda's classic pose (the paper's reference
-// on the two-link arms) with a 10 % model mismatch, best of `passes` runs.
+// on the two-link arms) with a 10 % model mismatch (masses, centres of mass,
+// inertias and friction; the link lengths kept), best of `passes` runs.
 //
 //   build/tests/bench/nmpc_joints_bench [--passes 2] [--steps 500]
 //   (scripts/bench.sh runs it)
@@ -144,7 +145,11 @@ int main(int argc, char** argv) {
 
   using nmpc::SerialChain;
   {
-    const nmpc::TwoLinkArm plant, nominal(nmpc::TwoLinkArmParameters().Scaled(0.1));
+    // The URDF rows' mismatch (SerialChainDescription::Scaled): masses,
+    // centres of mass, inertias and friction, not the link lengths.
+    nmpc::TwoLinkArmParameters p;
+    for (double* v : {&p.m1, &p.m2, &p.lc1, &p.lc2, &p.I1, &p.I2, &p.b1, &p.b2}) *v *= 1.1;
+    const nmpc::TwoLinkArm plant, nominal(p);
     Print("TwoLinkArm (by hand)", 2,
           Measure<nmpc::TwoLinkArm>(plant, nominal, nmpc::PaperReference(), steps, passes));
   }

@@ -110,9 +110,11 @@ TEST(UrdfChain, FixedLinksMergeAndBranchesAreLeftOut) {
     <limit lower="0" upper="0.04" effort="20" velocity="0.2"/></joint>
   <link name="finger"><inertial><mass value="5"/>
     <inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="nail_joint" type="fixed"><parent link="finger"/><child link="nail"/></joint>
+  <link name="nail"/>
 </robot>)";
   const UrdfChain read = ParseUrdfChain(xml, "split.urdf", Tip("l2"));
-  ASSERT_EQ(read.left_out, std::vector<std::string>{"finger"});
+  ASSERT_EQ(read.left_out, (std::vector<std::string>{"finger", "nail"}));
   const SerialChain<2> chain(read.description);
   const TwoLinkArm arm;
   for (const Eigen::Vector2d q : {Eigen::Vector2d(0.3, -1.2), Eigen::Vector2d(2.0, 0.7)}) {
@@ -136,22 +138,33 @@ TEST(UrdfChain, PandaLimitsComeFromTheFile) {
   EXPECT_EQ(panda.velocity_limit()(6), 2.61);
   EXPECT_EQ(panda.description().joints[3].armature, 0.4625);
   EXPECT_EQ(panda.description().joints[3].damping, 0.1);
-  // The flange in the classic pose (a plain product of the file's
-  // transforms, in the test below, gives the same point).
+  // The flange in the classic pose, against the product of the published
+  // joint transforms (../shared/robots/panda_parameters.md's table, typed in
+  // here, not read from the file): Trans(xyz) RotX(roll) RotZ(q).
+  const double xyz[8][3] = {{0, 0, 0.333}, {0, 0, 0},      {0, -0.316, 0}, {0.0825, 0, 0},
+                            {-0.0825, 0.384, 0}, {0, 0, 0}, {0.088, 0, 0},  {0, 0, 0.107}};
+  const double roll[8] = {0, -M_PI / 2, M_PI / 2, M_PI / 2, -M_PI / 2, M_PI / 2, M_PI / 2, 0};
+  Eigen::Isometry3d T = Eigen::Isometry3d::Identity();
+  for (int i = 0; i < 8; ++i) {
+    T = T * Eigen::Translation3d(xyz[i][0], xyz[i][1], xyz[i][2]) *
+        Eigen::AngleAxisd(roll[i], Eigen::Vector3d::UnitX()) *
+        Eigen::AngleAxisd(i < 7 ? ClassicPose()(i) : 0.0, Eigen::Vector3d::UnitZ());
+  }
   Eigen::Matrix3d R;
   Eigen::Vector3d p;
   panda.TipPose<double>(ClassicPose(), &R, &p);
-  EXPECT_GT(p(2), 0.3);  // above the base, in front of it
-  EXPECT_GT(p(0), 0.2);
+  EXPECT_LT((p - T.translation()).norm(), 1e-12) << p.transpose();
+  EXPECT_LT((R - T.rotation()).norm(), 1e-12);
 }
 
 // Forward kinematics straight from the description's URDF terms: each body
-// frame is parent * origin * Rot(axis, q). Returns the centres of mass and
-// the rotations of the bodies, and the tip.
+// frame is parent * origin * Rot(axis, q) (or * Trans(axis q)). Returns the
+// centres of mass and the rotations of the bodies, and the tip.
 struct Kinematics {
   std::vector<Eigen::Vector3d> com;
   std::vector<Eigen::Matrix3d> rotation;
   Eigen::Vector3d tip;
+  Eigen::Matrix3d tip_rotation;
 };
 Kinematics PlainForwardKinematics(const SerialChainDescription& d, const Eigen::VectorXd& q) {
   Kinematics k;
@@ -170,141 +183,200 @@ Kinematics PlainForwardKinematics(const SerialChainDescription& d, const Eigen::
     k.rotation.push_back(R);
   }
   k.tip = p + R * d.tip_translation;
+  k.tip_rotation = R * d.tip_rotation;
   return k;
 }
 
-TEST(UrdfChain, PandaMassMatrixAndGravityEqualThoseOfPlainKinematics) {
-  const SerialChain<7> panda = Panda();
-  const SerialChainDescription& d = panda.description();
+// A chain that mixes the joint types: a prismatic joint on the base, a
+// revolute one on it, a prismatic one on that moving body (Coriolis terms),
+// a revolute one last; turned axes and origins, a rotated fixed link with
+// mass in mid-path, a rotated tip, Coulomb friction.
+const char* const kMixedChain = R"(<robot name="mixed"><link name="base"/>
+  <joint name="slide" type="prismatic"><parent link="base"/><child link="a"/>
+    <origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.5"/><axis xyz="1 1 0"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/><dynamics damping="0.5" friction="0.3"/></joint>
+  <link name="a"><inertial><origin xyz="0.05 -0.02 0.1" rpy="0.1 0.2 0.3"/><mass value="2"/>
+    <inertia ixx="0.03" ixy="0.001" ixz="0" iyy="0.02" iyz="0.002" izz="0.025"/></inertial></link>
+  <joint name="turn" type="continuous"><parent link="a"/><child link="b"/>
+    <origin xyz="0 0.3 0" rpy="1.0 0 0.4"/><axis xyz="0 0.6 0.8"/><dynamics friction="0.2"/></joint>
+  <link name="b"><inertial><origin xyz="0.2 0 0.05"/><mass value="1.5"/>
+    <inertia ixx="0.01" ixy="0" ixz="0.002" iyy="0.03" iyz="0" izz="0.03"/></inertial></link>
+  <joint name="weld" type="fixed"><parent link="b"/><child link="b2"/>
+    <origin xyz="0.3 0.05 0" rpy="0.2 0.4 -0.3"/></joint>
+  <link name="b2"><inertial><origin xyz="0.05 0 0.02" rpy="0 0.5 0"/><mass value="0.7"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.003" iyz="0" izz="0.004"/></inertial></link>
+  <joint name="slide2" type="prismatic"><parent link="b2"/><child link="c"/>
+    <origin xyz="0.1 0 0" rpy="0 0.7 0"/><axis xyz="0 0 -1"/>
+    <limit lower="-1" upper="1" effort="100" velocity="1"/></joint>
+  <link name="c"><inertial><origin xyz="0 0.1 0.1"/><mass value="0.8"/>
+    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.006"/></inertial></link>
+  <joint name="turn2" type="revolute"><parent link="c"/><child link="d"/>
+    <origin xyz="0 0 0.2"/><axis xyz="-1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>
+  <link name="d"><inertial><origin xyz="0 0.15 0"/><mass value="0.5"/>
+    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
+  <joint name="flange" type="fixed"><parent link="d"/><child link="tip"/>
+    <origin xyz="0.05 0.3 -0.1" rpy="0.5 -0.4 1.2"/></joint>
+  <link name="tip"/>
+</robot>)";
+
+SerialChain<4> Mixed(bool friction = true) {
+  SerialChainDescription d = ParseUrdfChain(kMixedChain, "mixed.urdf", Tip("tip")).description;
+  if (!friction) {
+    for (ChainJoint& j : d.joints) j.damping = j.friction = 0.0;
+  }
+  return SerialChain<4>(d);
+}
+
+// M and G of the recursions against those of the plain kinematics (body
+// Jacobians by central differences): M = sum m Jv'Jv + Jw' I Jw + armature,
+// G = dV/dq with V = - sum m g . c. Also each column of M from the RNEA, and
+// the tip pose.
+template <int N>
+void ExpectMassAndGravityOfPlainKinematics(const SerialChain<N>& chain,
+                                           const Eigen::Matrix<double, N, 1>& centre) {
+  using Vec = Eigen::Matrix<double, N, 1>;
+  const SerialChainDescription& d = chain.description();
   std::mt19937 rng(5);
   std::uniform_real_distribution<double> u(-1.0, 1.0);
   for (int trial = 0; trial < 5; ++trial) {
-    Eigen::Matrix<double, 7, 1> q = ClassicPose();
-    for (int i = 0; i < 7; ++i) q(i) += 0.5 * u(rng);
-    // Body Jacobians by central differences of the plain kinematics.
+    Vec q = centre;
+    for (int i = 0; i < N; ++i) q(i) += 0.5 * u(rng);
     const double h = 1e-6;
-    std::vector<Eigen::Matrix<double, 3, 7>> Jv(7), Jw(7);
-    for (int c = 0; c < 7; ++c) {
+    std::vector<Eigen::Matrix<double, 3, N>> Jv(N), Jw(N);
+    const Kinematics k0 = PlainForwardKinematics(d, q);
+    Eigen::Matrix<double, N, 1> G;
+    for (int c = 0; c < N; ++c) {
       Eigen::VectorXd qp = q, qm = q;
       qp(c) += h;
       qm(c) -= h;
       const Kinematics kp = PlainForwardKinematics(d, qp), km = PlainForwardKinematics(d, qm);
-      const Kinematics k0 = PlainForwardKinematics(d, q);
-      for (int b = 0; b < 7; ++b) {
+      double vp = 0.0, vm = 0.0;
+      for (int b = 0; b < N; ++b) {
         Jv[b].col(c) = (kp.com[b] - km.com[b]) / (2 * h);
         const Eigen::Matrix3d W = (kp.rotation[b] - km.rotation[b]) / (2 * h) *
                                   k0.rotation[b].transpose();  // [w]x
         Jw[b].col(c) = Eigen::Vector3d(W(2, 1), W(0, 2), W(1, 0));
-      }
-    }
-    const Kinematics k0 = PlainForwardKinematics(d, q);
-    Eigen::Matrix<double, 7, 7> M = Eigen::Matrix<double, 7, 7>::Zero();
-    for (int b = 0; b < 7; ++b) {
-      const Eigen::Matrix3d I = k0.rotation[b] * d.joints[b].inertia * k0.rotation[b].transpose();
-      M += d.joints[b].mass * Jv[b].transpose() * Jv[b] + Jw[b].transpose() * I * Jw[b];
-      M(b, b) += d.joints[b].armature;
-    }
-    const Eigen::Matrix<double, 7, 7> crba = panda.MassMatrix<double>(q);
-    EXPECT_LT((crba - M).cwiseAbs().maxCoeff(), 1e-8) << "\n" << crba - M;
-    // The same M from the recursive Newton-Euler algorithm, one column per
-    // unit acceleration (velocity and gravity terms subtracted).
-    const Eigen::Matrix<double, 7, 1> zero = Eigen::Matrix<double, 7, 1>::Zero();
-    for (int c = 0; c < 7; ++c) {
-      const Eigen::Matrix<double, 7, 1> col =
-          panda.InverseDynamics<double>(q, zero, Eigen::Matrix<double, 7, 1>::Unit(c)) -
-          panda.Gravity<double>(q);
-      EXPECT_LT((col - crba.col(c)).cwiseAbs().maxCoeff(), 1e-13);
-    }
-    // Gravity: dV/dq with V = - sum m g . c.
-    Eigen::Matrix<double, 7, 1> G;
-    for (int c = 0; c < 7; ++c) {
-      Eigen::VectorXd qp = q, qm = q;
-      qp(c) += h;
-      qm(c) -= h;
-      double vp = 0.0, vm = 0.0;
-      const Kinematics kp = PlainForwardKinematics(d, qp), km = PlainForwardKinematics(d, qm);
-      for (int b = 0; b < 7; ++b) {
         vp -= d.joints[b].mass * d.gravity.dot(kp.com[b]);
         vm -= d.joints[b].mass * d.gravity.dot(km.com[b]);
       }
       G(c) = (vp - vm) / (2 * h);
     }
-    EXPECT_LT((panda.Gravity<double>(q) - G).cwiseAbs().maxCoeff(), 1e-7);
-    // The tip.
+    Eigen::Matrix<double, N, N> M = Eigen::Matrix<double, N, N>::Zero();
+    for (int b = 0; b < N; ++b) {
+      const Eigen::Matrix3d I = k0.rotation[b] * d.joints[b].inertia * k0.rotation[b].transpose();
+      M += d.joints[b].mass * Jv[b].transpose() * Jv[b] + Jw[b].transpose() * I * Jw[b];
+      M(b, b) += d.joints[b].armature;
+    }
+    const Eigen::Matrix<double, N, N> crba = chain.template MassMatrix<double>(q);
+    EXPECT_LT((crba - M).cwiseAbs().maxCoeff(), 1e-8) << "\n" << crba - M;
+    for (int c = 0; c < N; ++c) {
+      const Vec col = chain.template InverseDynamics<double>(q, Vec::Zero(), Vec::Unit(c)) -
+                      chain.template Gravity<double>(q);
+      EXPECT_LT((col - crba.col(c)).cwiseAbs().maxCoeff(), 1e-13);
+    }
+    EXPECT_LT((chain.template Gravity<double>(q) - G).cwiseAbs().maxCoeff(), 1e-7);
     Eigen::Matrix3d R;
     Eigen::Vector3d p;
-    panda.TipPose<double>(q, &R, &p);
+    chain.template TipPose<double>(q, &R, &p);
     EXPECT_LT((p - k0.tip).norm(), 1e-14);
+    EXPECT_LT((R - k0.tip_rotation).norm(), 1e-14);
   }
 }
 
-TEST(UrdfChain, PandaCoriolisEqualsTheChristoffelSymbolsOfM) {
-  const SerialChain<7> panda = Panda();
-  using Vec7 = Eigen::Matrix<double, 7, 1>;
-  const Vec7 q = ClassicPose() + 0.3 * Vec7::Ones();
-  Vec7 dq;
-  dq << 0.8, -0.5, 1.2, 0.3, -1.5, 0.9, 2.0;
-  // C_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) dq_j dq_k.
-  std::array<Eigen::Matrix<double, 7, 7>, 7> dM;
+TEST(UrdfChain, MassMatrixAndGravityEqualThoseOfPlainKinematics) {
+  ExpectMassAndGravityOfPlainKinematics(Panda(), ClassicPose());
+  ExpectMassAndGravityOfPlainKinematics(Mixed(), Eigen::Vector4d(0.2, 0.5, -0.3, 1.0));
+}
+
+// C_i = sum_jk (dM_ij/dq_k - 1/2 dM_jk/dq_i) dq_j dq_k, and RNEA = M ddq +
+// C + G + F.
+template <int N>
+void ExpectCoriolisOfChristoffelSymbols(const SerialChain<N>& chain,
+                                        const Eigen::Matrix<double, N, 1>& q) {
+  using Vec = Eigen::Matrix<double, N, 1>;
+  Vec dq, ddq;
+  for (int i = 0; i < N; ++i) {
+    dq(i) = 0.8 * std::sin(1.7 * i + 0.3) + 0.4;
+    ddq(i) = 2.0 * std::cos(0.9 * i + 1.0);
+  }
+  std::array<Eigen::Matrix<double, N, N>, N> dM;
   const double h = 1e-5;
-  for (int k = 0; k < 7; ++k) {
-    Vec7 qp = q, qm = q;
+  for (int k = 0; k < N; ++k) {
+    Vec qp = q, qm = q;
     qp(k) += h;
     qm(k) -= h;
-    dM[k] = (panda.MassMatrix<double>(qp) - panda.MassMatrix<double>(qm)) / (2 * h);
+    dM[k] = (chain.template MassMatrix<double>(qp) - chain.template MassMatrix<double>(qm)) /
+            (2 * h);
   }
-  Vec7 C = Vec7::Zero();
-  for (int i = 0; i < 7; ++i) {
-    for (int j = 0; j < 7; ++j) {
-      for (int k = 0; k < 7; ++k) C(i) += (dM[k](i, j) - 0.5 * dM[i](j, k)) * dq(j) * dq(k);
+  Vec C = Vec::Zero();
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j < N; ++j) {
+      for (int k = 0; k < N; ++k) C(i) += (dM[k](i, j) - 0.5 * dM[i](j, k)) * dq(j) * dq(k);
     }
   }
-  EXPECT_LT((panda.Coriolis<double>(q, dq) - C).cwiseAbs().maxCoeff(), 1e-7)
-      << (panda.Coriolis<double>(q, dq) - C).transpose();
-  // And RNEA is M ddq + C + G + F.
-  Vec7 ddq;
-  ddq << -1.0, 2.0, 0.5, -0.3, 1.1, -2.2, 0.7;
-  const Vec7 tau = panda.MassMatrix<double>(q) * ddq + panda.Coriolis<double>(q, dq) +
-                   panda.Gravity<double>(q) + panda.Friction<double>(dq);
-  EXPECT_LT((panda.InverseDynamics<double>(q, dq, ddq) - tau).cwiseAbs().maxCoeff(), 1e-12);
+  EXPECT_LT((chain.template Coriolis<double>(q, dq) - C).cwiseAbs().maxCoeff(), 1e-7)
+      << (chain.template Coriolis<double>(q, dq) - C).transpose();
+  const Vec tau = chain.template MassMatrix<double>(q) * ddq +
+                  chain.template Coriolis<double>(q, dq) + chain.template Gravity<double>(q) +
+                  chain.template Friction<double>(dq);
+  EXPECT_LT((chain.template InverseDynamics<double>(q, dq, ddq) - tau).cwiseAbs().maxCoeff(),
+            1e-12);
 }
 
-// Without damping and torque the energy is conserved; RK4's drift falls
-// with the 4th power of the step.
-TEST(UrdfChain, PandaConservesEnergyWithFourthOrderDrift) {
-  const SerialChain<7> panda = Panda(/*damping=*/false);
-  using Vec14 = Eigen::Matrix<double, 14, 1>;
+TEST(UrdfChain, CoriolisEqualsTheChristoffelSymbolsOfM) {
   using Vec7 = Eigen::Matrix<double, 7, 1>;
-  Vec14 x0;
-  x0 << ClassicPose(), 1.0, -0.5, 0.8, 0.6, -1.2, 0.4, 1.5;
-  const Vec7 tau = Vec7::Zero();
-  const auto f = [&](const Vec14& x) {
-    Vec14 xdot;
-    EXPECT_TRUE(panda(x.data(), tau.data(), xdot.data()));
+  ExpectCoriolisOfChristoffelSymbols(Panda(), Vec7(ClassicPose() + 0.3 * Vec7::Ones()));
+  ExpectCoriolisOfChristoffelSymbols(Mixed(), Eigen::Vector4d(0.3, -0.7, 0.2, 1.1));
+}
+
+// Without damping, friction and torque the energy is conserved; RK4's drift
+// falls with the 4th power of the step (a ratio of 16 per halving).
+template <int N>
+std::vector<double> EnergyDrift(const SerialChain<N>& chain,
+                                const Eigen::Matrix<double, 2 * N, 1>& x0) {
+  using VecX = Eigen::Matrix<double, 2 * N, 1>;
+  using Vec = Eigen::Matrix<double, N, 1>;
+  const Vec tau = Vec::Zero();
+  const auto f = [&](const VecX& x) {
+    VecX xdot;
+    EXPECT_TRUE(chain(x.data(), tau.data(), xdot.data()));
     return xdot;
   };
-  const auto energy = [&](const Vec14& x) {
-    const Vec7 q = x.head<7>(), dq = x.tail<7>();
-    return panda.KineticEnergy<double>(q, dq) + panda.PotentialEnergy<double>(q);
+  const auto energy = [&](const VecX& x) {
+    const Vec q = x.template head<N>(), dq = x.template tail<N>();
+    return chain.template KineticEnergy<double>(q, dq) +
+           chain.template PotentialEnergy<double>(q);
   };
   std::vector<double> drift;
   for (int steps : {100, 200, 400}) {
     const double h = 1.0 / steps;
-    Vec14 x = x0;
+    VecX x = x0;
     for (int s = 0; s < steps; ++s) {
-      const Vec14 k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2),
-                  k4 = f(x + h * k3);
+      const VecX k1 = f(x), k2 = f(x + 0.5 * h * k1), k3 = f(x + 0.5 * h * k2),
+                 k4 = f(x + h * k3);
       x += h / 6.0 * (k1 + 2.0 * k2 + 2.0 * k3 + k4);
     }
     drift.push_back(std::abs(energy(x) - energy(x0)));
   }
-  EXPECT_LT(drift[2], 1e-5);
   EXPECT_GT(drift[0] / drift[1], 12.0);
   EXPECT_LT(drift[0] / drift[1], 20.0);
   EXPECT_GT(drift[1] / drift[2], 12.0);
   EXPECT_LT(drift[1] / drift[2], 20.0);
-  std::printf("energy drift over 1 s at h = 10, 5, 2.5 ms: %.3g %.3g %.3g J\n", drift[0],
-              drift[1], drift[2]);
+  return drift;
+}
+
+TEST(UrdfChain, EnergyIsConservedWithFourthOrderDrift) {
+  Eigen::Matrix<double, 14, 1> x0;
+  x0 << ClassicPose(), 1.0, -0.5, 0.8, 0.6, -1.2, 0.4, 1.5;
+  const std::vector<double> panda = EnergyDrift(Panda(/*damping=*/false), x0);
+  EXPECT_LT(panda[2], 1e-5);
+  std::printf("Panda: energy drift over 1 s at h = 10, 5, 2.5 ms: %.3g %.3g %.3g J\n", panda[0],
+              panda[1], panda[2]);
+  Eigen::Matrix<double, 8, 1> y0;
+  y0 << 0.1, 0.4, -0.2, 0.8, 0.5, -1.0, 0.7, 2.0;
+  const std::vector<double> mixed = EnergyDrift(Mixed(/*friction=*/false), y0);
+  std::printf("mixed chain: energy drift at h = 10, 5, 2.5 ms: %.3g %.3g %.3g J\n", mixed[0],
+              mixed[1], mixed[2]);
 }
 
 TEST(UrdfChain, PandaJetJacobianMatchesFiniteDifferences) {
@@ -418,29 +490,7 @@ void ExpectDerivativesMatchJets(const SerialChain<N>& chain, std::mt19937* rng) 
 TEST(UrdfChain, HandWrittenRneaDerivativesEqualTheJets) {
   std::mt19937 rng(21);
   ExpectDerivativesMatchJets(Panda(), &rng);
-  // Prismatic joints between revolute ones, turned axes, Coulomb friction.
-  const std::string xml = R"(<robot name="mixed"><link name="base"/>
-  <joint name="slide" type="prismatic"><parent link="base"/><child link="a"/>
-    <origin xyz="0.1 0.2 0.3" rpy="0.3 -0.2 0.5"/><axis xyz="1 1 0"/>
-    <limit lower="-1" upper="1" effort="100" velocity="1"/><dynamics damping="0.5" friction="0.3"/></joint>
-  <link name="a"><inertial><origin xyz="0.05 -0.02 0.1" rpy="0.1 0.2 0.3"/><mass value="2"/>
-    <inertia ixx="0.03" ixy="0.001" ixz="0" iyy="0.02" iyz="0.002" izz="0.025"/></inertial></link>
-  <joint name="turn" type="continuous"><parent link="a"/><child link="b"/>
-    <origin xyz="0 0.3 0" rpy="1.0 0 0.4"/><axis xyz="0 0.6 0.8"/><dynamics friction="0.2"/></joint>
-  <link name="b"><inertial><origin xyz="0.2 0 0.05"/><mass value="1.5"/>
-    <inertia ixx="0.01" ixy="0" ixz="0.002" iyy="0.03" iyz="0" izz="0.03"/></inertial></link>
-  <joint name="slide2" type="prismatic"><parent link="b"/><child link="c"/>
-    <origin xyz="0.4 0 0" rpy="0 0.7 0"/><axis xyz="0 0 -1"/>
-    <limit lower="-1" upper="1" effort="100" velocity="1"/></joint>
-  <link name="c"><inertial><origin xyz="0 0.1 0.1"/><mass value="0.8"/>
-    <inertia ixx="0.004" ixy="0" ixz="0" iyy="0.005" iyz="0" izz="0.006"/></inertial></link>
-  <joint name="turn2" type="revolute"><parent link="c"/><child link="d"/>
-    <origin xyz="0 0 0.2"/><axis xyz="1 0 0"/><limit lower="-3" upper="3" effort="10" velocity="3"/></joint>
-  <link name="d"><inertial><origin xyz="0 0.15 0"/><mass value="0.5"/>
-    <inertia ixx="0.002" ixy="0" ixz="0" iyy="0.001" iyz="0" izz="0.002"/></inertial></link>
-</robot>)";
-  const SerialChain<4> mixed(ParseUrdfChain(xml, "mixed.urdf", Tip("d")).description);
-  ExpectDerivativesMatchJets(mixed, &rng);
+  ExpectDerivativesMatchJets(Mixed(), &rng);
 }
 
 // ---- Files the reader refuses, each with the element named.
@@ -494,6 +544,47 @@ TEST(UrdfChainRefuses, FilesThatAreNotAChainOrNotPhysical) {
   <limit lower="-1" upper="1" effort="0" velocity="1"/></joint>
   <link name="l1"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link></robot>)";
   ExpectRefused(zero_effort, Tip("l1"), "joint 'j1' <limit effort> must be > 0");
+  // A cycle of fixed joints away from the root (each link has one parent, so
+  // urdfdom finds the root elsewhere), reached from a base on it.
+  const std::string cycle = R"(<link name="x"/><link name="y"/>
+    <joint name="xy" type="fixed"><parent link="x"/><child link="y"/></joint>
+    <joint name="yx" type="fixed"><parent link="y"/><child link="x"/></joint>)";
+  UrdfChainOptions on_cycle = Tip("y");
+  on_cycle.base = "x";
+  ExpectRefused(TwoLink(kGoodInertial, cycle), on_cycle, "the tree has a loop through link 'x'");
+  on_cycle.tip = "l2";  // a tip elsewhere: the base is not above it
+  ExpectRefused(TwoLink(kGoodInertial, cycle), on_cycle, "'x' is not an ancestor of link 'l2'");
+  ExpectRefused(TwoLink(kGoodInertial, R"(<link name="y"/>
+    <joint name="yy" type="fixed"><parent link="l2"/><child link="y"/></joint>
+    <joint name="yl" type="fixed"><parent link="y"/><child link="y2"/></joint><link name="y2"/>
+    <joint name="back2" type="fixed"><parent link="y2"/><child link="y"/></joint>)"),
+                Tip("l2"), "the child of two joints");
+  // A mimic joint: refused, not read as a free one.
+  const std::string mimic = R"(<robot name="t"><link name="base"/>
+  <joint name="j1" type="continuous"><parent link="base"/><child link="l1"/></joint>
+  <link name="l1"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link>
+  <joint name="j2" type="continuous"><parent link="l1"/><child link="l2"/><mimic joint="j1" multiplier="2"/></joint>
+  <link name="l2"><inertial><mass value="1"/><inertia ixx="1" ixy="0" ixz="0" iyy="1" iyz="0" izz="1"/></inertial></link></robot>)";
+  ExpectRefused(mimic, Tip("l2"), "joint 'j2' has <mimic>");
+  // An axis too large to square is still a direction.
+  std::string huge_axis = TwoLink(kGoodInertial);
+  huge_axis.replace(huge_axis.rfind("<axis xyz=\"0 0 1\"/>"), 19, "<axis xyz=\"1e200 0 0\"/>");
+  const UrdfChain huge = ParseUrdfChain(huge_axis, "huge.urdf", Tip("l2"));
+  EXPECT_EQ(huge.description.joints[1].axis, Eigen::Vector3d::UnitX());
+  UrdfChainOptions tiny = Tip("l2");
+  tiny.friction_velocity = 1e-310;
+  ExpectRefused(TwoLink(kGoodInertial), tiny, "friction_velocity must be finite and >= 1e-9");
+  // A joint that moves no mass (a massless tool link): named at construction.
+  const UrdfChain massless = ParseUrdfChain(
+      TwoLink(R"(<mass value="0"/><inertia ixx="0" ixy="0" ixz="0" iyy="0" iyz="0" izz="0"/>)"),
+      "massless.urdf", Tip("l2"));
+  try {
+    SerialChain<2> chain(massless.description);
+    ADD_FAILURE() << "a joint that moves no mass was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("joint 2 ('j2') moves no mass"), std::string::npos)
+        << e.what();
+  }
   UrdfChainOptions armature = Tip("l2");
   armature.armature = {0.1};
   ExpectRefused(TwoLink(kGoodInertial), armature, "armature has 1 values, the chain has 2");

@@ -89,10 +89,15 @@ bool SerialChainDescription::IsValid(std::string* why) const {
   if (joints.empty()) return Fail(why, "the chain has no moving joint");
   if (!gravity.allFinite()) return Fail(why, "gravity is not finite");
   if (!tip_rotation.allFinite() || !tip_translation.allFinite() ||
-      (tip_rotation.transpose() * tip_rotation - Eigen::Matrix3d::Identity()).norm() > 1e-9) {
+      (tip_rotation.transpose() * tip_rotation - Eigen::Matrix3d::Identity()).norm() > 1e-9 ||
+      tip_rotation.determinant() < 0.0) {
     return Fail(why, "the tip frame is not a finite rigid transform");
   }
-  if (!internal::CheckPositive("friction_velocity", friction_velocity, why)) return false;
+  // Its reciprocal scales dq inside tanh: it must stay finite.
+  if (!(std::isfinite(friction_velocity) && friction_velocity >= 1e-9)) {
+    return Fail(why, internal::Describe("friction_velocity", friction_velocity) +
+                         " must be finite and >= 1e-9");
+  }
   for (std::size_t i = 0; i < joints.size(); ++i) {
     if (!CheckJoint(joints[i], i, why)) return false;
   }

@@ -5,6 +5,7 @@
 #include <fstream>
 #include <map>
 #include <mutex>
+#include <set>
 #include <sstream>
 
 #include <Eigen/Eigenvalues>
@@ -110,6 +111,7 @@ class Reader {
   void AddFixedChildren(const urdf::ModelInterface& model, const urdf::Link& link,
                         const urdf::Joint* skip, const Transform& X, Body* body,
                         std::vector<std::string>* left_out) const {
+    Visit(link);
     for (const urdf::JointSharedPtr& j : link.child_joints) {
       if (j.get() == skip) continue;
       const urdf::LinkConstSharedPtr child = model.getLink(j->child_link_name);
@@ -119,8 +121,28 @@ class Reader {
         body->Add(LinkBody(*child), Xc);
         AddFixedChildren(model, *child, nullptr, Xc, body, left_out);
       } else {
-        left_out->push_back(child->name);
+        LeaveOut(model, *child, left_out);
       }
+    }
+  }
+
+  // The link and everything below it, left out of the model.
+  void LeaveOut(const urdf::ModelInterface& model, const urdf::Link& link,
+                std::vector<std::string>* left_out) const {
+    Visit(link);
+    left_out->push_back(link.name);
+    for (const urdf::JointSharedPtr& j : link.child_joints) {
+      const urdf::LinkConstSharedPtr child = model.getLink(j->child_link_name);
+      if (!child) Fail("joint '" + j->name + "' names a child link that does not exist");
+      LeaveOut(model, *child, left_out);
+    }
+  }
+
+  // A link reached twice below the base: a loop (urdfdom finds the root
+  // elsewhere and lets a cycle of joints through).
+  void Visit(const urdf::Link& link) const {
+    if (!visited_.insert(&link).second) {
+      Fail("the tree has a loop through link '" + link.name + "'");
     }
   }
 
@@ -132,11 +154,16 @@ class Reader {
                                                : ChainJoint::Type::kRevolute;
     c.rotation = X.R;
     c.translation = X.t;
+    if (j.mimic) {
+      Fail(where + " has <mimic>: a serial chain's joints move independently (give the "
+           "mimicked joint's motion in your own model)");
+    }
     const Eigen::Vector3d axis(j.axis.x, j.axis.y, j.axis.z);
-    if (!axis.allFinite() || !(axis.norm() > 1e-12)) {
+    const double norm = axis.stableNorm();
+    if (!axis.allFinite() || !std::isfinite(norm) || !(norm > 1e-12)) {
       Fail(where + " <axis> must be a finite, non-zero vector");
     }
-    c.axis = axis.normalized();
+    c.axis = axis / norm;
     if (j.dynamics) {
       c.damping = j.dynamics->damping;
       c.friction = j.dynamics->friction;
@@ -259,6 +286,7 @@ class Reader {
  private:
   std::string source_;
   UrdfChainOptions options_;
+  mutable std::set<const urdf::Link*> visited_;
 };
 
 // urdfdom reports through console_bridge; keep its messages for the error.
@@ -305,8 +333,8 @@ bool UrdfChainOptions::IsValid(std::string* why) const {
   };
   if (tip.empty()) return fail("tip: no tip link given");
   if (!gravity.allFinite()) return fail("gravity is not finite");
-  if (!(std::isfinite(friction_velocity) && friction_velocity > 0.0)) {
-    return fail("friction_velocity must be finite and > 0");
+  if (!(std::isfinite(friction_velocity) && friction_velocity >= 1e-9)) {
+    return fail("friction_velocity must be finite and >= 1e-9");
   }
   for (std::size_t i = 0; i < armature.size(); ++i) {
     if (!(std::isfinite(armature[i]) && armature[i] >= 0.0)) {

@@ -95,16 +95,18 @@ struct SerialChainDescription {
   std::string base, tip;  // names, for messages
 
   // False, naming the joint and the field: an empty chain, a non-finite
-  // value, a rotation that is not orthonormal, a zero axis, a negative mass,
+  // value, a rotation that is not a rotation (orthonormal, determinant +1,
+  // the tip's too), a zero axis, a negative mass,
   // an inertia that is not symmetric positive definite (or breaks the
   // triangle inequality of a real body) for a body with mass, a negative
   // damping, friction or armature, lower > upper, a velocity or effort limit
-  // that is not positive, a friction_velocity that is not positive.
+  // that is not positive, a friction_velocity below 1e-9.
   bool IsValid(std::string* why) const;
 
-  // The description with every dynamic parameter (masses, centres of mass,
-  // inertias, damping, friction, armature) times (1 + delta), the geometry
-  // kept: a model mismatch. Throws std::invalid_argument when 1 + delta <= 0.
+  // The description with the masses, centres of mass, inertias, damping,
+  // friction and armature times (1 + delta), the joints' placements kept
+  // (unlike TwoLinkArmParameters::Scaled, which scales the link lengths too):
+  // a model mismatch. Throws std::invalid_argument when 1 + delta <= 0.
   SerialChainDescription Scaled(double delta) const;
 };
 
@@ -200,11 +202,24 @@ class SerialChain {
     }
     gravity_ = d.gravity;
     friction_velocity_ = d.friction_velocity;
-    Eigen::LLT<Eigen::Matrix<double, N, N>> llt(MassMatrix<double>(Vec<double>::Zero()));
+    const Eigen::Matrix<double, N, N> M0 = MassMatrix<double>(Vec<double>::Zero());
+    if (!M0.allFinite()) {
+      throw std::invalid_argument("SerialChain: the mass matrix at q = 0 is not finite "
+                                  "(a length or inertia too large for doubles)");
+    }
+    for (int i = 0; i < N; ++i) {
+      if (!(M0(i, i) > 0.0)) {
+        throw std::invalid_argument(
+            "SerialChain: joint " + std::to_string(i + 1) + " ('" + d.joints[i].name +
+            "') moves no mass at q = 0 (give what it moves an <inertial>, or the joint an "
+            "armature)");
+      }
+    }
+    Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M0);
     if (llt.info() != Eigen::Success) {
       throw std::invalid_argument(
-          "SerialChain: the mass matrix at q = 0 is not positive definite: some joint "
-          "moves no mass (give its link an <inertial> or the joint an armature)");
+          "SerialChain: the mass matrix at q = 0 is not positive definite: the joints "
+          "move the same mass along dependent directions");
     }
   }
 
@@ -271,6 +286,8 @@ class SerialChain {
     AddJointTerms(dqv, static_cast<const Vec<T>*>(nullptr), &rhs);
     rhs = tau - rhs;
     const Eigen::Matrix<T, N, N> M = MassMatrix(qv);
+    // LLT does not see a NaN (NaN <= 0 is false): check first.
+    if (!AllFinite(M) || !AllFinite(rhs)) return false;
     Eigen::Map<Vec<T>> velocity(xdot), acceleration(xdot + N);
     if constexpr (N == 1) {
       if (!(ValuePart(M(0, 0)) > 0.0)) return false;
@@ -639,7 +656,9 @@ bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<
   Vec<double> rhs = Rnea(qv, &dqv, static_cast<const Vec<double>*>(nullptr), true);
   AddJointTerms(dqv, static_cast<const Vec<double>*>(nullptr), &rhs);
   rhs = tau - rhs;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(MassMatrix(qv));
+  const Eigen::Matrix<double, N, N> M = MassMatrix(qv);
+  if (!M.allFinite() || !rhs.allFinite()) return false;
+  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M);
   if (llt.info() != Eigen::Success) return false;
   *ddq = llt.solve(rhs);
   Eigen::Matrix<double, N, 2 * N> did;
@@ -648,7 +667,7 @@ bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<
   D.template leftCols<2 * N>() = -did;
   D.template rightCols<N>().setIdentity();
   *jacobian = llt.solve(D);
-  return true;
+  return ddq->allFinite() && jacobian->allFinite();
 }
 
 template <int N>

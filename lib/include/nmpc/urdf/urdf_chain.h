@@ -8,8 +8,9 @@
 // The chain runs from options.base (the file's root link when empty) to
 // options.tip through revolute, continuous, prismatic and fixed joints. Each
 // moving joint carries its child link and every link fixed to it (through
-// fixed joints, on or off the path); links behind a moving joint off the path
-// are left out and listed in UrdfChain::left_out. From the file: masses,
+// fixed joints, on or off the path); the links behind a moving joint off the
+// path (the joint's child and all below it) are left out, mass included, and
+// listed in UrdfChain::left_out. A <mimic> joint on the path is refused. From the file: masses,
 // inertias and centre-of-mass frames, joint origins and axes,
 // <dynamics damping friction>, <limit effort velocity lower upper>. Not in a
 // URDF, so from the options: gravity and an armature per joint.
@@ -18,7 +19,9 @@
 // chain that does not reach the tip, a floating or planar joint on it, a
 // value that is not finite or not physical, a joint count other than N)
 // throws std::runtime_error whose message names the file and the element;
-// nothing is returned half-read.
+// nothing is returned half-read. Parsing is serialised by a mutex, and while a
+// file is parsed console_bridge's output handler (process-wide) is the
+// reader's: messages another thread logs meanwhile go to that file's error.
 #ifndef NMPC_URDF_URDF_CHAIN_H_
 #define NMPC_URDF_URDF_CHAIN_H_
 
@@ -48,7 +51,7 @@ struct UrdfChainOptions {
 
 struct UrdfChain {
   SerialChainDescription description;
-  std::vector<std::string> left_out;  // links behind moving joints off the path
+  std::vector<std::string> left_out;  // every link behind a moving joint off the path
 };
 
 // Reads a file / parses a string (`source` names it in messages).
@@ -72,7 +75,11 @@ SerialChain<N> LoadUrdfChain(const std::string& path, const UrdfChainOptions& op
                              std::to_string(n) + " moving joints (" + names +
                              "), the model was declared with " + std::to_string(N));
   }
-  return SerialChain<N>(chain.description);
+  try {
+    return SerialChain<N>(chain.description);
+  } catch (const std::invalid_argument& e) {  // e.g. a joint that moves no mass
+    throw std::runtime_error(path + ": " + e.what());
+  }
 }
 
 }  // namespace nmpc
