@@ -118,6 +118,30 @@ Row Measure(const Model& plant, const Model& nominal,
   return row;
 }
 
+void Print(const char* name, int joints, const Row& r);
+
+// The Panda's first N joints (to `tip`) with their rotor inertias, tracking
+// 0.3 rad sinusoids about the classic pose.
+template <int N>
+void PandaRow(const char* name, const char* tip, const std::string& dir, int steps, int passes) {
+  Eigen::Matrix<double, 7, 1> classic, armature;
+  classic << 0.0, -M_PI / 4, 0.0, -3 * M_PI / 4, 0.0, M_PI / 2, M_PI / 4;
+  armature << 0.6057, 0.6057, 0.4625, 0.4625, 0.2055, 0.2055, 0.2055;
+  nmpc::UrdfChainOptions options;
+  options.tip = tip;
+  options.armature.assign(armature.data(), armature.data() + N);
+  const nmpc::SerialChainDescription d =
+      nmpc::ReadUrdfChain(dir + "/panda.urdf", options).description;
+  nmpc::SumOfSinesReference<nmpc::SerialChain<N>> r;
+  r.offset = classic.head<N>();
+  nmpc::SinusoidReference<nmpc::SerialChain<N>> s;
+  s.amplitude.setConstant(0.3);
+  r.sines = {s};
+  Print(name, N,
+        Measure<nmpc::SerialChain<N>>(nmpc::SerialChain<N>(d), nmpc::SerialChain<N>(d.Scaled(0.1)),
+                                      r, steps, passes));
+}
+
 void Print(const char* name, int joints, const Row& r) {
   std::printf("%-22s %6d %9.2f %9.2f %10.1f %6.2f %10.1f %9.1f %11.4f %10.4f\n", name, joints,
               r.xdot_us, r.rk4_us, r.nmpc_us, r.linearizations, r.rti_us, r.feedback_us,
@@ -164,36 +188,7 @@ int main(int argc, char** argv) {
           Measure<SerialChain<2>>(SerialChain<2>(d), SerialChain<2>(d.Scaled(0.1)), s, steps,
                                   passes));
   }
-  Eigen::Matrix<double, 7, 1> classic;
-  classic << 0.0, -M_PI / 4, 0.0, -3 * M_PI / 4, 0.0, M_PI / 2, M_PI / 4;
-  const std::vector<double> armature = {0.6057, 0.6057, 0.4625, 0.4625, 0.2055, 0.2055, 0.2055};
-  {
-    options.tip = "panda_link3";
-    options.armature.assign(armature.begin(), armature.begin() + 3);
-    const nmpc::SerialChainDescription d =
-        nmpc::ReadUrdfChain(dir + "/panda.urdf", options).description;
-    nmpc::SumOfSinesReference<SerialChain<3>> r;
-    r.offset = classic.head<3>();
-    nmpc::SinusoidReference<SerialChain<3>> s;
-    s.amplitude.setConstant(0.3);
-    r.sines = {s};
-    Print("panda.urdf (joints 1-3)", 3,
-          Measure<SerialChain<3>>(SerialChain<3>(d), SerialChain<3>(d.Scaled(0.1)), r, steps,
-                                  passes));
-  }
-  {
-    options.tip = "panda_link8";
-    options.armature = armature;
-    const nmpc::SerialChainDescription d =
-        nmpc::ReadUrdfChain(dir + "/panda.urdf", options).description;
-    nmpc::SumOfSinesReference<SerialChain<7>> r;
-    r.offset = classic;
-    nmpc::SinusoidReference<SerialChain<7>> s;
-    s.amplitude.setConstant(0.3);
-    r.sines = {s};
-    Print("panda.urdf", 7,
-          Measure<SerialChain<7>>(SerialChain<7>(d), SerialChain<7>(d.Scaled(0.1)), r, steps,
-                                  passes));
-  }
+  PandaRow<3>("panda.urdf (joints 1-3)", "panda_link3", dir, steps, passes);
+  PandaRow<7>("panda.urdf", "panda_link8", dir, steps, passes);
   return 0;
 }

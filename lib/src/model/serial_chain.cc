@@ -1,5 +1,7 @@
 #include "nmpc/model/serial_chain.h"
 
+#include <sstream>
+
 #include <Eigen/Eigenvalues>
 
 #include "common/check.h"
@@ -50,22 +52,9 @@ bool CheckJoint(const ChainJoint& j, std::size_t i, std::string* why) {
   if (!AllFiniteDouble(j.com) || !AllFiniteDouble(j.inertia)) {
     return bad("inertia", "has a value that is not finite");
   }
-  if ((j.inertia - j.inertia.transpose()).norm() > 1e-12 * (1.0 + j.inertia.norm())) {
-    return bad("inertia", "is not symmetric");
-  }
   if (j.mass > 0.0 || j.inertia.norm() > 0.0) {
-    const Eigen::Vector3d e =
-        Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(j.inertia, Eigen::EigenvaluesOnly)
-            .eigenvalues();
-    if (!(e(0) > 0.0)) {
-      return bad("inertia", "is not positive definite (smallest eigenvalue " +
-                                std::to_string(e(0)) + ")");
-    }
-    // A real body's principal moments obey I_a + I_b >= I_c.
-    if (e(0) + e(1) < e(2) * (1.0 - 1e-9)) {
-      return bad("inertia", "breaks the triangle inequality of a rigid body's principal "
-                            "moments");
-    }
+    const std::string problem = internal::RigidBodyInertiaProblem(j.inertia);
+    if (!problem.empty()) return bad("inertia", problem);
   }
   for (const auto& [field, value] : {std::pair<const char*, double>{"damping", j.damping},
                                      {"friction", j.friction},
@@ -123,6 +112,20 @@ SerialChainDescription SerialChainDescription::Scaled(double delta) const {
 }
 
 namespace internal {
+
+std::string RigidBodyInertiaProblem(const Eigen::Matrix3d& I) {
+  std::ostringstream s;
+  if ((I - I.transpose()).norm() > 1e-12 * (1.0 + I.norm())) return "is not symmetric";
+  const Eigen::Vector3d e =
+      Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I, Eigen::EigenvaluesOnly).eigenvalues();
+  if (!(e(0) > 0.0)) {
+    s << "is not positive definite (eigenvalues " << e.transpose() << ")";
+  } else if (e(0) + e(1) < e(2) * (1.0 - 1e-9)) {
+    s << "is not a rigid body's: its principal moments " << e.transpose()
+      << " break the triangle inequality I_a + I_b >= I_c";
+  }
+  return s.str();
+}
 
 std::vector<ChainLink> CompileChain(const SerialChainDescription& d,
                                     Eigen::Matrix3d* tip_rotation,

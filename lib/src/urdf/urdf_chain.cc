@@ -8,7 +8,6 @@
 #include <set>
 #include <sstream>
 
-#include <Eigen/Eigenvalues>
 #include <Eigen/Geometry>
 #include <console_bridge/console.h>
 #include <urdf_parser/urdf_parser.h>
@@ -83,20 +82,8 @@ class Reader {
     I << in.ixx, in.ixy, in.ixz, in.ixy, in.iyy, in.iyz, in.ixz, in.iyz, in.izz;
     if (!I.allFinite()) Fail(where + " <inertia> has a value that is not finite");
     if (in.mass > 0.0 || !I.isZero(0.0)) {
-      const Eigen::Vector3d e =
-          Eigen::SelfAdjointEigenSolver<Eigen::Matrix3d>(I, Eigen::EigenvaluesOnly).eigenvalues();
-      if (!(e(0) > 0.0)) {
-        std::ostringstream s;
-        s << where << " <inertia> is not positive definite (eigenvalues " << e.transpose()
-          << ")";
-        Fail(s.str());
-      }
-      if (e(0) + e(1) < e(2) * (1.0 - 1e-9)) {
-        std::ostringstream s;
-        s << where << " <inertia> is not a rigid body's: its principal moments "
-          << e.transpose() << " break I_a + I_b >= I_c";
-        Fail(s.str());
-      }
+      const std::string problem = internal::RigidBodyInertiaProblem(I);
+      if (!problem.empty()) Fail(where + " <inertia> " + problem);
       if (!(in.mass > 0.0)) Fail(where + " has an inertia but no mass");
     }
     const Transform X = Pose(in.origin, where);

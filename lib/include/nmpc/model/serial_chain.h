@@ -19,7 +19,7 @@
 //   - MassMatrix: the composite-rigid-body algorithm (CRBA), O(N^2);
 //   - operator(): the bias C + G + F by one RNEA pass with ddq = 0, then
 //     ddq = M^{-1} (tau - bias) by a Cholesky factorisation of M; on Jets,
-//     the derivatives of that from one RNEA pass on Jets (see operator()).
+//     its derivatives from the RNEA's, written out by hand (see operator()).
 // Coriolis and Gravity are RNEA passes with gravity off or velocity off.
 // F(dq) = damping dq + friction tanh(dq / friction_velocity): Coulomb
 // friction smoothed so that Gauss-Newton and Ipopt see a differentiable model.
@@ -133,6 +133,11 @@ std::vector<ChainLink> CompileChain(const SerialChainDescription& d,
 
 template <typename T>
 using Vec3 = Eigen::Matrix<T, 3, 1>;
+
+// Empty when I (about the centre of mass) is a rigid body's inertia:
+// symmetric positive definite, principal moments with I_a + I_b >= I_c.
+// Otherwise what is wrong, as "is not ...", for the caller to name the body.
+std::string RigidBodyInertiaProblem(const Eigen::Matrix3d& I);
 
 // True for ceres::Jet<double, K> (not for nested Jets).
 template <typename T>
@@ -265,9 +270,9 @@ class SerialChain {
   // and the Cholesky factorisation: with ddq = FD(q, dq, tau) in doubles and
   // ID the inverse dynamics, ID(q, dq, FD(q, dq, tau)) = tau gives
   //   dFD/d(q, dq) = -M^{-1} dID/d(q, dq),   dFD/dtau = M^{-1},
-  // where dID/d(q, dq) comes from one RNEA pass on Jets of width 2N, whatever
-  // K the caller uses (21 for the Panda's x and u). The chain rule then maps
-  // the caller's derivative parts. ForwardDynamics is the plain path on any
+  // where dID/d(q, dq) comes from InverseDynamicsDerivatives (in doubles,
+  // whatever K the caller uses: 21 for the Panda's x and u). The chain rule
+  // then maps the caller's derivative parts. ForwardDynamics is the plain path on any
   // scalar (tests check that the two agree).
   template <typename T>
   bool operator()(const T* x, const T* u, T* xdot) const {
@@ -282,21 +287,14 @@ class SerialChain {
   bool ForwardDynamics(const T* x, const T* u, T* xdot) const {
     const Eigen::Map<const Vec<T>> q(x), dq(x + N), tau(u);
     const Vec<T> qv = q, dqv = dq;
-    Vec<T> rhs = Rnea(qv, &dqv, static_cast<const Vec<T>*>(nullptr), true);
-    AddJointTerms(dqv, static_cast<const Vec<T>*>(nullptr), &rhs);
-    rhs = tau - rhs;
+    const Vec<T> rhs = tau - Bias(qv, dqv);
     const Eigen::Matrix<T, N, N> M = MassMatrix(qv);
     // LLT does not see a NaN (NaN <= 0 is false): check first.
     if (!AllFinite(M) || !AllFinite(rhs)) return false;
+    const Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
+    if (llt.info() != Eigen::Success) return false;
     Eigen::Map<Vec<T>> velocity(xdot), acceleration(xdot + N);
-    if constexpr (N == 1) {
-      if (!(ValuePart(M(0, 0)) > 0.0)) return false;
-      acceleration(0) = rhs(0) / M(0, 0);
-    } else {
-      Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
-      if (llt.info() != Eigen::Success) return false;
-      acceleration = llt.solve(rhs);
-    }
+    acceleration = llt.solve(rhs);
     velocity = dqv;
     return true;
   }
@@ -378,6 +376,14 @@ class SerialChain {
   // gravity or without.
   template <typename T>
   Vec<T> Rnea(const Vec<T>& q, const Vec<T>* dq, const Vec<T>* ddq, bool gravity) const;
+
+  // C + G + F: the torque that holds the chain at zero acceleration.
+  template <typename T>
+  Vec<T> Bias(const Vec<T>& q, const Vec<T>& dq) const {
+    Vec<T> bias = Rnea(q, &dq, static_cast<const Vec<T>*>(nullptr), true);
+    AddJointTerms(dq, static_cast<const Vec<T>*>(nullptr), &bias);
+    return bias;
+  }
 
   template <typename T>
   void AddJointTerms(const Vec<T>& dq, const Vec<T>* ddq, Vec<T>* tau) const {
@@ -653,9 +659,7 @@ bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<
                                           Eigen::Matrix<double, N, 3 * N>* jacobian) const {
   const Eigen::Map<const Vec<double>> q(x), dq(x + N), tau(u);
   const Vec<double> qv = q, dqv = dq;
-  Vec<double> rhs = Rnea(qv, &dqv, static_cast<const Vec<double>*>(nullptr), true);
-  AddJointTerms(dqv, static_cast<const Vec<double>*>(nullptr), &rhs);
-  rhs = tau - rhs;
+  const Vec<double> rhs = tau - Bias(qv, dqv);
   const Eigen::Matrix<double, N, N> M = MassMatrix(qv);
   if (!M.allFinite() || !rhs.allFinite()) return false;
   const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M);
