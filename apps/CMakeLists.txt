@@ -6,7 +6,7 @@ target_link_libraries(nmpc_check_jacobians PRIVATE nmpc::nmpc nmpc::urdf CLI11::
 
 find_package(TBB QUIET CONFIG)
 nmpc_require(TBB_FOUND "oneTBB" libtbb-dev)
-add_executable(nmpc_compare compare.cc sweep.cc common/experiment.cc)
+add_executable(nmpc_compare compare.cc chain_compare.cc sweep.cc common/experiment.cc)
 target_include_directories(nmpc_compare PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
 target_link_libraries(nmpc_compare PRIVATE nmpc::scenario CLI11::CLI11 TBB::tbb)
 # The shipped scenario files (scenarios/): --scenario <name> reads <dir>/<name>.yaml,
@@ -20,6 +20,11 @@ target_compile_definitions(nmpc_compare PRIVATE
 if(NMPC_WITH_IPOPT)
   target_link_libraries(nmpc_compare PRIVATE nmpc::ipopt)
   target_compile_definitions(nmpc_compare PRIVATE NMPC_HAVE_IPOPT)
+endif()
+# URDF robots' scenarios (scenarios/panda.yaml) need the URDF reader.
+if(TARGET nmpc::urdf)
+  target_link_libraries(nmpc_compare PRIVATE nmpc::urdf)
+  target_compile_definitions(nmpc_compare PRIVATE NMPC_HAVE_URDF)
 endif()
 
 # cmake --install puts both programs in <prefix>/bin and the shipped scenario

@@ -10,9 +10,7 @@
 #include <sstream>
 #include <sys/stat.h>
 
-#ifdef NMPC_HAVE_IPOPT
-#include "nmpc/ipopt/ipopt_nmpc.h"
-#endif
+#include "common/comparison.h"
 
 namespace nmpc::apps {
 
@@ -25,7 +23,7 @@ std::vector<std::string> ControllerNames() {
   return names;
 }
 
-ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir) {
+std::string ResolveScenarioPath(const std::string& name_or_path, const std::string& dir) {
   const bool path = name_or_path.find('/') != std::string::npos ||
                     (name_or_path.size() > 5 &&
                      name_or_path.compare(name_or_path.size() - 5, 5, ".yaml") == 0);
@@ -43,27 +41,18 @@ ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& 
                         " (scenarios there: " + (known.empty() ? "none" : known) +
                         "; or give a path to a .yaml file)");
   }
-  return LoadArmScenario(file);
+  return file;
+}
+
+ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir) {
+  return LoadArmScenario(ResolveScenarioPath(name_or_path, dir));
 }
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
                                                        const TwoLinkArm& nominal,
                                                        const ArmGpModels* gps,
                                                        const ArmScenario& scenario) {
-#ifdef NMPC_HAVE_IPOPT
-  if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
-    IpoptNmpcOptions o = scenario.ipopt_nmpc;
-    // The GP mean's rounding noise (about 1e-11 relative) keeps Ipopt from
-    // its tol of 1e-8 for many iterations: stop at the first iterate within
-    // Ipopt's acceptable_tol (1e-6) instead, unless the scenario says
-    // otherwise. Measured: 35 ms -> 4 ms a step, the closed loop unchanged
-    // to 6 digits (and equal to gp_nmpc's).
-    if (name == "gp_ipopt_nmpc") o.ipopt.integer_options.emplace("acceptable_iter", 1);
-    return std::make_unique<IpoptNmpc<TwoLinkArm>>(
-        nominal, o, name == "ipopt_nmpc" ? nullptr : gps->ForwardCorrection());
-  }
-#endif
-  return MakeArmController(name, nominal, gps, scenario.controllers);
+  return MakeComparedController(name, nominal, gps, scenario.controllers, scenario.ipopt_nmpc);
 }
 
 namespace {
@@ -87,6 +76,14 @@ struct Hash {
 };
 
 }  // namespace
+
+std::string HashedKey(const std::string& label, const std::vector<std::string>& parts) {
+  Hash h;
+  for (const std::string& p : parts) h.Add(p);
+  char buf[20];
+  std::snprintf(buf, sizeof buf, "%016" PRIx64, h.h);
+  return label + "_" + buf;
+}
 
 std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
                   const std::string& label) {

@@ -17,7 +17,9 @@ namespace nmpc::apps {
 std::vector<std::string> ControllerNames();
 
 // `name_or_path`: a path (it has a '/' or ends in .yaml) or the name of a
-// file <dir>/<name>.yaml. Throws ScenarioError naming the file.
+// file <dir>/<name>.yaml. Throws ScenarioError naming the file (for a name
+// with no file: the names there).
+std::string ResolveScenarioPath(const std::string& name_or_path, const std::string& dir);
 ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir);
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
@@ -30,6 +32,9 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
 // excitation, GP options), "<label>_<16 hex digits>", for the saved files.
 std::string GpKey(const ArmScenario& s, const TwoLinkArmParameters& nominal,
                   const std::string& label);
+// "<label>_<16 hex digits>" of the FNV-1a hash of the parts (the key of
+// GpKey's kind for other experiments).
+std::string HashedKey(const std::string& label, const std::vector<std::string>& parts);
 // Collects the excitation data on the scenario's plant and trains the four GPs.
 ArmGpModels TrainGps(const ArmScenario& s, const TwoLinkArmParameters& nominal);
 

@@ -1,7 +1,5 @@
 #include "nmpc/sim/paper_scenario.h"
 
-#include "nmpc/control/ocp_nmpc.h"
-
 #include <algorithm>
 #include <cmath>
 #include <stdexcept>
@@ -90,6 +88,12 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
                                                           const TwoLinkArm& nominal,
                                                           const ArmGpModels* gps,
                                                           const ArmControllerOptions& options) {
+  return MakePaperController(name, nominal, gps, options);
+}
+
+namespace internal {
+
+std::string ControllerFamily(const std::string& name, bool have_gps, bool* rti) {
   const std::vector<std::string>& names = ArmControllerNames();
   if (std::find(names.begin(), names.end(), name) == names.end()) {
     std::string known;
@@ -98,40 +102,13 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
   }
   std::string base = name;
   StripSuffix(&base, "_sparse");
-  const bool rti = StripSuffix(&base, "_rti");
-  if (NeedsGps(base) && gps == nullptr) {
+  *rti = StripSuffix(&base, "_rti");
+  if (NeedsGps(base) && !have_gps) {
     throw std::invalid_argument("controller '" + name + "' needs GP models");
   }
-  const PdIdOptions& pd = options.pd_id;
-  const HybridMpcOptions& mpc = options.mpc;
-  GaussNewtonNmpcOptions gn = options.nmpc;
-  gn.real_time_iteration = rti;  // the name says which
-  std::unique_ptr<Controller<TwoLinkArm>> c;
-  if (base == "pd_id") c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd);
-  if (base == "mpc") c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc);
-  if (base == "nmpc") {
-    if (gn.UsesMultipleShooting()) {
-      c = std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, gn);
-    } else {
-      c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn);
-    }
-  }
-  if (base == "gp_id") {
-    c = std::make_unique<PdId<TwoLinkArm>>(nominal, pd, gps->InverseCorrection());
-  }
-  if (base == "gp_mpc") {
-    c = std::make_unique<HybridMpc<TwoLinkArm>>(nominal, mpc, gps->ForwardCorrection(),
-                                                gps->InverseCorrection());
-  }
-  if (base == "gp_nmpc") {
-    if (gn.UsesMultipleShooting()) {
-      c = std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
-    } else {
-      c = std::make_unique<GaussNewtonNmpc<TwoLinkArm>>(nominal, gn, gps->ForwardCorrection());
-    }
-  }
-  c->set_name(name);
-  return c;
+  return base;
 }
+
+}  // namespace internal
 
 }  // namespace nmpc

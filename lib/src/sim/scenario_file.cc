@@ -4,6 +4,7 @@
 #include <cerrno>
 #include <cstdio>
 #include <cstdlib>
+#include <filesystem>
 #include <fstream>
 #include <limits>
 #include <random>
@@ -444,15 +445,15 @@ void ReadReference(Map& m, SumOfSinesReference<TwoLinkArm>* r) {
 }
 
 // The keys every predictive controller has.
-void ReadPrediction(Map& m, PredictionOptions* o) {
+void ReadPrediction(Map& m, PredictionOptions* o, int joints) {
   m.Integer("horizon", &o->horizon, 1, 1000);
   m.Integer("substeps", &o->discretization.substeps, 1, 1000);
-  m.Numbers("Q", &o->weights.state, 6, kNonNegative);
-  m.Numbers("R", &o->weights.input, 2, kPositive);
+  m.Numbers("Q", &o->weights.state, 3 * joints, kNonNegative);
+  m.Numbers("R", &o->weights.input, joints, kPositive);
 }
 
-void ReadIpopt(Map& m, IpoptNmpcOptions* o) {
-  ReadPrediction(m, o);
+void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints) {
+  ReadPrediction(m, o, joints);
   IpoptOptions& i = o->ipopt;
   m.Real("tolerance", &i.tolerance, kPositive);
   m.Integer("max_iterations", &i.max_iterations, 0, 100000);
@@ -490,26 +491,27 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o) {
   m.Finish();
 }
 
-void ReadControllers(Map& m, ArmScenario* s) {
+void ReadControllers(Map& m, ArmControllerOptions* controllers, IpoptNmpcOptions* ipopt,
+                     int joints) {
   YAML::Node n;
   if (SubMap(m, "pd_id", &n)) {
     Map c(m.where(), n, m.Key("pd_id"));
-    c.Real("natural_frequency", &s->controllers.pd_id.natural_frequency, kPositive);
-    c.Real("damping_ratio", &s->controllers.pd_id.damping_ratio, kPositive);
+    c.Real("natural_frequency", &controllers->pd_id.natural_frequency, kPositive);
+    c.Real("damping_ratio", &controllers->pd_id.damping_ratio, kPositive);
     c.Finish();
   }
   if (SubMap(m, "mpc", &n)) {
     Map c(m.where(), n, m.Key("mpc"));
-    HybridMpcOptions& o = s->controllers.mpc;
-    ReadPrediction(c, &o);
+    HybridMpcOptions& o = controllers->mpc;
+    ReadPrediction(c, &o, joints);
     c.Bool("inverse_in_prediction", &o.inverse_in_prediction);
     c.Integer("max_qp_iterations", &o.max_qp_iterations, 1, 100000);
     c.Finish();
   }
   if (SubMap(m, "nmpc", &n)) {
     Map c(m.where(), n, m.Key("nmpc"));
-    GaussNewtonNmpcOptions& o = s->controllers.nmpc;
-    ReadPrediction(c, &o);
+    GaussNewtonNmpcOptions& o = controllers->nmpc;
+    ReadPrediction(c, &o, joints);
     c.Integer("max_iterations", &o.max_iterations, 1, 100000);
     c.Real("step_tolerance", &o.step_tolerance, kPositive);
     c.Integer("max_line_search_steps", &o.max_line_search_steps, 0, 1000);
@@ -524,52 +526,63 @@ void ReadControllers(Map& m, ArmScenario* s) {
   }
   if (SubMap(m, "ipopt_nmpc", &n)) {
     Map c(m.where(), n, m.Key("ipopt_nmpc"));
-    ReadIpopt(c, &s->ipopt_nmpc);
+    ReadIpopt(c, ipopt, joints);
   }
   m.Finish();
 }
 
-void ReadGp(Map& m, ArmScenario* s) {
+// `centre` and `scale` (the multi-sine's, per joint) only for chain
+// scenarios: the two-link arm's are fixed (gp_training.h).
+void ReadGp(Map& m, ExcitationOptions* excitation, GpOptions* gp, int* sparse_points,
+            Eigen::VectorXd* centre = nullptr, Eigen::VectorXd* scale = nullptr) {
   YAML::Node n;
   if (SubMap(m, "excitation", &n)) {
     Map e(m.where(), n, m.Key("excitation"));
-    e.Unsigned("seed", &s->excitation.seed);
-    e.Integer("points", &s->excitation.steps, 10, 5000);
-    e.Real("torque_noise_std", &s->excitation.torque_noise_std, kNonNegative);
+    e.Unsigned("seed", &excitation->seed);
+    e.Integer("points", &excitation->steps, 10, 5000);
+    e.Real("torque_noise_std", &excitation->torque_noise_std, kNonNegative);
+    if (centre != nullptr) e.Numbers("centre", centre, static_cast<int>(centre->size()), kFinite);
+    if (scale != nullptr) e.Numbers("scale", scale, static_cast<int>(scale->size()), kNonNegative);
     e.Finish();
   }
-  m.Bool("ard", &s->gp.ard);
-  m.Integer("hyperparameter_points", &s->gp.hyperparameter_points, 0, 5000);
-  m.Integer("max_iterations", &s->gp.max_iterations, 0, 100000);
-  m.Integer("sparse_points", &s->sparse_points, 3, 5000);
-  if (s->sparse_points > s->excitation.steps) {
+  m.Bool("ard", &gp->ard);
+  m.Integer("hyperparameter_points", &gp->hyperparameter_points, 0, 5000);
+  m.Integer("max_iterations", &gp->max_iterations, 0, 100000);
+  m.Integer("sparse_points", sparse_points, 3, 5000);
+  if (*sparse_points > excitation->steps) {
     Fail(m.where(), m.mark(), m.Key("sparse_points"),
-         std::to_string(s->sparse_points) + " is more than the " +
-             std::to_string(s->excitation.steps) + " excitation points");
+         std::to_string(*sparse_points) + " is more than the " +
+             std::to_string(excitation->steps) + " excitation points");
   }
   m.Finish();
 }
 
 // The options the controllers would refuse at construction, refused here
 // with the position of the controllers block (of the file, for the loop).
+void ValidateControllers(const Where& w, const YAML::Mark& controllers,
+                         const ArmControllerOptions& c, const IpoptNmpcOptions& ipopt,
+                         int joints) {
+  std::string why;
+  const auto check = [&](bool ok, const char* key) {
+    if (!ok) Fail(w, controllers, key, why);
+  };
+  check(c.pd_id.IsValid(&why), "controllers.pd_id");
+  check(c.mpc.IsValid(joints, &why), "controllers.mpc");
+  check(c.nmpc.IsValid(joints, &why), "controllers.nmpc");
+#if NMPC_SCENARIO_CHECKS_IPOPT
+  check(ipopt.IsValid(joints, &why) && IpoptAccepts(ipopt.ipopt, &why), "controllers.ipopt_nmpc");
+#else
+  (void)ipopt;
+#endif
+}
+
 void Validate(const Where& w, const YAML::Mark& controllers, const YAML::Mark& file,
               ArmScenario* s) {
+  ValidateControllers(w, controllers, s->controllers, s->ipopt_nmpc, 2);
   std::string why;
-  const auto check = [&](bool ok, const YAML::Mark& mark, const char* key) {
-    if (!ok) Fail(w, mark, key, why);
-  };
-  check(s->controllers.pd_id.IsValid(&why), controllers, "controllers.pd_id");
-  check(s->controllers.mpc.IsValid(2, &why), controllers, "controllers.mpc");
-  check(s->controllers.nmpc.IsValid(2, &why), controllers, "controllers.nmpc");
-#if NMPC_SCENARIO_CHECKS_IPOPT
-  check(s->ipopt_nmpc.IsValid(2, &why) && IpoptAccepts(s->ipopt_nmpc.ipopt, &why), controllers,
-        "controllers.ipopt_nmpc");
-#endif
-  check(s->loop.IsValid(&why), file, "scenario");
-  std::string sub;
-  if (!s->excitation.IsValid(&sub)) {  // after the loop, whose dt and substeps it takes
-    why = sub;
-    check(false, file, "gp.excitation");
+  if (!s->loop.IsValid(&why)) Fail(w, file, "scenario", why);
+  if (!s->excitation.IsValid(&why)) {  // after the loop, whose dt and substeps it takes
+    Fail(w, file, "gp.excitation", why);
   }
 }
 
@@ -656,11 +669,11 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
   if (SubMap(top, "controllers", &n)) {
     controllers_mark = n.Mark();
     Map m(w, n, "controllers");
-    ReadControllers(m, &s);
+    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, 2);
   }
   if (SubMap(top, "gp", &n)) {
     Map m(w, n, "gp");
-    ReadGp(m, &s);
+    ReadGp(m, &s.excitation, &s.gp, &s.sparse_points);
   }
   top.Finish();
   SyncExcitation(&s);
@@ -668,7 +681,7 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
   return s;
 }
 
-ArmScenario LoadArmScenario(const std::string& path) {
+std::string ReadScenarioText(const std::string& path) {
   std::ifstream in(path, std::ios::binary);
   if (!in) throw ScenarioError(path + ": cannot open the scenario file");
   std::ostringstream text;
@@ -676,7 +689,185 @@ ArmScenario LoadArmScenario(const std::string& path) {
   if (text.str().size() > (1u << 20)) {
     throw ScenarioError(path + ": larger than 1 MiB, not a scenario file");
   }
-  return ParseArmScenario(text.str(), path);
+  return text.str();
+}
+
+ArmScenario LoadArmScenario(const std::string& path) {
+  return ParseArmScenario(ReadScenarioText(path), path);
+}
+
+bool IsChainScenario(const std::string& yaml) {
+  try {
+    const YAML::Node root = YAML::Load(yaml);
+    return root.IsMap() && root["robot"].IsDefined();
+  } catch (const YAML::Exception&) {
+    return false;
+  }
+}
+
+namespace {
+
+// Each block of `paper` (a two-joint value per block, the same for both
+// joints) for `joints` joints.
+Eigen::VectorXd Tiled(const Eigen::VectorXd& paper, int joints) {
+  const int blocks = static_cast<int>(paper.size()) / 2;
+  Eigen::VectorXd v(blocks * joints);
+  for (int b = 0; b < blocks; ++b) v.segment(b * joints, joints).setConstant(paper[2 * b]);
+  return v;
+}
+
+}  // namespace
+
+ChainScenario ParseChainScenario(const std::string& yaml, const std::string& source) {
+  const Where w{source};
+  YAML::Node root;
+  try {
+    root = YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    Fail(w, e.mark, "YAML", e.msg);
+  }
+  if (!root.IsMap()) Fail(w, root.Mark(), "", "expected a map of keys");
+  Map top(w, root, "");
+  ChainScenario s;
+  s.name = "chain";
+  if (top.Word("name", &s.name, {}) && !IsLabel(s.name)) {
+    Fail(w, top.Get("name").Mark(), "name",
+         "'" + s.name + "' must be 1 to 64 letters, digits or . _ - +");
+  }
+  YAML::Node n;
+  if (!SubMap(top, "robot", &n)) Fail(w, root.Mark(), "robot", "missing");
+  {
+    Map r(w, n, "robot");
+    if (!r.Word("urdf", &s.urdf, {})) Fail(w, n.Mark(), "robot.urdf", "missing");
+    r.Word("base", &s.base, {});
+    if (!r.Word("tip", &s.tip, {})) Fail(w, n.Mark(), "robot.tip", "missing");
+    if (!r.Integer("joints", &s.joints, 1, 64)) Fail(w, n.Mark(), "robot.joints", "missing");
+    r.Numbers("gravity", &s.gravity, 3, kFinite);
+    r.Numbers("armature", &s.armature, s.joints, kNonNegative);
+    r.Finish();
+  }
+  const int nq = s.joints;
+  const Eigen::VectorXd zero = Eigen::VectorXd::Zero(nq);
+  s.offset = zero;
+  s.trials = {{"0.1", 0.1}};
+  if (SubMap(top, "mismatch", &n)) {
+    if (!n.IsSequence() || n.size() == 0) Fail(w, n.Mark(), "mismatch", "expected a list of deltas");
+    const Range above_minus_one{-1.0, std::numeric_limits<double>::max(), true};
+    s.trials.clear();
+    for (size_t i = 0; i < n.size(); ++i) {
+      const std::string key = "mismatch[" + std::to_string(i) + "]";
+      ChainScenario::Trial t;
+      if (n[i].IsScalar()) {
+        t.delta = AsReal(w, n[i], key, above_minus_one);
+        t.label = FormatNumber(t.delta);
+      } else {
+        Map m(w, n[i], key);
+        if (!m.Real("delta", &t.delta, above_minus_one)) Fail(w, n[i].Mark(), key, "give delta");
+        t.label = FormatNumber(t.delta);
+        if (m.Word("label", &t.label, {}) && !IsLabel(t.label)) {
+          Fail(w, n[i].Mark(), m.Key("label"),
+               "'" + t.label + "' must be 1 to 64 letters, digits or . _ - +");
+        }
+        m.Finish();
+      }
+      for (const ChainScenario::Trial& other : s.trials) {
+        if (other.label == t.label) Fail(w, n[i].Mark(), key, "label '" + t.label + "' repeated");
+      }
+      s.trials.push_back(t);
+    }
+  }
+  if (SubMap(top, "reference", &n)) {
+    Map m(w, n, "reference");
+    m.Numbers("offset", &s.offset, nq, kFinite);
+    const YAML::Node sines = m.Get("sines");
+    if (sines.IsDefined()) {
+      if (!sines.IsSequence()) Fail(w, sines.Mark(), m.Key("sines"), "expected a list");
+      for (size_t i = 0; i < sines.size(); ++i) {
+        Map t(w, sines[i], m.Key("sines") + "[" + std::to_string(i) + "]");
+        ChainScenario::Sine term{zero, Eigen::VectorXd::Ones(nq), zero};
+        t.Numbers("amplitude", &term.amplitude, nq, kFinite);
+        t.Numbers("frequency", &term.frequency, nq, kFinite);
+        t.Numbers("phase", &term.phase, nq, kFinite);
+        t.Finish();
+        s.sines.push_back(term);
+      }
+    }
+    m.Finish();
+  }
+  s.start_q = s.offset;
+  for (const ChainScenario::Sine& term : s.sines) {
+    s.start_q += term.amplitude.cwiseProduct(term.phase.array().sin().matrix());
+  }
+  s.start_dq = zero;
+  if (SubMap(top, "start", &n)) {
+    Map m(w, n, "start");
+    m.Numbers("q", &s.start_q, nq, kFinite);
+    m.Numbers("dq", &s.start_dq, nq, kFinite);
+    m.Finish();
+  }
+  double duration = s.steps * s.dt;
+  top.Real("dt", &s.dt, Range{0.0, 10.0, true});
+  top.Real("duration", &duration, Range{0.0, 1e6, true});
+  const double steps = std::round(duration / s.dt);
+  if (!(steps >= 1 && steps <= 1e8)) {
+    Fail(w, root.Mark(), "duration", "must hold 1 to 1e8 periods of dt");
+  }
+  s.steps = static_cast<int>(steps);
+  top.Integer("plant_substeps", &s.plant_substeps, 1, 10000);
+  const YAML::Node limit = top.Get("torque_limit");
+  if (limit.IsDefined()) {
+    if (limit.IsScalar() && limit.Scalar() == "urdf") {
+      s.torque_limit_from_urdf = true;
+    } else if (limit.IsNull() || (limit.IsScalar() && limit.Scalar() == "none")) {
+      s.torque_limit_from_urdf = false;
+    } else {
+      s.torque_limit_from_urdf = false;
+      s.torque_limit =
+          AsNumbers<Eigen::VectorXd>(w, limit, "torque_limit", nq, Range{0.0, INFINITY, true});
+    }
+  }
+  // The paper's per-joint tuning for every joint, then the file's.
+  for (PredictionOptions* o : {static_cast<PredictionOptions*>(&s.controllers.mpc),
+                               static_cast<PredictionOptions*>(&s.controllers.nmpc),
+                               static_cast<PredictionOptions*>(&s.ipopt_nmpc)}) {
+    o->weights.state = Tiled(o->weights.state, nq);
+    o->weights.input = Tiled(o->weights.input, nq);
+    o->discretization.dt = s.dt;
+  }
+  YAML::Mark controllers_mark = root.Mark();
+  if (SubMap(top, "controllers", &n)) {
+    controllers_mark = n.Mark();
+    Map m(w, n, "controllers");
+    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, nq);
+  }
+  s.excitation_centre = s.offset;
+  s.excitation_scale = Eigen::VectorXd::Constant(nq, 0.5);
+  if (SubMap(top, "gp", &n)) {
+    Map m(w, n, "gp");
+    ReadGp(m, &s.excitation, &s.gp, &s.sparse_points, &s.excitation_centre, &s.excitation_scale);
+  }
+  top.Finish();
+  ExcitationOptions& e = s.excitation;
+  e.dt = s.dt;
+  e.plant_substeps = s.plant_substeps;
+  e.prediction_substeps = s.controllers.nmpc.discretization.substeps;
+  e.prediction_method = s.controllers.nmpc.discretization.method;
+  ValidateControllers(w, controllers_mark, s.controllers, s.ipopt_nmpc, nq);
+  std::string why;
+  if (!Discretization{s.dt, s.plant_substeps, IntegrationMethod::kRk4}.IsValid(&why)) {
+    Fail(w, root.Mark(), "plant_substeps", why);
+  }
+  if (!e.IsValid(&why)) Fail(w, root.Mark(), "gp.excitation", why);
+  return s;
+}
+
+ChainScenario LoadChainScenario(const std::string& path) {
+  ChainScenario s = ParseChainScenario(ReadScenarioText(path), path);
+  const std::filesystem::path urdf(s.urdf);
+  if (urdf.is_relative()) {
+    s.urdf = (std::filesystem::path(path).parent_path() / urdf).lexically_normal().string();
+  }
+  return s;
 }
 
 }  // namespace nmpc

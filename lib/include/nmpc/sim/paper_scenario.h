@@ -18,6 +18,7 @@
 #include "nmpc/control/controller.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
 #include "nmpc/control/hybrid_mpc.h"
+#include "nmpc/control/ocp_nmpc.h"
 #include "nmpc/control/pd_id.h"
 #include "nmpc/model/two_link_arm.h"
 #include "nmpc/sim/closed_loop.h"
@@ -58,6 +59,16 @@ struct ArmControllerOptions {
   void SetTorqueLimit(const Eigen::VectorXd& limit);
 };
 
+// The controller `name` with the given options for any manipulator's
+// nominal model (the two-link arm's: MakeArmController below); the gp_*
+// names take their GPs from `gps`, one per joint. Throws
+// std::invalid_argument as MakeArmController does.
+template <class Model>
+std::unique_ptr<Controller<Model>> MakePaperController(const std::string& name,
+                                                       const Model& nominal,
+                                                       const ArmGpModels* gps,
+                                                       const ArmControllerOptions& options);
+
 // The controller `name` with the given options for the nominal model.
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& name,
                                                           const TwoLinkArm& nominal,
@@ -72,6 +83,47 @@ std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(const std::string& nam
 std::unique_ptr<Controller<TwoLinkArm>> MakeArmController(
     const std::string& name, const TwoLinkArm& nominal, const ArmGpModels* gps = nullptr,
     const Eigen::VectorXd& torque_limit = Eigen::VectorXd());
+
+namespace internal {
+// The family of a controller name ("pd_id", "mpc", "nmpc", "gp_id",
+// "gp_mpc", "gp_nmpc") with *rti set for the *_rti names; throws
+// std::invalid_argument for an unknown name or a gp_* one without GPs.
+std::string ControllerFamily(const std::string& name, bool have_gps, bool* rti);
+}  // namespace internal
+
+template <class Model>
+std::unique_ptr<Controller<Model>> MakePaperController(const std::string& name,
+                                                       const Model& nominal,
+                                                       const ArmGpModels* gps,
+                                                       const ArmControllerOptions& options) {
+  bool rti = false;
+  const std::string base = internal::ControllerFamily(name, gps != nullptr, &rti);
+  GaussNewtonNmpcOptions gn = options.nmpc;
+  gn.real_time_iteration = rti;  // the name says which
+  std::unique_ptr<Controller<Model>> c;
+  if (base == "pd_id") c = std::make_unique<PdId<Model>>(nominal, options.pd_id);
+  if (base == "mpc") c = std::make_unique<HybridMpc<Model>>(nominal, options.mpc);
+  if (base == "gp_id") {
+    c = std::make_unique<PdId<Model>>(nominal, options.pd_id,
+                                      gps->template InverseCorrection<Model>());
+  }
+  if (base == "gp_mpc") {
+    c = std::make_unique<HybridMpc<Model>>(nominal, options.mpc,
+                                           gps->template ForwardCorrection<Model>(),
+                                           gps->template InverseCorrection<Model>());
+  }
+  if (base == "nmpc" || base == "gp_nmpc") {
+    std::shared_ptr<const VelocityCorrection<Model>> forward;
+    if (base == "gp_nmpc") forward = gps->template ForwardCorrection<Model>();
+    if (gn.UsesMultipleShooting()) {
+      c = std::make_unique<OcpNmpc<Model>>(nominal, gn, forward);
+    } else {
+      c = std::make_unique<GaussNewtonNmpc<Model>>(nominal, gn, forward);
+    }
+  }
+  c->set_name(name);
+  return c;
+}
 
 }  // namespace nmpc
 

@@ -101,6 +101,61 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
 // Reads and parses a file (ScenarioError also when it cannot be read).
 ArmScenario LoadArmScenario(const std::string& path);
 
+// A scenario of a serial robot read from its URDF (scenarios/panda.yaml,
+// documented in docs/scenario_files.md): a file with the top-level key
+// `robot`. The reference, start, torque limits and the controllers' weights
+// have one entry per joint (Q: 3n, on z = (e, de, zeta); R: n); a weight
+// left out is the paper's value of its kind for every joint. A trial scales
+// every body's mass, centre-of-mass offset and inertia and every joint's
+// damping, friction and armature by 1 + delta
+// (SerialChainDescription::Scaled). The URDF itself is read by the app
+// (nmpc::urdf), which checks `joints` against it.
+struct ChainScenario {
+  struct Sine {
+    Eigen::VectorXd amplitude, frequency, phase;  // rad, rad/s, rad per joint
+  };
+  struct Trial {
+    std::string label;  // "%g" of delta unless the file names it
+    double delta = 0.0;
+  };
+  std::string name;
+  std::string urdf;       // the robot's file; LoadChainScenario makes it relative to the
+                          // scenario file's folder
+  std::string base, tip;  // the chain (UrdfChainOptions)
+  int joints = 0;         // its moving joints
+  Eigen::Vector3d gravity = Eigen::Vector3d(0.0, 0.0, -9.81);  // in the base frame
+  Eigen::VectorXd armature;  // kg m^2 per joint; empty: none
+  std::vector<Trial> trials;
+  Eigen::VectorXd offset;    // q_ref = offset + sum of the sines
+  std::vector<Sine> sines;
+  Eigen::VectorXd start_q, start_dq;  // default: q_ref(0) and 0
+  double dt = 0.01;
+  int steps = 1000;
+  int plant_substeps = 10;
+  // `torque_limit: urdf` (the default): the URDF's efforts, applied by the
+  // plant and known to the controllers; else the list given, or none.
+  bool torque_limit_from_urdf = true;
+  Eigen::VectorXd torque_limit;
+  ArmControllerOptions controllers;
+  IpoptNmpcOptions ipopt_nmpc;
+  // The GPs' run (gp_training.h): dt, substeps and the prediction as for the
+  // arm; the multi-sine's centre (default: the offset) and scale (default
+  // 0.5 per joint).
+  ExcitationOptions excitation;
+  Eigen::VectorXd excitation_centre, excitation_scale;
+  GpOptions gp = PaperGpOptions();
+  int sparse_points = 150;
+};
+
+// True when `yaml` is a map with the key `robot` (false for text that does
+// not parse: ParseArmScenario reports it).
+bool IsChainScenario(const std::string& yaml);
+// As ParseArmScenario: ScenarioError naming the key and its line.
+ChainScenario ParseChainScenario(const std::string& yaml, const std::string& source);
+ChainScenario LoadChainScenario(const std::string& path);
+// The file's text (ScenarioError when it cannot be read or exceeds 1 MiB).
+std::string ReadScenarioText(const std::string& path);
+
 }  // namespace nmpc
 
 #endif  // NMPC_SIM_SCENARIO_FILE_H_
