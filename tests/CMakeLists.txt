@@ -148,6 +148,50 @@ if(NMPC_BUILD_APPS)
                    -DREADME=${PROJECT_SOURCE_DIR}/docs/scenarios_and_sweeps.md
                    -DOUT=${CMAKE_CURRENT_BINARY_DIR}/readme_scenario
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/readme_scenario.cmake)
+  # A URDF robot's scenarios (needs nmpc::urdf): the shipped Panda file, and
+  # one whose torque limits bind, with every controller.
+  if(NMPC_WITH_URDF)
+    set(panda_controllers pd_id,mpc,nmpc,nmpc_rti)
+    set(panda_agree OFF)
+    if(NMPC_WITH_IPOPT)
+      string(APPEND panda_controllers ",ipopt_nmpc")
+      set(panda_agree ON)
+    endif()
+    add_test(NAME app.compare.panda
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_panda -DSCENARIO=panda
+                     -DDURATION=2 "-DCONTROLLERS=${panda_controllers}"
+                     "-DLIMITS=87;87;87;87;12;12;12" -DAGREE=${panda_agree}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_panda.cmake)
+    # Every controller of nmpc_compare (nmpc::apps::ControllerNames()).
+    set(all_controllers "pd_id,mpc,nmpc,gp_id,gp_mpc,gp_nmpc,gp_id_sparse,gp_mpc_sparse,gp_nmpc_sparse,nmpc_rti,gp_nmpc_rti")
+    if(NMPC_WITH_IPOPT)
+      string(APPEND all_controllers ",ipopt_nmpc,gp_ipopt_nmpc")
+    endif()
+    add_test(NAME app.compare.panda_limited
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_panda_limited
+                     -DSCENARIO=${CMAKE_CURRENT_SOURCE_DIR}/apps/panda_limited.yaml
+                     -DDURATION=1 "-DCONTROLLERS=${all_controllers}"
+                     "-DLIMITS=20;30;20;25;5;5;5" -DMIN_BINDING=30 -DAGREE=${panda_agree}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_panda.cmake)
+    # One run holds scenarios of one kind; sweeps draw the arm's parameters.
+    add_test(NAME app.compare.panda_with_paper
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     "-DARGS=--scenario;paper,panda;--no-plots;--out;${CMAKE_CURRENT_BINARY_DIR}/mixed"
+                     -DSTATUS=2 "-DMESSAGE=run them apart"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+    add_test(NAME app.compare.panda_sweep
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     "-DARGS=--scenario;panda;--sweep;2;--no-plots;--out;${CMAKE_CURRENT_BINARY_DIR}/panda_sweep"
+                     -DSTATUS=2 "-DMESSAGE=--sweep draws the two-link arm's parameters"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+    add_test(NAME app.compare.panda_bad_urdf
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     "-DARGS=--scenario;${CMAKE_CURRENT_SOURCE_DIR}/apps/panda_bad_tip.yaml;--no-plots;--out;${CMAKE_CURRENT_BINARY_DIR}/panda_bad"
+                     -DSTATUS=2 "-DMESSAGE=panda.urdf: there is no link 'hand' (the tip)"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/expect_status.cmake)
+  endif()
   # A scenario file with an error: exit 2, the file, line and key named.
   add_test(NAME app.compare.bad_scenario_file
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>

@@ -188,7 +188,9 @@ bool WritePlotScript(const std::string& out, const Experiment<Model>& s,
     }
     if (!dat) return false;
   }
-  gp << "reset\nset terminal pngcairo size " << 420 * trials << ",420 font 'sans,10'\n"
+  // Wider bars' groups for more joints.
+  gp << "reset\nset terminal pngcairo size " << 420 * trials * (n <= 2 ? 1 : (n + 1) / 2)
+     << ",420 font 'sans,10'\n"
      << "set termoption noenhanced\nset output '" << pre << "rmse.png'\n"
      << "set style data histograms\nset style histogram clustered gap 1\n"
      << "set style fill solid 0.8 border -1\nset boxwidth 0.9\nset grid ytics\n"
@@ -226,6 +228,8 @@ bool WritePlotScript(const std::string& out, const Experiment<Model>& s,
     const std::string title = angle ? "q" + std::to_string(i + 1) + " (rad)"
                                     : "tau" + std::to_string(i + 1) + " (N m)";
     const int column = angle ? 2 + i : 2 + 3 * n + i;
+    // More joints: the controllers' key on the first row only.
+    if (!wide) gp << (i == 0 ? "set key outside right\n" : "unset key\n");
     gp << "set title '" << title << "'\nset ylabel '" << title << "'\nplot ";
     if (angle) {
       gp << "'" << pre << "trajectory_" << controllers.front() << "_" << m

@@ -1,6 +1,7 @@
 #include "nmpc/sim/scenario_file.h"
 
 #include <cmath>
+#include <filesystem>
 #include <string>
 
 #include <gtest/gtest.h>
@@ -346,6 +347,101 @@ TEST(ScenarioFile, MissingFileIsNamed) {
               std::string::npos);
   }
 }
+
+
+// A URDF robot's scenario: the shipped Panda file's values, read back as the
+// file writes them (the URDF itself is read by nmpc_compare).
+TEST(ChainScenarioFile, ShippedPandaFile) {
+  const std::string path = kDir + "/panda.yaml";
+  ASSERT_TRUE(IsChainScenario(ReadScenarioText(path)));
+  EXPECT_FALSE(IsChainScenario(ReadScenarioText(kDir + "/paper.yaml")));
+  const ChainScenario s = LoadChainScenario(path);
+  EXPECT_EQ(s.name, "panda");
+  EXPECT_EQ(s.joints, 7);
+  EXPECT_EQ(s.tip, "panda_link8");
+  // Relative to the scenario's folder, which sits beside urdf/.
+  EXPECT_EQ(s.urdf, (std::filesystem::path(kDir).lexically_normal().parent_path() / "urdf" /
+                     "panda.urdf").string());
+  ASSERT_EQ(s.trials.size(), 1u);
+  EXPECT_EQ(s.trials[0].label, "0.1");
+  EXPECT_EQ(s.trials[0].delta, 0.1);
+  EXPECT_TRUE(s.torque_limit_from_urdf);
+  EXPECT_EQ(s.steps, 1000);
+  EXPECT_EQ(s.offset[3], -3 * M_PI / 4);
+  EXPECT_EQ(s.start_q, s.offset);
+  ASSERT_EQ(s.sines.size(), 1u);
+  EXPECT_EQ(s.sines[0].amplitude[4], 0.5);
+  EXPECT_EQ(s.armature[6], 0.2055);
+  EXPECT_EQ(s.excitation_scale[1], 0.4);
+  EXPECT_EQ(s.excitation_centre, s.offset);
+}
+
+// Weights left out are the paper's per-joint values on every joint, in the
+// blocks (e, de, zeta); given ones are read with the joints' sizes.
+TEST(ChainScenarioFile, WeightsPerJoint) {
+  const ChainScenario s = ParseChainScenario(
+      "robot: {urdf: r.urdf, tip: t, joints: 3}\n"
+      "controllers: {mpc: {R: [1, 2, 3]}}\n",
+      "c.yaml");
+  Eigen::VectorXd q(9), r(3);
+  q << 5000, 5000, 5000, 20, 20, 20, 0.5, 0.5, 0.5;
+  r << 0.1, 0.1, 0.1;
+  EXPECT_EQ(s.controllers.nmpc.weights.state, q);
+  EXPECT_EQ(s.controllers.nmpc.weights.input, r);
+  EXPECT_EQ(s.ipopt_nmpc.weights.state, q);
+  EXPECT_EQ(s.controllers.mpc.weights.input, Eigen::Vector3d(1, 2, 3));
+  EXPECT_EQ(s.controllers.mpc.weights.state.size(), 9);
+  EXPECT_EQ(s.controllers.mpc.weights.state[3], 4.0);  // the paper's mpc weight on de
+  // The start is the reference at t = 0 unless the file gives one.
+  const ChainScenario t = ParseChainScenario(
+      "robot: {urdf: r.urdf, tip: t, joints: 2}\n"
+      "reference: {offset: [0.1, 0.2], sines: [{amplitude: [1, 2], phase: [pi/2, 0]}]}\n",
+      "c.yaml");
+  EXPECT_DOUBLE_EQ(t.start_q[0], 1.1);
+  EXPECT_DOUBLE_EQ(t.start_q[1], 0.2);
+  EXPECT_EQ(t.trials.size(), 1u);  // 10 % by default
+}
+
+class MalformedChainScenario : public ::testing::TestWithParam<Malformed> {};
+
+TEST_P(MalformedChainScenario, IsRejectedWithLineAndKey) {
+  try {
+    ParseChainScenario(GetParam().yaml, "bad.yaml");
+    FAIL() << "accepted:\n" << GetParam().yaml;
+  } catch (const ScenarioError& e) {
+    EXPECT_NE(std::string(e.what()).find(GetParam().expected), std::string::npos)
+        << "message: " << e.what();
+    EXPECT_EQ(std::string(e.what()).rfind("bad.yaml", 0), 0u) << e.what();
+  }
+}
+
+#define NMPC_ROBOT "robot: {urdf: r.urdf, tip: t, joints: 3}\n"
+INSTANTIATE_TEST_SUITE_P(
+    Files, MalformedChainScenario,
+    ::testing::Values(
+        Malformed{"name: x", "robot: missing"},
+        Malformed{"robot: {urdf: r.urdf, joints: 3}", "robot.tip: missing"},
+        Malformed{"robot: {urdf: r.urdf, tip: t}", "robot.joints: missing"},
+        Malformed{"robot: {tip: t, joints: 3}", "robot.urdf: missing"},
+        Malformed{"robot: {urdf: r.urdf, tip: t, joints: 0}", "robot.joints: 0 is out of range"},
+        Malformed{"robot: {urdf: r.urdf, tip: t, joints: 3, armature: [1, 2]}",
+                  "robot.armature: expected a list of 3 numbers"},
+        Malformed{NMPC_ROBOT "plant: {m1: 1}", ":2:1: plant: unknown key"},
+        Malformed{NMPC_ROBOT "reference: {offset: [0, 0]}",
+                  ":2:21: reference.offset: expected a list of 3 numbers"},
+        Malformed{NMPC_ROBOT "torque_limit: [1, 2, 0]", "torque_limit[2]: 0 is out of range"},
+        Malformed{NMPC_ROBOT "torque_limit: effort", "torque_limit: expected a list of 3"},
+        Malformed{NMPC_ROBOT "controllers: {nmpc: {Q: [1, 2, 3, 4, 5, 6]}}",
+                  "controllers.nmpc.Q: expected a list of 9 numbers"},
+        Malformed{NMPC_ROBOT "mismatch: [0.1, 0.1]", "mismatch[1]: label '0.1' repeated"},
+        Malformed{NMPC_ROBOT "mismatch: [{factors: {m1: 2}}]", "mismatch[0]: give delta"},
+        Malformed{NMPC_ROBOT "gp: {excitation: {scale: [1, -1, 1]}}",
+                  "gp.excitation.scale[1]: -1 is out of range"},
+        Malformed{NMPC_ROBOT "start: {q: [0, 0]}", "start.q: expected a list of 3 numbers"},
+        Malformed{NMPC_ROBOT "duration: 0.001", "duration: must hold 1 to 1e8 periods of dt"},
+        Malformed{"[1, 2", "YAML: "},
+        Malformed{"- 1", "(top level): expected a map of keys"}));
+#undef NMPC_ROBOT
 
 }  // namespace
 }  // namespace nmpc
