@@ -11,3 +11,12 @@ foreach(example cart_pole_swing_up arm_end_effector unicycle_obstacle)
   endif()
   add_test(NAME example.${example} COMMAND ${example})
 endforeach()
+
+# The Panda from its URDF under the file's joint limits: needs nmpc::urdf.
+if(TARGET nmpc::urdf)
+  add_executable(panda_reach panda_reach.cc)
+  target_link_libraries(panda_reach PRIVATE nmpc::nmpc nmpc::urdf)
+  target_compile_definitions(panda_reach PRIVATE
+                             NMPC_PANDA_URDF="${PROJECT_SOURCE_DIR}/urdf/panda.urdf")
+  add_test(NAME example.panda_reach COMMAND panda_reach)
+endif()

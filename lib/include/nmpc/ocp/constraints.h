@@ -134,6 +134,30 @@ class OcpConstraints {
   std::array<InequalityBound, (kNhN > 0 ? kNhN : 1)> terminal_{};
 };
 
+// A robot's joint limits (a model with lower(), upper(), velocity_limit()
+// and effort_limit(), one value per joint, infinite for none: SerialChain
+// from a URDF) as bounds of a problem whose state holds q at
+// x[first_q ..] and dq at x[first_dq ..] and whose input holds the joint
+// torques at u[first_tau ..]: lower_i <= q_i <= upper_i,
+// |dq_i| <= velocity_i, |tau_i| <= effort_i, each a hard row (make rows
+// soft or back them off through BoundState / BoundInput afterwards). Rows
+// without a finite limit are left as they are.
+//
+//   nmpc::OcpConstraints<PandaReach> c;
+//   nmpc::BoundJointLimits(panda, &c);
+//   c.BoundState(7 + 3, -2.175, 2.175).BackOff(0.05);  // one row backed off
+template <class Problem, class Model>
+void BoundJointLimits(const Model& model, OcpConstraints<Problem>* c, int first_q = 0,
+                      int first_dq = Model::kNq, int first_tau = 0) {
+  for (int i = 0; i < Model::kNq; ++i) {
+    const double lo = model.lower()[i], hi = model.upper()[i];
+    const double v = model.velocity_limit()[i], e = model.effort_limit()[i];
+    if (std::isfinite(lo) || std::isfinite(hi)) c->BoundState(first_q + i, lo, hi);
+    if (std::isfinite(v)) c->BoundState(first_dq + i, -v, v);
+    if (std::isfinite(e)) c->BoundInput(first_tau + i, -e, e);
+  }
+}
+
 }  // namespace nmpc
 
 #endif  // NMPC_OCP_CONSTRAINTS_H_
