@@ -16,7 +16,7 @@ cd "$(dirname "$0")/.."
 scripts/setup.sh
 jobs=$(nproc 2>/dev/null || echo 2)
 cmake -S . -B build -DCMAKE_BUILD_TYPE=Release >/dev/null
-examples=$(sed -n 's/^foreach(example \(.*\))$/\1/p' examples/CMakeLists.txt)
+examples="$(sed -n 's/^foreach(example \(.*\))$/\1/p' examples/CMakeLists.txt) panda_reach"
 cmake --build build -j "$jobs" --target nmpc_bench nmpc_horizon_bench nmpc_joints_bench $examples
 echo "== machine: $(grep -m1 'model name' /proc/cpuinfo | cut -d: -f2 | sed 's/^ //'), $(nproc) cores"
 echo "== per-step benchmarks (nmpc_bench)"

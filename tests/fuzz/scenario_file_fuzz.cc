@@ -1,6 +1,7 @@
-// Fuzz target: the scenario-file parser (nmpc/sim/scenario_file.h, YAML
-// through yaml-cpp). Any input must parse or throw ScenarioError; what it
-// accepts must be a scenario every controller accepts.
+// Fuzz target: the scenario-file parsers (nmpc/sim/scenario_file.h, YAML
+// through yaml-cpp), the two-link arm's and a URDF robot's. Any input must
+// parse or throw ScenarioError; what they accept must be a scenario every
+// controller accepts, with every per-joint value sized for the robot's joints.
 #include <cstddef>
 #include <cstdint>
 #include <cstdlib>
@@ -8,8 +9,42 @@
 
 #include "nmpc/sim/scenario_file.h"
 
+namespace {
+
+void CheckChainScenario(const std::string& text) {
+  nmpc::ChainScenario s;
+  try {
+    s = nmpc::ParseChainScenario(text, "fuzz.yaml");
+  } catch (const nmpc::ScenarioError&) {
+    return;
+  }
+  const int n = s.joints;
+  std::string why;
+  if (n < 1 || s.urdf.empty() || s.tip.empty() || s.trials.empty() || s.steps < 1 ||
+      s.offset.size() != n || s.start_q.size() != n || s.start_dq.size() != n ||
+      !s.start_q.allFinite() || (s.armature.size() != 0 && s.armature.size() != n) ||
+      (!s.torque_limit_from_urdf && s.torque_limit.size() != 0 && s.torque_limit.size() != n) ||
+      s.excitation_centre.size() != n || s.excitation_scale.size() != n ||
+      !s.controllers.pd_id.IsValid(&why) || !s.controllers.mpc.IsValid(n, &why) ||
+      !s.controllers.nmpc.IsValid(n, &why) || !s.ipopt_nmpc.weights.IsValid(n, &why) ||
+      !s.excitation.IsValid(&why)) {
+    std::abort();
+  }
+  for (const auto& term : s.sines) {
+    if (term.amplitude.size() != n || term.frequency.size() != n || term.phase.size() != n) {
+      std::abort();
+    }
+  }
+  for (const auto& t : s.trials) {
+    if (t.label.empty() || !(t.delta > -1.0)) std::abort();
+  }
+}
+
+}  // namespace
+
 extern "C" int LLVMFuzzerTestOneInput(const uint8_t* data, size_t size) {
   const std::string text(reinterpret_cast<const char*>(data), size);
+  CheckChainScenario(text);
   nmpc::ArmScenario s;
   try {
     s = nmpc::ParseArmScenario(text, "fuzz.yaml");
