@@ -226,15 +226,22 @@ struct Malformed {
 
 class MalformedScenario : public ::testing::TestWithParam<Malformed> {};
 
-TEST_P(MalformedScenario, IsRejectedWithLineAndKey) {
+// `parse` refuses the file with the expected message, which starts with the
+// file's name.
+template <class Parse>
+void ExpectRejected(Parse parse, const Malformed& m) {
   try {
-    ParseArmScenario(GetParam().yaml, "bad.yaml");
-    FAIL() << "accepted:\n" << GetParam().yaml;
+    parse(m.yaml, "bad.yaml");
+    FAIL() << "accepted:\n" << m.yaml;
   } catch (const ScenarioError& e) {
-    EXPECT_NE(std::string(e.what()).find(GetParam().expected), std::string::npos)
+    EXPECT_NE(std::string(e.what()).find(m.expected), std::string::npos)
         << "message: " << e.what();
     EXPECT_EQ(std::string(e.what()).rfind("bad.yaml", 0), 0u) << e.what();
   }
+}
+
+TEST_P(MalformedScenario, IsRejectedWithLineAndKey) {
+  ExpectRejected(ParseArmScenario, GetParam());
 }
 
 INSTANTIATE_TEST_SUITE_P(
@@ -405,14 +412,7 @@ TEST(ChainScenarioFile, WeightsPerJoint) {
 class MalformedChainScenario : public ::testing::TestWithParam<Malformed> {};
 
 TEST_P(MalformedChainScenario, IsRejectedWithLineAndKey) {
-  try {
-    ParseChainScenario(GetParam().yaml, "bad.yaml");
-    FAIL() << "accepted:\n" << GetParam().yaml;
-  } catch (const ScenarioError& e) {
-    EXPECT_NE(std::string(e.what()).find(GetParam().expected), std::string::npos)
-        << "message: " << e.what();
-    EXPECT_EQ(std::string(e.what()).rfind("bad.yaml", 0), 0u) << e.what();
-  }
+  ExpectRejected(ParseChainScenario, GetParam());
 }
 
 #define NMPC_ROBOT "robot: {urdf: r.urdf, tip: t, joints: 3}\n"

@@ -598,16 +598,20 @@ void SyncExcitation(ArmScenario* s) {
   e.prediction_method = s->controllers.nmpc.discretization.method;
 }
 
+// The YAML document of `yaml`; a syntax error is a ScenarioError.
+YAML::Node LoadYaml(const Where& w, const std::string& yaml) {
+  try {
+    return YAML::Load(yaml);
+  } catch (const YAML::Exception& e) {
+    Fail(w, e.mark, "YAML", e.msg);
+  }
+}
+
 }  // namespace
 
 ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source) {
   const Where w{source};
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    Fail(w, e.mark, "YAML", e.msg);
-  }
+  const YAML::Node root = LoadYaml(w, yaml);
   ArmScenario s = BuiltInArmScenario("paper");
   if (!root.IsDefined() || root.IsNull()) return s;  // an empty file: the paper scenario
   Map top(w, root, "");
@@ -720,12 +724,7 @@ Eigen::VectorXd Tiled(const Eigen::VectorXd& paper, int joints) {
 
 ChainScenario ParseChainScenario(const std::string& yaml, const std::string& source) {
   const Where w{source};
-  YAML::Node root;
-  try {
-    root = YAML::Load(yaml);
-  } catch (const YAML::Exception& e) {
-    Fail(w, e.mark, "YAML", e.msg);
-  }
+  const YAML::Node root = LoadYaml(w, yaml);
   if (!root.IsMap()) Fail(w, root.Mark(), "", "expected a map of keys");
   Map top(w, root, "");
   ChainScenario s;
