@@ -239,22 +239,24 @@ class SerialChain {
   // algorithm.
   template <typename T>
   Vec<T> InverseDynamics(const Vec<T>& q, const Vec<T>& dq, const Vec<T>& ddq) const {
-    Vec<T> tau = Rnea(q, &dq, &ddq, true);
+    Vec<T> tau = Rnea(PlaceAll(q), &dq, &ddq, true);
     AddJointTerms(dq, &ddq, &tau);
     return tau;
   }
 
   // The manipulator concept (manipulator.h).
   template <typename T>
-  Eigen::Matrix<T, N, N> MassMatrix(const Vec<T>& q) const;
+  Eigen::Matrix<T, N, N> MassMatrix(const Vec<T>& q) const {
+    return Crba(PlaceAll(q));
+  }
   template <typename T>
   Vec<T> Coriolis(const Vec<T>& q, const Vec<T>& dq) const {
-    return Rnea(q, &dq, static_cast<const Vec<T>*>(nullptr), false);
+    return Rnea(PlaceAll(q), &dq, static_cast<const Vec<T>*>(nullptr), false);
   }
   template <typename T>
   Vec<T> Gravity(const Vec<T>& q) const {
-    return Rnea(q, static_cast<const Vec<T>*>(nullptr), static_cast<const Vec<T>*>(nullptr),
-                true);
+    return Rnea(PlaceAll(q), static_cast<const Vec<T>*>(nullptr),
+                static_cast<const Vec<T>*>(nullptr), true);
   }
   template <typename T>
   Vec<T> Friction(const Vec<T>& dq) const {
@@ -271,8 +273,10 @@ class SerialChain {
   // ID the inverse dynamics, ID(q, dq, FD(q, dq, tau)) = tau gives
   //   dFD/d(q, dq) = -M^{-1} dID/d(q, dq),   dFD/dtau = M^{-1},
   // where dID/d(q, dq) comes from InverseDynamicsDerivatives (in doubles,
-  // whatever K the caller uses: 21 for the Panda's x and u). The chain rule
-  // then maps the caller's derivative parts. ForwardDynamics is the plain path on any
+  // whatever K the caller uses: 21 for the Panda's x and u). The passes share
+  // their work: the joints' sines and cosines once, and the derivatives start
+  // from the values the bias's RNEA kept. The chain rule then maps the
+  // caller's derivative parts. ForwardDynamics is the plain path on any
   // scalar (tests check that the two agree).
   template <typename T>
   bool operator()(const T* x, const T* u, T* xdot) const {
@@ -286,9 +290,11 @@ class SerialChain {
   template <typename T>
   bool ForwardDynamics(const T* x, const T* u, T* xdot) const {
     const Eigen::Map<const Vec<T>> q(x), dq(x + N), tau(u);
-    const Vec<T> qv = q, dqv = dq;
-    const Vec<T> rhs = tau - Bias(qv, dqv);
-    const Eigen::Matrix<T, N, N> M = MassMatrix(qv);
+    const Vec<T> dqv = dq;
+    // The joints' placements (their sines and cosines) once, for both passes.
+    const Joints<T> joint = PlaceAll(Vec<T>(q));
+    const Vec<T> rhs = tau - Bias(joint, dqv);
+    const Eigen::Matrix<T, N, N> M = Crba(joint);
     // LLT does not see a NaN (NaN <= 0 is false): check first.
     if (!AllFinite(M) || !AllFinite(rhs)) return false;
     const Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
@@ -300,12 +306,18 @@ class SerialChain {
   }
 
   // d tau / d(q, dq) of InverseDynamics at (q, dq, ddq): the RNEA's
-  // forward-mode derivatives written out on 3 x 2N matrices (each vector of
-  // the recursion carries its derivatives by q and dq), in doubles. Tests
-  // check it against the RNEA on Jets.
+  // forward-mode derivatives written out by hand (each joint's tangents by q_i
+  // and dq_i pushed out from joint i and back in), in doubles. Tests check it
+  // against the RNEA on Jets.
   void InverseDynamicsDerivatives(const Vec<double>& q, const Vec<double>& dq,
                                   const Vec<double>& ddq,
-                                  Eigen::Matrix<double, N, 2 * N>* derivatives) const;
+                                  Eigen::Matrix<double, N, 2 * N>* derivatives) const {
+    const Joints<double> joint = PlaceAll(q);
+    RneaRecord record;
+    Rnea(joint, &dq, static_cast<const Vec<double>*>(nullptr), true, &record);
+    AddAccelerations(joint, ddq, &record);
+    RneaDerivatives(joint, dq, record, derivatives);
+  }
 
   // d(xdot)/d(x, u) at doubles, as operator() on Jets uses it: rows N..2N-1
   // of [A B] (the velocity rows are [0 I 0]). False when M(q) is not
@@ -354,6 +366,15 @@ class SerialChain {
     }
     return j;
   }
+  // All the joints at q: one sine and cosine per joint for a whole call.
+  template <typename T>
+  using Joints = std::array<Joint<T>, N>;
+  template <typename T>
+  Joints<T> PlaceAll(const Vec<T>& q) const {
+    Joints<T> joint;
+    for (int i = 0; i < N; ++i) joint[i] = Place(i, q(i));
+    return joint;
+  }
   // Parent-frame vector to child frame, and back.
   template <typename T>
   Vec3<T> ToChild(int i, const Joint<T>& j, const Vec3<T>& v) const {
@@ -374,13 +395,45 @@ class SerialChain {
   // RNEA without the joint terms: the joint forces that give the bodies the
   // acceleration ddq (none when null) at velocity dq (none when null), with
   // gravity or without.
+  // The RNEA's values body by body, in doubles, as the derivatives use them
+  // (each in the body's frame unless said).
+  struct RneaBody {
+    Eigen::Matrix3d R;               // body frame to parent frame: E Rz(q)
+    Eigen::Vector3d w_p, dw_p;       // the parent's angular velocity and acceleration
+                                     // (parent frame)
+    Eigen::Vector3d t;               // w_p x r (parent frame)
+    Eigen::Vector3d w_in, a_in, dw_in;  // w_p, the origin's acceleration and dw_p,
+                                     // before the joint's own terms
+    Eigen::Vector3d w, Iw, wh;       // the body's angular velocity, I w, w x h
+    Eigen::Vector3d f, n;            // force and moment (about the origin) of the body
+                                     // and those beyond it
+  };
+  using RneaRecord = std::array<RneaBody, N>;
+
+  // The joints are placed at q by PlaceAll. With a record (doubles, dq given)
+  // it also keeps the values body by body, for the derivatives.
   template <typename T>
-  Vec<T> Rnea(const Vec<T>& q, const Vec<T>* dq, const Vec<T>* ddq, bool gravity) const;
+  Vec<T> Rnea(const Joints<T>& joint, const Vec<T>* dq, const Vec<T>* ddq, bool gravity,
+              RneaRecord* record = nullptr) const;
+
+  // A record at ddq = 0 (the bias's) made the record at ddq: the RNEA is
+  // affine in ddq, and the velocities do not depend on it.
+  void AddAccelerations(const Joints<double>& joint, const Vec<double>& ddq,
+                        RneaRecord* record) const;
+
+  // The CRBA: M(q), the joints placed at q.
+  template <typename T>
+  Eigen::Matrix<T, N, N> Crba(const Joints<T>& joint) const;
+
+  // InverseDynamicsDerivatives from the joints placed at q and the RNEA's
+  // record at (q, dq, ddq).
+  void RneaDerivatives(const Joints<double>& joint, const Vec<double>& dq,
+                       const RneaRecord& record, Eigen::Matrix<double, N, 2 * N>* out) const;
 
   // C + G + F: the torque that holds the chain at zero acceleration.
   template <typename T>
-  Vec<T> Bias(const Vec<T>& q, const Vec<T>& dq) const {
-    Vec<T> bias = Rnea(q, &dq, static_cast<const Vec<T>*>(nullptr), true);
+  Vec<T> Bias(const Joints<T>& joint, const Vec<T>& dq, RneaRecord* record = nullptr) const {
+    Vec<T> bias = Rnea(joint, &dq, static_cast<const Vec<T>*>(nullptr), true, record);
     AddJointTerms(dq, static_cast<const Vec<T>*>(nullptr), &bias);
     return bias;
   }
@@ -428,12 +481,13 @@ class SerialChain {
 
 template <int N>
 template <typename T>
-typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Vec<T>& q,
+typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& joint,
                                                               const Vec<T>* dq,
                                                               const Vec<T>* ddq,
-                                                              bool gravity) const {
+                                                              bool gravity,
+                                                              RneaRecord* record) const {
   using internal::Cross;
-  std::array<Joint<T>, N> joint;
+  constexpr bool kDouble = std::is_same<T, double>::value;
   std::array<Vec3<T>, N> force, moment;
   const Vec3<T> zero = Vec3<T>::Zero();
   // The base: at rest; gravity as an upward acceleration of the base.
@@ -441,15 +495,31 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Vec<T>& q,
   if (gravity) a = Vec3<T>(T(-gravity_(0)), T(-gravity_(1)), T(-gravity_(2)));
   for (int i = 0; i < N; ++i) {
     const internal::ChainLink& l = links_[i];
-    joint[i] = Place(i, q(i));
     const Joint<T>& j = joint[i];
     // Acceleration of the child's origin, still in the parent's frame.
     Vec3<T> a_parent = a + Cross(dw, j.r);
-    if (dq != nullptr) a_parent += Cross(w, Cross(w, j.r));
+    const Vec3<T> t = dq != nullptr ? Cross(w, j.r) : zero;
+    if (dq != nullptr) a_parent += Cross(w, t);
     const Vec3<T> w_in = ToChild(i, j, w);
+    if constexpr (kDouble) {
+      if (record != nullptr) {
+        RneaBody& b = (*record)[i];
+        b.w_p = w;
+        b.dw_p = dw;
+        b.t = t;
+      }
+    }
     a = ToChild(i, j, a_parent);
     dw = ToChild(i, j, dw);
     w = w_in;
+    if constexpr (kDouble) {
+      if (record != nullptr) {
+        RneaBody& b = (*record)[i];
+        b.w_in = w_in;
+        b.a_in = a;
+        b.dw_in = dw;
+      }
+    }
     const T qd = dq != nullptr ? (*dq)(i) : T(0.0);
     const T qdd = ddq != nullptr ? (*ddq)(i) : T(0.0);
     if (l.prismatic) {
@@ -472,13 +542,36 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Vec<T>& q,
     force[i] = l.mass * a + Cross(dw, l.first_moment);
     moment[i] = Idw + Cross(l.first_moment, a);
     if (dq != nullptr) {
-      force[i] += Cross(w, Cross(w, l.first_moment));
+      const Vec3<T> wh = Cross(w, l.first_moment);
+      force[i] += Cross(w, wh);
       moment[i] += Cross(w, Iw);
+      if constexpr (kDouble) {
+        if (record != nullptr) {
+          RneaBody& b = (*record)[i];
+          b.w = w;
+          b.Iw = Iw;
+          b.wh = wh;
+          const Joint<double>& jd = j;
+          if (l.prismatic) {
+            b.R = l.rotation;
+          } else {
+            b.R.col(0) = jd.c * l.rotation.col(0) + jd.s * l.rotation.col(1);
+            b.R.col(1) = jd.c * l.rotation.col(1) - jd.s * l.rotation.col(0);
+            b.R.col(2) = l.rotation.col(2);
+          }
+        }
+      }
     }
   }
   Vec<T> tau;
   for (int i = N - 1; i >= 0; --i) {
     tau(i) = links_[i].prismatic ? force[i](2) : moment[i](2);
+    if constexpr (kDouble) {
+      if (record != nullptr) {
+        (*record)[i].f = force[i];
+        (*record)[i].n = moment[i];
+      }
+    }
     if (i > 0) {
       const Vec3<T> f = ToParent(i, joint[i], force[i]);
       force[i - 1] += f;
@@ -490,11 +583,9 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Vec<T>& q,
 
 template <int N>
 template <typename T>
-Eigen::Matrix<T, N, N> SerialChain<N>::MassMatrix(const Vec<T>& q) const {
+Eigen::Matrix<T, N, N> SerialChain<N>::Crba(const Joints<T>& joint) const {
   using internal::Cross;
   using Mat3 = Eigen::Matrix<T, 3, 3>;
-  std::array<Joint<T>, N> joint;
-  for (int i = 0; i < N; ++i) joint[i] = Place(i, q(i));
   // Composite bodies, each in its own frame: mass, first moment, inertia about
   // the origin.
   std::array<T, N> mass;
@@ -550,107 +641,144 @@ Eigen::Matrix<T, N, N> SerialChain<N>::MassMatrix(const Vec<T>& q) const {
 }
 
 template <int N>
-void SerialChain<N>::InverseDynamicsDerivatives(const Vec<double>& q, const Vec<double>& dq,
-                                                const Vec<double>& ddq,
-                                                Eigen::Matrix<double, N, 2 * N>* out) const {
+void SerialChain<N>::AddAccelerations(const Joints<double>& joint, const Vec<double>& ddq,
+                                      RneaRecord* record) const {
   using V = Eigen::Vector3d;
-  using D = Eigen::Matrix<double, 3, 2 * N>;  // d/dq in columns 0..N-1, d/ddq in N..2N-1
-  const auto skew = [](const V& v) {
-    Eigen::Matrix3d S;
-    S << 0.0, -v(2), v(1), v(2), 0.0, -v(0), -v(1), v(0), 0.0;
-    return S;
-  };
-  std::array<Joint<double>, N> joint;
-  std::array<Eigen::Matrix3d, N> to_parent;  // E Rz(q) (E for a prismatic joint)
-  std::array<V, N> force, moment;
-  std::array<D, N> dforce, dmoment;
-  V w = V::Zero(), dw = V::Zero(), a = -gravity_;
-  D Dw = D::Zero(), Ddw = D::Zero(), Da = D::Zero();
+  // What ddq adds: a pass with no velocity and no gravity, out then in.
+  std::array<V, N> df, dn;
+  V ddw = V::Zero(), da = V::Zero();  // added to the parent's dw and a
   for (int i = 0; i < N; ++i) {
     const internal::ChainLink& l = links_[i];
-    joint[i] = Place(i, q(i));
-    const Joint<double>& j = joint[i];
-    Eigen::Matrix3d Rz = Eigen::Matrix3d::Identity();
-    if (!l.prismatic) Rz << j.c, -j.s, 0.0, j.s, j.c, 0.0, 0.0, 0.0, 1.0;
-    to_parent[i] = l.rotation * Rz;
-    const Eigen::Matrix3d RT = to_parent[i].transpose();
-    // The acceleration of the child's origin in the parent's frame.
-    const V t = w.cross(j.r);
-    D Dt = -skew(j.r) * Dw;
-    D Dap = Da - skew(j.r) * Ddw - skew(t) * Dw;
-    if (l.prismatic) {  // r moves with q_i along E z
-      const V rq = l.rotation.col(2);
-      Dt.col(i) += w.cross(rq);
-      Dap.col(i) += dw.cross(rq);
-    }
-    Dap += skew(w) * Dt;
-    const V ap = a + dw.cross(j.r) + w.cross(t);
-    // To the child's frame; a revolute joint's turn adds d/dq_i (y1, -y0, 0).
-    const auto to_child = [&](const V& v, const D& Dv, V* y, D* Dy) {
-      *y = RT * v;
-      *Dy = RT * Dv;
-      if (!l.prismatic) Dy->col(i) += V((*y)(1), -(*y)(0), 0.0);
-    };
-    V w_in;
-    D Dw_in;
-    to_child(w, Dw, &w_in, &Dw_in);
-    to_child(ap, Dap, &a, &Da);
-    to_child(V(dw), D(Ddw), &dw, &Ddw);
-    w = w_in;
-    Dw = Dw_in;
-    const double qd = dq(i), qdd = ddq(i);
+    RneaBody& b = (*record)[i];
+    const V dap = da + ddw.cross(joint[i].r);
+    b.dw_p += ddw;
+    da = b.R.transpose() * dap;
+    ddw = b.R.transpose() * ddw;
+    b.a_in += da;
+    b.dw_in += ddw;
     if (l.prismatic) {
-      a(2) += qdd;
-      a(0) += 2.0 * w(1) * qd;
-      a(1) -= 2.0 * w(0) * qd;
-      Da.row(0) += (2.0 * qd) * Dw.row(1);
-      Da.row(1) -= (2.0 * qd) * Dw.row(0);
-      Da(0, N + i) += 2.0 * w(1);
-      Da(1, N + i) -= 2.0 * w(0);
+      da(2) += ddq(i);
     } else {
-      dw(2) += qdd;
-      dw(0) += w_in(1) * qd;
-      dw(1) -= w_in(0) * qd;
-      Ddw.row(0) += qd * Dw_in.row(1);
-      Ddw.row(1) -= qd * Dw_in.row(0);
-      Ddw(0, N + i) += w_in(1);
-      Ddw(1, N + i) -= w_in(0);
-      w(2) += qd;
-      Dw(2, N + i) += 1.0;
+      ddw(2) += ddq(i);
     }
-    const V& h = l.first_moment;
-    const Eigen::Matrix3d& I = l.inertia;
-    const V Iw = I * w, u = w.cross(h);
-    const Eigen::Matrix3d Sw = skew(w), Sh = skew(h);
-    force[i] = l.mass * a + dw.cross(h) + w.cross(u);
-    dforce[i] = l.mass * Da - Sh * Ddw - skew(u) * Dw - Sw * (Sh * Dw);
-    moment[i] = I * dw + h.cross(a) + w.cross(Iw);
-    dmoment[i] = I * Ddw + Sh * Da - skew(Iw) * Dw + Sw * (I * Dw);
+    df[i] = l.mass * da + ddw.cross(l.first_moment);
+    dn[i] = l.inertia * ddw + l.first_moment.cross(da);
   }
   for (int i = N - 1; i >= 0; --i) {
+    RneaBody& b = (*record)[i];
+    b.f += df[i];
+    b.n += dn[i];
+    if (i == 0) break;
+    const V f = b.R * df[i];
+    df[i - 1] += f;
+    dn[i - 1] += b.R * dn[i] + joint[i].r.cross(f);
+  }
+}
+
+// The RNEA's forward-mode derivatives joint by joint, from its values: the
+// tangents of (w, dw, a) by q_k and dq_k start at joint k (the bodies before
+// it do not move with them), go out to the tip and come back in as tangents of
+// the forces. The bodies before joint k cost nothing on the way out.
+template <int N>
+void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<double>& dq,
+                                     const RneaRecord& body,
+                                     Eigen::Matrix<double, N, 2 * N>* out) const {
+  using V = Eigen::Vector3d;
+  // Rz(q)^T y by q is y x z: (y1, -y0, 0).
+  const auto turned = [](const V& y) { return V(y(1), -y(0), 0.0); };
+
+  // The tangents by q_k and dq_k (columns k and N + k of the result) travel
+  // together, as the two columns of a 3 x 2 matrix: one path, and the two
+  // columns of a row side by side in one SIMD register.
+  using P = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
+  const auto cross = [](const V& v, const P& t) {  // v x each column
+    P c;
+    c.row(0) = v(1) * t.row(2) - v(2) * t.row(1);
+    c.row(1) = v(2) * t.row(0) - v(0) * t.row(2);
+    c.row(2) = v(0) * t.row(1) - v(1) * t.row(0);
+    return c;
+  };
+  const auto turned_pair = [](const P& t) {  // each column y to y x z
+    P c;
+    c.row(0) = t.row(1);
+    c.row(1) = -t.row(0);
+    c.row(2).setZero();
+    return c;
+  };
+  std::array<P, N> dforce, dmoment;  // each body's own force and moment tangents
+  for (int k = 0; k < N; ++k) {
+    const internal::ChainLink& lk = links_[k];
+    const RneaBody& bk = body[k];
+    // Joint k's own step: the tangents of body k's w, dw, a.
+    P tw = P::Zero(), tdw = P::Zero(), ta = P::Zero();
+    if (lk.prismatic) {
+      // By q: the origin slides along E z, d ap = dw_p x Ez + w_p x (w_p x Ez).
+      const V ez = lk.rotation.col(2);
+      ta.col(0) = bk.R.transpose() * (bk.dw_p.cross(ez) + bk.w_p.cross(bk.w_p.cross(ez)));
+      // By dq: 2 w x z qd.
+      ta.col(1) = 2.0 * turned(bk.w_in);
+    } else {
+      // By q: the turn; then the joint's w_in x z qd moves with w_in.
+      tw.col(0) = turned(bk.w_in);
+      ta.col(0) = turned(bk.a_in);
+      tdw.col(0) = turned(bk.dw_in) + dq(k) * turned(V(tw.col(0)));
+      // By dq: w_in x z qd, and w(2) += qd.
+      tdw.col(1) = turned(bk.w_in);
+      tw(2, 1) = 1.0;
+    }
+    for (int i = k; i < N; ++i) {
+      const internal::ChainLink& l = links_[i];
+      const RneaBody& b = body[i];
+      if (i > k) {  // through joint i, which does not move with q_k or dq_k
+        const V& r = joint[i].r;
+        const P tap = ta - cross(r, tdw) - cross(b.t, tw) - cross(b.w_p, cross(r, tw));
+        const P tw_in = b.R.transpose() * tw;
+        ta = b.R.transpose() * tap;
+        tdw = b.R.transpose() * tdw;
+        if (l.prismatic) {
+          ta += (2.0 * dq(i)) * turned_pair(tw_in);
+        } else {
+          tdw += dq(i) * turned_pair(tw_in);
+        }
+        tw = tw_in;
+      }
+      const V& h = l.first_moment;
+      dforce[i] = l.mass * ta - cross(h, tdw) - cross(b.wh, tw) - cross(b.w, cross(h, tw));
+      dmoment[i] = l.inertia * tdw + cross(h, ta) - cross(b.Iw, tw) +
+                   cross(b.w, P(l.inertia * tw));
+    }
+    // In: the tangents of the forces on body i and those beyond it.
+    P F = P::Zero(), M = P::Zero();
+    for (int i = N - 1; i >= 0; --i) {
+      const internal::ChainLink& l = links_[i];
+      if (i >= k) {
+        F += dforce[i];
+        M += dmoment[i];
+      }
+      const P& row_source = l.prismatic ? F : M;
+      (*out)(i, k) = row_source(2, 0);
+      (*out)(i, N + k) = row_source(2, 1);
+      if (i == 0) break;
+      const RneaBody& b = body[i];
+      if (i == k && !l.prismatic) {  // by q_i: d(R v)/dq_i = R (z x v)
+        F.col(0) -= turned(b.f);
+        M.col(0) -= turned(b.n);
+      }
+      F = (b.R * F).eval();
+      M = b.R * M + cross(joint[i].r, F);
+      if (i == k && l.prismatic) {  // by q_i: r moves along E z
+        M.col(0) += l.rotation.col(2).cross(b.R * b.f);
+      }
+    }
+  }
+  // The joints' own terms: damping and smoothed Coulomb friction.
+  for (int i = 0; i < N; ++i) {
     const internal::ChainLink& l = links_[i];
-    out->row(i) = l.prismatic ? dforce[i].row(2) : dmoment[i].row(2);
-    const double qd = dq(i);
     if (l.damping != 0.0) (*out)(i, N + i) += l.damping;
     if (l.friction != 0.0) {
-      const double th = std::tanh(qd / friction_velocity_);
+      const double th = std::tanh(dq(i) / friction_velocity_);
       (*out)(i, N + i) += l.friction * (1.0 - th * th) / friction_velocity_;
     }
-    if (i == 0) break;
-    const Joint<double>& j = joint[i];
-    const Eigen::Matrix3d& R = to_parent[i];
-    const V f = R * force[i], m = R * moment[i];
-    D Df = R * dforce[i], Dm = R * dmoment[i];
-    if (!l.prismatic) {  // d(E Rz v)/dq_i = E (-(Rz v)_1, (Rz v)_0, 0)
-      const V rf = internal::Turn(j.c, j.s, force[i]), rm = internal::Turn(j.c, j.s, moment[i]);
-      Df.col(i) += l.rotation * V(-rf(1), rf(0), 0.0);
-      Dm.col(i) += l.rotation * V(-rm(1), rm(0), 0.0);
-    }
-    force[i - 1] += f;
-    dforce[i - 1] += Df;
-    moment[i - 1] += m + j.r.cross(f);
-    dmoment[i - 1] += Dm + skew(j.r) * Df;
-    if (l.prismatic) dmoment[i - 1].col(i) += l.rotation.col(2).cross(f);
   }
 }
 
@@ -658,20 +786,37 @@ template <int N>
 bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
                                           Eigen::Matrix<double, N, 3 * N>* jacobian) const {
   const Eigen::Map<const Vec<double>> q(x), dq(x + N), tau(u);
-  const Vec<double> qv = q, dqv = dq;
-  const Vec<double> rhs = tau - Bias(qv, dqv);
-  const Eigen::Matrix<double, N, N> M = MassMatrix(qv);
+  const Vec<double> dqv = dq;
+  // The same arithmetic as ForwardDynamics<double> for ddq (the same values),
+  // the joints placed once for the bias, the CRBA and the derivatives.
+  const Joints<double> joint = PlaceAll(Vec<double>(q));
+  // The bias's RNEA keeps its values; ddq's share is added to them once known.
+  RneaRecord record;
+  const Vec<double> rhs = tau - Bias(joint, dqv, &record);
+  const Eigen::Matrix<double, N, N> M = Crba(joint);
   if (!M.allFinite() || !rhs.allFinite()) return false;
   const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M);
   if (llt.info() != Eigen::Success) return false;
   *ddq = llt.solve(rhs);
+  AddAccelerations(joint, *ddq, &record);
   Eigen::Matrix<double, N, 2 * N> did;
-  InverseDynamicsDerivatives(qv, dqv, *ddq, &did);
-  Eigen::Matrix<double, N, 3 * N> D;
-  D.template leftCols<2 * N>() = -did;
-  D.template rightCols<N>().setIdentity();
-  *jacobian = llt.solve(D);
-  return ddq->allFinite() && jacobian->allFinite();
+  RneaDerivatives(joint, dqv, record, &did);
+  // J = M^{-1} [-dID/d(q, dq), I] = L^{-T} L^{-1} [...], M = L L^T, by
+  // substitution on whole rows (Eigen's general triangular solve costs more
+  // than the arithmetic at these sizes).
+  Eigen::Matrix<double, N, 3 * N>& J = *jacobian;
+  J.template leftCols<2 * N>() = -did;
+  J.template rightCols<N>().setIdentity();
+  const Eigen::Matrix<double, N, N>& L = llt.matrixLLT();  // L in the lower triangle
+  for (int r = 0; r < N; ++r) {
+    for (int k = 0; k < r; ++k) J.row(r) -= L(r, k) * J.row(k);
+    J.row(r) /= L(r, r);
+  }
+  for (int r = N - 1; r >= 0; --r) {
+    for (int k = r + 1; k < N; ++k) J.row(r) -= L(k, r) * J.row(k);
+    J.row(r) /= L(r, r);
+  }
+  return ddq->allFinite() && J.allFinite();
 }
 
 template <int N>
