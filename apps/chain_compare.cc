@@ -43,39 +43,6 @@ std::string FileText(const std::string& path) {
   return s.str();
 }
 
-// The flags that override the file's values, as for the arm's scenarios.
-void ApplyFlags(const CLI::App& app, const CompareFlags& flags, ChainScenario* s) {
-  if (Given(app, "--mismatch")) {
-    s->trials.clear();
-    for (double delta : flags.mismatches) {
-      char label[32];
-      std::snprintf(label, sizeof label, "%g", delta);
-      for (const auto& t : s->trials) {
-        if (t.label == label) throw std::invalid_argument(std::string("--mismatch ") + label +
-                                                          " given twice");
-      }
-      s->trials.push_back({label, delta});
-    }
-  }
-  if (Given(app, "--duration")) {
-    const double steps = std::round(flags.duration / s->dt);
-    if (!(steps >= 1 && steps <= 1e8)) {
-      throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
-                                  " with scenario " + s->name +
-                                  "'s dt: must hold 1 to 1e8 periods of dt");
-    }
-    s->steps = static_cast<int>(steps);
-  }
-  if (Given(app, "--gp-seed")) s->excitation.seed = flags.gp_seed;
-  if (Given(app, "--sparse-points")) s->sparse_points = flags.sparse_points;
-  if (Given(app, "--ard") || Given(app, "--isotropic")) s->gp.ard = flags.ard;
-  if (s->sparse_points > s->excitation.steps) {
-    throw std::invalid_argument("--sparse-points " + std::to_string(s->sparse_points) +
-                                " is more than scenario " + s->name + "'s " +
-                                std::to_string(s->excitation.steps) + " GP points");
-  }
-}
-
 template <int N>
 Experiment<SerialChain<N>> ChainExperiment(const ChainScenario& s) {
   using Model = SerialChain<N>;
@@ -130,7 +97,6 @@ Experiment<SerialChain<N>> ChainExperiment(const ChainScenario& s) {
   AddAll(&common, loop.x0);
   AddAll(&common, s.excitation_centre);
   AddAll(&common, s.excitation_scale);
-  std::map<std::string, double> deltas;
   for (const ChainScenario::Trial& t : s.trials) {
     std::vector<std::string> parts = common;
     parts.push_back(Text(t.delta));
@@ -173,7 +139,12 @@ int RunChainComparison(const std::vector<std::string>& files, const CLI::App& ap
         throw ScenarioError(file + ": a second scenario named '" + s.name + "'");
       }
     }
-    ApplyFlags(app, flags, &s);
+    if (Given(app, "--mismatch")) {
+      const std::vector<std::string> labels = MismatchLabels(flags);
+      s.trials.clear();
+      for (size_t i = 0; i < labels.size(); ++i) s.trials.push_back({labels[i], flags.mismatches[i]});
+    }
+    ApplyRunFlags(app, flags, s.name, s.dt, &s.steps, &s.excitation, &s.gp, &s.sparse_points);
     experiments.push_back(ChainExperiment<kChainJoints>(s));
   }
   return RunComparison(experiments, options);

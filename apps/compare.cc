@@ -12,8 +12,9 @@
 // Each scenario file gives the plant, the trials (model mismatch), the
 // reference, timing, limits and every controller's options; --mismatch,
 // --duration, --gp-seed, --sparse-points and --ard/--isotropic override the
-// files' values when given. The gp_* controllers need the four GPs of each
-// trial: loaded from --gp-dir (default <out>/gp_models) when saved there
+// files' values when given. A file with the key `robot` is a URDF robot's
+// scenario (scenarios/panda.yaml, chain_compare.cc); a run holds files of one
+// kind. The gp_* controllers need the GPs of each trial (two per joint): loaded from --gp-dir (default <out>/gp_models) when saved there
 // under the key <trial>_<hash of plant, nominal, excitation and GP options>,
 // else collected, trained and saved there.
 //
@@ -100,29 +101,12 @@ std::vector<nmpc::ArmScenario> LoadScenarios(const CLI::App& app,
       }
     }
     if (Given(app, "--mismatch")) {
+      nmpc::apps::MismatchLabels(flags);  // refuses two alike
       s.trials.clear();
-      for (double delta : flags.mismatches) {
-        s.trials.push_back(nmpc::UniformTrial(s.plant, delta));
-        for (size_t i = 0; i + 1 < s.trials.size(); ++i) {
-          if (s.trials[i].label == s.trials.back().label) {
-            throw std::invalid_argument("--mismatch " + s.trials[i].label + " given twice");
-          }
-        }
-      }
+      for (double delta : flags.mismatches) s.trials.push_back(nmpc::UniformTrial(s.plant, delta));
     }
-    std::string why;
-    if (Given(app, "--duration") && !nmpc::SetDuration(flags.duration, &s, &why)) {
-      throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
-                                  " with scenario " + s.name + "'s dt: " + why);
-    }
-    if (Given(app, "--gp-seed")) s.excitation.seed = flags.gp_seed;
-    if (Given(app, "--sparse-points")) s.sparse_points = flags.sparse_points;
-    if (Given(app, "--ard") || Given(app, "--isotropic")) s.gp.ard = flags.ard;
-    if (s.sparse_points > s.excitation.steps) {
-      throw std::invalid_argument("--sparse-points " + std::to_string(s.sparse_points) +
-                                  " is more than scenario " + s.name + "'s " +
-                                  std::to_string(s.excitation.steps) + " GP points");
-    }
+    nmpc::apps::ApplyRunFlags(app, flags, s.name, s.loop.dt, &s.loop.steps, &s.excitation, &s.gp,
+                              &s.sparse_points);
     scenarios.push_back(std::move(s));
   }
   if (!chains->empty() && !scenarios.empty()) {

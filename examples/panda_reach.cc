@@ -21,6 +21,8 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <exception>
+#include <optional>
 #include <string>
 #include <vector>
 
@@ -80,7 +82,16 @@ int main(int argc, char** argv) {
   options.base = "panda_link0";
   options.tip = "panda_link8";
   options.armature = {0.6057, 0.6057, 0.4625, 0.4625, 0.2055, 0.2055, 0.2055};
-  const Panda panda = nmpc::LoadUrdfChain<7>(urdf, options);
+  // A file that does not load (or is not a 7-joint chain to the flange):
+  // its message, naming the file and the element, and status 2.
+  std::optional<Panda> loaded;
+  try {
+    loaded.emplace(nmpc::LoadUrdfChain<7>(urdf, options));
+  } catch (const std::exception& e) {
+    std::fprintf(stderr, "panda_reach: %s\n", e.what());
+    return 2;
+  }
+  const Panda& panda = *loaded;
   const nmpc::Discretization d{0.02, 1, nmpc::IntegrationMethod::kRk4};
 
   State x0;

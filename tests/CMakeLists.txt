@@ -168,12 +168,16 @@ if(NMPC_BUILD_APPS)
     if(NMPC_WITH_IPOPT)
       string(APPEND all_controllers ",ipopt_nmpc,gp_ipopt_nmpc")
     endif()
+    # Each of these reaches one of its limits at least once there (gp_id and
+    # gp_id_sparse, whose learned inverse dynamics ask for less, do not).
+    string(REPLACE "gp_id," "" reaching "${all_controllers}")
+    string(REPLACE "gp_id_sparse," "" reaching "${reaching}")
     add_test(NAME app.compare.panda_limited
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/compare_panda_limited
                      -DSCENARIO=${CMAKE_CURRENT_SOURCE_DIR}/apps/panda_limited.yaml
                      -DDURATION=1 "-DCONTROLLERS=${all_controllers}"
-                     "-DLIMITS=20;30;20;25;5;5;5" -DMIN_BINDING=30 -DAGREE=${panda_agree}
+                     "-DLIMITS=20;30;20;25;5;5;5" "-DREACHING=${reaching}" -DAGREE=${panda_agree}
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/compare_panda.cmake)
     # One run holds scenarios of one kind; sweeps draw the arm's parameters.
     add_test(NAME app.compare.panda_with_paper

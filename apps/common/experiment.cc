@@ -1,6 +1,7 @@
 #include "common/experiment.h"
 
 #include <algorithm>
+#include <cmath>
 #include <cerrno>
 #include <cinttypes>
 #include <cstdio>
@@ -44,8 +45,39 @@ std::string ResolveScenarioPath(const std::string& name_or_path, const std::stri
   return file;
 }
 
-ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir) {
-  return LoadArmScenario(ResolveScenarioPath(name_or_path, dir));
+std::vector<std::string> MismatchLabels(const CompareFlags& flags) {
+  std::vector<std::string> labels;
+  for (double delta : flags.mismatches) {
+    char label[32];
+    std::snprintf(label, sizeof label, "%g", delta);
+    if (std::find(labels.begin(), labels.end(), label) != labels.end()) {
+      throw std::invalid_argument(std::string("--mismatch ") + label + " given twice");
+    }
+    labels.push_back(label);
+  }
+  return labels;
+}
+
+void ApplyRunFlags(const CLI::App& app, const CompareFlags& flags, const std::string& scenario,
+                   double dt, int* steps, ExcitationOptions* excitation, GpOptions* gp,
+                   int* sparse_points) {
+  if (Given(app, "--duration")) {
+    const double n = std::round(flags.duration / dt);
+    if (!(n >= 1 && n <= 1e8)) {
+      throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
+                                  " with scenario " + scenario +
+                                  "'s dt: must hold 1 to 1e8 periods of dt");
+    }
+    *steps = static_cast<int>(n);
+  }
+  if (Given(app, "--gp-seed")) excitation->seed = flags.gp_seed;
+  if (Given(app, "--sparse-points")) *sparse_points = flags.sparse_points;
+  if (Given(app, "--ard") || Given(app, "--isotropic")) gp->ard = flags.ard;
+  if (*sparse_points > excitation->steps) {
+    throw std::invalid_argument("--sparse-points " + std::to_string(*sparse_points) +
+                                " is more than scenario " + scenario + "'s " +
+                                std::to_string(excitation->steps) + " GP points");
+  }
 }
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,

@@ -9,6 +9,7 @@
 #include <string>
 #include <vector>
 
+#include "common/compare_flags.h"
 #include "nmpc/sim/scenario_file.h"
 
 namespace nmpc::apps {
@@ -20,7 +21,17 @@ std::vector<std::string> ControllerNames();
 // file <dir>/<name>.yaml. Throws ScenarioError naming the file (for a name
 // with no file: the names there).
 std::string ResolveScenarioPath(const std::string& name_or_path, const std::string& dir);
-ArmScenario ResolveScenario(const std::string& name_or_path, const std::string& dir);
+
+// The flags that override a scenario file, for either kind of scenario:
+// --mismatch's labels ("%g" of each delta; std::invalid_argument for two
+// alike), and --duration (the steps at the file's dt), --gp-seed,
+// --sparse-points and --ard/--isotropic when given (std::invalid_argument
+// naming the scenario for a duration out of range or more sparse points
+// than GP points).
+std::vector<std::string> MismatchLabels(const CompareFlags& flags);
+void ApplyRunFlags(const CLI::App& app, const CompareFlags& flags, const std::string& scenario,
+                   double dt, int* steps, ExcitationOptions* excitation, GpOptions* gp,
+                   int* sparse_points);
 
 std::unique_ptr<Controller<TwoLinkArm>> MakeController(const std::string& name,
                                                        const TwoLinkArm& nominal,

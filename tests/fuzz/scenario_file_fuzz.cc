@@ -25,6 +25,7 @@ void CheckChainScenario(const std::string& text) {
       !s.start_q.allFinite() || (s.armature.size() != 0 && s.armature.size() != n) ||
       (!s.torque_limit_from_urdf && s.torque_limit.size() != 0 && s.torque_limit.size() != n) ||
       s.excitation_centre.size() != n || s.excitation_scale.size() != n ||
+      !s.excitation_scale.allFinite() || !s.armature.allFinite() ||
       !s.controllers.pd_id.IsValid(&why) || !s.controllers.mpc.IsValid(n, &why) ||
       !s.controllers.nmpc.IsValid(n, &why) || !s.ipopt_nmpc.weights.IsValid(n, &why) ||
       !s.excitation.IsValid(&why)) {

@@ -439,6 +439,13 @@ INSTANTIATE_TEST_SUITE_P(
                   "gp.excitation.scale[1]: -1 is out of range"},
         Malformed{NMPC_ROBOT "start: {q: [0, 0]}", "start.q: expected a list of 3 numbers"},
         Malformed{NMPC_ROBOT "duration: 0.001", "duration: must hold 1 to 1e8 periods of dt"},
+        Malformed{NMPC_ROBOT "gp: {excitation: {scale: [1, .inf, 1]}}",
+                  "gp.excitation.scale[1]: .inf is out of range"},
+        Malformed{"robot: {urdf: r.urdf, tip: t, joints: 1, armature: [.inf]}",
+                  "robot.armature[0]: .inf is out of range"},
+        Malformed{"robot: {urdf: r.urdf, tip: t, joints: 1}\n"
+                  "reference: {offset: [1e308], sines: [{amplitude: [1e308], phase: [pi/2]}]}",
+                  "start: q_ref(0), the default start, is not finite"},
         Malformed{"[1, 2", "YAML: "},
         Malformed{"- 1", "(top level): expected a map of keys"}));
 #undef NMPC_ROBOT

@@ -174,6 +174,7 @@ struct Range {
 };
 const Range kPositive{0.0, INFINITY, true};
 const Range kNonNegative{0.0, INFINITY, false};
+const Range kFiniteNonNegative{0.0, std::numeric_limits<double>::max(), false};
 const Range kFinite{-std::numeric_limits<double>::max(), std::numeric_limits<double>::max(),
                     false};
 
@@ -542,7 +543,9 @@ void ReadGp(Map& m, ExcitationOptions* excitation, GpOptions* gp, int* sparse_po
     e.Integer("points", &excitation->steps, 10, 5000);
     e.Real("torque_noise_std", &excitation->torque_noise_std, kNonNegative);
     if (centre != nullptr) e.Numbers("centre", centre, static_cast<int>(centre->size()), kFinite);
-    if (scale != nullptr) e.Numbers("scale", scale, static_cast<int>(scale->size()), kNonNegative);
+    if (scale != nullptr) {
+      e.Numbers("scale", scale, static_cast<int>(scale->size()), kFiniteNonNegative);
+    }
     e.Finish();
   }
   m.Bool("ard", &gp->ard);
@@ -742,7 +745,7 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
     if (!r.Word("tip", &s.tip, {})) Fail(w, n.Mark(), "robot.tip", "missing");
     if (!r.Integer("joints", &s.joints, 1, 64)) Fail(w, n.Mark(), "robot.joints", "missing");
     r.Numbers("gravity", &s.gravity, 3, kFinite);
-    r.Numbers("armature", &s.armature, s.joints, kNonNegative);
+    r.Numbers("armature", &s.armature, s.joints, kFiniteNonNegative);
     r.Finish();
   }
   const int nq = s.joints;
@@ -803,6 +806,9 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
     m.Numbers("q", &s.start_q, nq, kFinite);
     m.Numbers("dq", &s.start_dq, nq, kFinite);
     m.Finish();
+  }
+  if (!s.start_q.allFinite()) {
+    Fail(w, root.Mark(), "start", "q_ref(0), the default start, is not finite: give start.q");
   }
   double duration = s.steps * s.dt;
   top.Real("dt", &s.dt, Range{0.0, 10.0, true});
