@@ -32,7 +32,6 @@
 #include <exception>
 #include <filesystem>
 #include <fstream>
-#include <map>
 #include <memory>
 #include <string>
 #include <vector>
@@ -67,11 +66,8 @@ nmpc::apps::Experiment<TwoLinkArm> ArmExperiment(const nmpc::ArmScenario& s) {
   }
   e.gp_points = s.excitation.steps;
   e.sparse_points = s.sparse_points;
-  // The trials' parameters by label: the models carry no parameters back.
-  std::map<std::string, nmpc::TwoLinkArmParameters> nominal;
-  for (const nmpc::MismatchTrial& trial : s.trials) nominal[trial.label] = trial.nominal;
-  e.train = [s, nominal](const nmpc::apps::Experiment<TwoLinkArm>::Trial& t) {
-    return nmpc::apps::TrainGps(s, nominal.at(t.label));
+  e.train = [s](const nmpc::apps::Experiment<TwoLinkArm>::Trial& t) {
+    return nmpc::apps::TrainGps(s, t.nominal.parameters());
   };
   e.make = [s](const std::string& name, const TwoLinkArm& model, const nmpc::ArmGpModels* gps) {
     return nmpc::apps::MakeController(name, model, gps, s);

@@ -61,14 +61,10 @@ std::vector<std::string> MismatchLabels(const CompareFlags& flags) {
 void ApplyRunFlags(const CLI::App& app, const CompareFlags& flags, const std::string& scenario,
                    double dt, int* steps, ExcitationOptions* excitation, GpOptions* gp,
                    int* sparse_points) {
-  if (Given(app, "--duration")) {
-    const double n = std::round(flags.duration / dt);
-    if (!(n >= 1 && n <= 1e8)) {
-      throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
-                                  " with scenario " + scenario +
-                                  "'s dt: must hold 1 to 1e8 periods of dt");
-    }
-    *steps = static_cast<int>(n);
+  std::string why;
+  if (Given(app, "--duration") && !DurationSteps(flags.duration, dt, steps, &why)) {
+    throw std::invalid_argument("--duration " + std::to_string(flags.duration) +
+                                " with scenario " + scenario + "'s dt: " + why);
   }
   if (Given(app, "--gp-seed")) excitation->seed = flags.gp_seed;
   if (Given(app, "--sparse-points")) *sparse_points = flags.sparse_points;

@@ -68,14 +68,18 @@ MismatchTrial UniformTrial(const TwoLinkArmParameters& plant, double delta) {
   return MismatchTrial{FormatNumber(delta), plant.Scaled(delta), delta};
 }
 
-bool SetDuration(double duration, ArmScenario* s, std::string* why) {
-  const double steps = std::round(duration / s->loop.dt);
-  if (!(steps >= 1 && steps <= 1e8)) {
+bool DurationSteps(double duration, double dt, int* steps, std::string* why) {
+  const double n = std::round(duration / dt);
+  if (!(n >= 1 && n <= 1e8)) {
     if (why != nullptr) *why = "must hold 1 to 1e8 periods of dt";
     return false;
   }
-  s->loop.steps = static_cast<int>(steps);
+  *steps = static_cast<int>(n);
   return true;
+}
+
+bool SetDuration(double duration, ArmScenario* s, std::string* why) {
+  return DurationSteps(duration, s->loop.dt, &s->loop.steps, why);
 }
 
 ArmScenario BuiltInArmScenario(const std::string& name) {
@@ -426,23 +430,35 @@ std::vector<MismatchTrial> ReadTrials(const Where& w, const YAML::Node& list,
   return trials;
 }
 
+// A reference's `sines`, each term of `joints` numbers per key; a key left
+// out of a term keeps `blank`'s (amplitude 0, frequency 1, phase 0).
+template <class Term>
+void ReadSines(Map& m, int joints, const Term& blank, std::vector<Term>* sines) {
+  const YAML::Node list = m.Get("sines");
+  if (!list.IsDefined()) return;
+  if (!list.IsSequence()) Fail(m.where(), list.Mark(), m.Key("sines"), "expected a list");
+  sines->clear();
+  for (size_t i = 0; i < list.size(); ++i) {
+    Map t(m.where(), list[i], m.Key("sines") + "[" + std::to_string(i) + "]");
+    Term term = blank;
+    t.Numbers("amplitude", &term.amplitude, joints, kFinite);
+    t.Numbers("frequency", &term.frequency, joints, kFinite);
+    t.Numbers("phase", &term.phase, joints, kFinite);
+    t.Finish();
+    sines->push_back(term);
+  }
+}
+
 void ReadReference(Map& m, SumOfSinesReference<TwoLinkArm>* r) {
   m.Numbers("offset", &r->offset, 2, kFinite);
-  const YAML::Node sines = m.Get("sines");
-  if (sines.IsDefined()) {
-    if (!sines.IsSequence()) Fail(m.where(), sines.Mark(), m.Key("sines"), "expected a list");
-    r->sines.clear();
-    for (size_t i = 0; i < sines.size(); ++i) {
-      Map s(m.where(), sines[i], m.Key("sines") + "[" + std::to_string(i) + "]");
-      SinusoidReference<TwoLinkArm> term;
-      s.Numbers("amplitude", &term.amplitude, 2, kFinite);
-      s.Numbers("frequency", &term.frequency, 2, kFinite);
-      s.Numbers("phase", &term.phase, 2, kFinite);
-      s.Finish();
-      r->sines.push_back(term);
-    }
-  }
+  ReadSines(m, 2, SinusoidReference<TwoLinkArm>(), &r->sines);
   m.Finish();
+}
+
+// `torque_limit`: `none` (or empty) for none, else a list of `joints` > 0.
+Eigen::VectorXd ReadTorqueLimit(const Where& w, const YAML::Node& limit, int joints) {
+  if (limit.IsNull() || (limit.IsScalar() && limit.Scalar() == "none")) return Eigen::VectorXd();
+  return AsNumbers<Eigen::VectorXd>(w, limit, "torque_limit", joints, Range{0.0, INFINITY, true});
 }
 
 // The keys every predictive controller has.
@@ -655,14 +671,7 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
   if (!SetDuration(duration, &s, &why)) Fail(w, root.Mark(), "duration", why);
   top.Integer("plant_substeps", &s.loop.plant_substeps, 1, 10000);
   const YAML::Node limit = top.Get("torque_limit");
-  if (limit.IsDefined()) {
-    if (limit.IsNull() || (limit.IsScalar() && limit.Scalar() == "none")) {
-      s.torque_limit.resize(0);
-    } else {
-      s.torque_limit =
-          AsNumbers<Eigen::VectorXd>(w, limit, "torque_limit", 2, Range{0.0, INFINITY, true});
-    }
-  }
+  if (limit.IsDefined()) s.torque_limit = ReadTorqueLimit(w, limit, 2);
   s.loop.torque_limit = TorqueLimitOrInfinity<2>(s.torque_limit);
   s.controllers.SetTorqueLimit(s.torque_limit);
   s.ipopt_nmpc.torque_limit = s.torque_limit;
@@ -781,19 +790,7 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
   if (SubMap(top, "reference", &n)) {
     Map m(w, n, "reference");
     m.Numbers("offset", &s.offset, nq, kFinite);
-    const YAML::Node sines = m.Get("sines");
-    if (sines.IsDefined()) {
-      if (!sines.IsSequence()) Fail(w, sines.Mark(), m.Key("sines"), "expected a list");
-      for (size_t i = 0; i < sines.size(); ++i) {
-        Map t(w, sines[i], m.Key("sines") + "[" + std::to_string(i) + "]");
-        ChainScenario::Sine term{zero, Eigen::VectorXd::Ones(nq), zero};
-        t.Numbers("amplitude", &term.amplitude, nq, kFinite);
-        t.Numbers("frequency", &term.frequency, nq, kFinite);
-        t.Numbers("phase", &term.phase, nq, kFinite);
-        t.Finish();
-        s.sines.push_back(term);
-      }
-    }
+    ReadSines(m, nq, ChainScenario::Sine{zero, Eigen::VectorXd::Ones(nq), zero}, &s.sines);
     m.Finish();
   }
   s.start_q = s.offset;
@@ -813,23 +810,13 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
   double duration = s.steps * s.dt;
   top.Real("dt", &s.dt, Range{0.0, 10.0, true});
   top.Real("duration", &duration, Range{0.0, 1e6, true});
-  const double steps = std::round(duration / s.dt);
-  if (!(steps >= 1 && steps <= 1e8)) {
-    Fail(w, root.Mark(), "duration", "must hold 1 to 1e8 periods of dt");
-  }
-  s.steps = static_cast<int>(steps);
+  std::string why;
+  if (!DurationSteps(duration, s.dt, &s.steps, &why)) Fail(w, root.Mark(), "duration", why);
   top.Integer("plant_substeps", &s.plant_substeps, 1, 10000);
   const YAML::Node limit = top.Get("torque_limit");
   if (limit.IsDefined()) {
-    if (limit.IsScalar() && limit.Scalar() == "urdf") {
-      s.torque_limit_from_urdf = true;
-    } else if (limit.IsNull() || (limit.IsScalar() && limit.Scalar() == "none")) {
-      s.torque_limit_from_urdf = false;
-    } else {
-      s.torque_limit_from_urdf = false;
-      s.torque_limit =
-          AsNumbers<Eigen::VectorXd>(w, limit, "torque_limit", nq, Range{0.0, INFINITY, true});
-    }
+    s.torque_limit_from_urdf = limit.IsScalar() && limit.Scalar() == "urdf";
+    if (!s.torque_limit_from_urdf) s.torque_limit = ReadTorqueLimit(w, limit, nq);
   }
   // The paper's per-joint tuning for every joint, then the file's.
   for (PredictionOptions* o : {static_cast<PredictionOptions*>(&s.controllers.mpc),
@@ -858,7 +845,6 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
   e.prediction_substeps = s.controllers.nmpc.discretization.substeps;
   e.prediction_method = s.controllers.nmpc.discretization.method;
   ValidateControllers(w, controllers_mark, s.controllers, s.ipopt_nmpc, nq);
-  std::string why;
   if (!Discretization{s.dt, s.plant_substeps, IntegrationMethod::kRk4}.IsValid(&why)) {
     Fail(w, root.Mark(), "plant_substeps", why);
   }

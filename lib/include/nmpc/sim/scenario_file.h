@@ -78,8 +78,10 @@ struct ArmScenario {
   int sparse_points = 150;               // the *_sparse controllers' GPs
 };
 
-// Sets s->loop.steps = round(duration / dt); false (nothing set) unless
-// that is 1 to 1e8 steps.
+// Sets *steps = round(duration / dt); false (nothing set) unless that is 1
+// to 1e8 steps. The rule of every scenario's duration.
+bool DurationSteps(double duration, double dt, int* steps, std::string* why);
+// DurationSteps on s->loop.
 bool SetDuration(double duration, ArmScenario* s, std::string* why);
 
 // The paper scenario (name "paper") or the torque-limited one
