@@ -145,34 +145,150 @@ struct IsDoubleJet : std::false_type {};
 template <int K>
 struct IsDoubleJet<ceres::Jet<double, K>> : std::true_type {};
 
-// E^T v for a constant rotation E and a vector of any scalar.
-template <typename T>
-Vec3<T> RotateTransposed(const Eigen::Matrix3d& E, const Vec3<T>& v) {
-  return Vec3<T>(E(0, 0) * v(0) + E(1, 0) * v(1) + E(2, 0) * v(2),
+// E^T v and E v for a rotation E and a vector, of any scalars.
+template <typename S, typename T,
+          typename R = typename Eigen::ScalarBinaryOpTraits<S, T>::ReturnType>
+EIGEN_ALWAYS_INLINE Vec3<R> RotateTransposed(const Eigen::Matrix<S, 3, 3>& E, const Vec3<T>& v) {
+  return Vec3<R>(E(0, 0) * v(0) + E(1, 0) * v(1) + E(2, 0) * v(2),
                  E(0, 1) * v(0) + E(1, 1) * v(1) + E(2, 1) * v(2),
                  E(0, 2) * v(0) + E(1, 2) * v(1) + E(2, 2) * v(2));
 }
-template <typename T>
-Vec3<T> Rotate(const Eigen::Matrix3d& E, const Vec3<T>& v) {
-  return Vec3<T>(E(0, 0) * v(0) + E(0, 1) * v(1) + E(0, 2) * v(2),
+template <typename S, typename T,
+          typename R = typename Eigen::ScalarBinaryOpTraits<S, T>::ReturnType>
+EIGEN_ALWAYS_INLINE Vec3<R> Rotate(const Eigen::Matrix<S, 3, 3>& E, const Vec3<T>& v) {
+  return Vec3<R>(E(0, 0) * v(0) + E(0, 1) * v(1) + E(0, 2) * v(2),
                  E(1, 0) * v(0) + E(1, 1) * v(1) + E(1, 2) * v(2),
                  E(2, 0) * v(0) + E(2, 1) * v(1) + E(2, 2) * v(2));
-}
-// Rz(q)^T v and Rz(q) v, given c = cos q and s = sin q.
-template <typename T>
-Vec3<T> TurnBack(const T& c, const T& s, const Vec3<T>& v) {
-  return Vec3<T>(c * v(0) + s * v(1), c * v(1) - s * v(0), v(2));
-}
-template <typename T>
-Vec3<T> Turn(const T& c, const T& s, const Vec3<T>& v) {
-  return Vec3<T>(c * v(0) - s * v(1), s * v(0) + c * v(1), v(2));
 }
 // a x b for any mix of double and Jet vectors.
 template <typename A, typename B,
           typename R = typename Eigen::ScalarBinaryOpTraits<A, B>::ReturnType>
-Vec3<R> Cross(const Eigen::Matrix<A, 3, 1>& a, const Eigen::Matrix<B, 3, 1>& b) {
+EIGEN_ALWAYS_INLINE Vec3<R> Cross(const Eigen::Matrix<A, 3, 1>& a, const Eigen::Matrix<B, 3, 1>& b) {
   return Vec3<R>(a(1) * b(2) - a(2) * b(1), a(2) * b(0) - a(0) * b(2),
                  a(0) * b(1) - a(1) * b(0));
+}
+
+// M = L L^T for a small symmetric positive definite M in doubles, and
+// M^{-1} applied by substitution: at these sizes Eigen's LLT (blocked code
+// for any size) and its triangular solves cost more than the arithmetic.
+template <int N>
+class SmallCholesky {
+ public:
+  // False when M is not positive definite or not finite.
+  bool Factor(const Eigen::Matrix<double, N, N>& M) {
+    for (int j = 0; j < N; ++j) {
+      double d = M(j, j);
+      for (int k = 0; k < j; ++k) d -= L_(j, k) * L_(j, k);
+      if (!(d > 0.0) || !std::isfinite(d)) return false;
+      L_(j, j) = std::sqrt(d);
+      inverse_diagonal_(j) = 1.0 / L_(j, j);
+      for (int i = j + 1; i < N; ++i) {
+        double v = M(i, j);
+        for (int k = 0; k < j; ++k) v -= L_(i, k) * L_(j, k);
+        L_(i, j) = v * inverse_diagonal_(j);
+      }
+    }
+    return true;
+  }
+  // B to M^{-1} B, in place, on whole rows (a vector is one column).
+  template <class Rows>
+  void SolveInPlace(Rows* rows) const {
+    Rows& B = *rows;
+    for (int r = 0; r < N; ++r) {
+      for (int k = 0; k < r; ++k) B.row(r) -= L_(r, k) * B.row(k);
+      B.row(r) *= inverse_diagonal_(r);
+    }
+    for (int r = N - 1; r >= 0; --r) {
+      for (int k = r + 1; k < N; ++k) B.row(r) -= L_(k, r) * B.row(k);
+      B.row(r) *= inverse_diagonal_(r);
+    }
+  }
+
+ private:
+  Eigen::Matrix<double, N, N> L_;  // lower triangle
+  Eigen::Matrix<double, N, 1> inverse_diagonal_;
+};
+
+// The RNEA's derivatives carry the tangents by q_k and dq_k together, as the
+// two columns of a 3 x 2 matrix kept as three rows of two: one path, and each
+// row one SIMD register. Written out here rather than as Eigen block
+// expressions on a 3 x 2 matrix, which the compiler may decline to inline in
+// a long function (measured: 1.8x the instructions of RneaDerivatives in one
+// program, none in another).
+struct TangentPair {
+  Eigen::Array2d row[3];  // row[a](0): the tangent by q_k, row[a](1): by dq_k
+
+  EIGEN_ALWAYS_INLINE static TangentPair Zero() {
+    TangentPair t;
+    for (auto& r : t.row) r.setZero();
+    return t;
+  }
+  EIGEN_ALWAYS_INLINE double& operator()(int a, int k) { return row[a](k); }
+  EIGEN_ALWAYS_INLINE double operator()(int a, int k) const { return row[a](k); }
+  EIGEN_ALWAYS_INLINE Eigen::Vector3d Column(int k) const {
+    return Eigen::Vector3d(row[0](k), row[1](k), row[2](k));
+  }
+  EIGEN_ALWAYS_INLINE void SetColumn(int k, const Eigen::Vector3d& v) {
+    for (int a = 0; a < 3; ++a) row[a](k) = v(a);
+  }
+  EIGEN_ALWAYS_INLINE void AddToColumn(int k, const Eigen::Vector3d& v) {
+    for (int a = 0; a < 3; ++a) row[a](k) += v(a);
+  }
+  EIGEN_ALWAYS_INLINE TangentPair& operator+=(const TangentPair& o) {
+    for (int a = 0; a < 3; ++a) row[a] += o.row[a];
+    return *this;
+  }
+  EIGEN_ALWAYS_INLINE TangentPair operator+(const TangentPair& o) const {
+    TangentPair t;
+    for (int a = 0; a < 3; ++a) t.row[a] = row[a] + o.row[a];
+    return t;
+  }
+  EIGEN_ALWAYS_INLINE TangentPair operator-(const TangentPair& o) const {
+    TangentPair t;
+    for (int a = 0; a < 3; ++a) t.row[a] = row[a] - o.row[a];
+    return t;
+  }
+};
+EIGEN_ALWAYS_INLINE TangentPair operator*(double s, const TangentPair& p) {
+  TangentPair t;
+  for (int a = 0; a < 3; ++a) t.row[a] = s * p.row[a];
+  return t;
+}
+// Rz(q)^T y by q is y x z: (y1, -y0, 0).
+EIGEN_ALWAYS_INLINE Eigen::Vector3d TurnedZ(const Eigen::Vector3d& y) {
+  return Eigen::Vector3d(y(1), -y(0), 0.0);
+}
+// v x each column of t.
+EIGEN_ALWAYS_INLINE TangentPair CrossEach(const Eigen::Vector3d& v, const TangentPair& t) {
+  TangentPair c;
+  c.row[0] = v(1) * t.row[2] - v(2) * t.row[1];
+  c.row[1] = v(2) * t.row[0] - v(0) * t.row[2];
+  c.row[2] = v(0) * t.row[1] - v(1) * t.row[0];
+  return c;
+}
+// E t and E^T t.
+EIGEN_ALWAYS_INLINE TangentPair RotateEach(const Eigen::Matrix3d& E, const TangentPair& t) {
+  TangentPair c;
+  for (int a = 0; a < 3; ++a) {
+    c.row[a] = E(a, 0) * t.row[0] + E(a, 1) * t.row[1] + E(a, 2) * t.row[2];
+  }
+  return c;
+}
+EIGEN_ALWAYS_INLINE TangentPair RotateTransposedEach(const Eigen::Matrix3d& E,
+                                                     const TangentPair& t) {
+  TangentPair c;
+  for (int a = 0; a < 3; ++a) {
+    c.row[a] = E(0, a) * t.row[0] + E(1, a) * t.row[1] + E(2, a) * t.row[2];
+  }
+  return c;
+}
+// Each column y of t to y x z.
+EIGEN_ALWAYS_INLINE TangentPair TurnedEach(const TangentPair& t) {
+  TangentPair c;
+  c.row[0] = t.row[1];
+  c.row[1] = -t.row[0];
+  c.row[2].setZero();
+  return c;
 }
 
 }  // namespace internal
@@ -294,13 +410,23 @@ class SerialChain {
     // The joints' placements (their sines and cosines) once, for both passes.
     const Joints<T> joint = PlaceAll(Vec<T>(q));
     const Vec<T> rhs = tau - Bias(joint, dqv);
-    const Eigen::Matrix<T, N, N> M = Crba(joint);
-    // LLT does not see a NaN (NaN <= 0 is false): check first.
-    if (!AllFinite(M) || !AllFinite(rhs)) return false;
-    const Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
-    if (llt.info() != Eigen::Success) return false;
     Eigen::Map<Vec<T>> velocity(xdot), acceleration(xdot + N);
-    acceleration = llt.solve(rhs);
+    if constexpr (std::is_same<T, double>::value) {
+      // As the Jet path solves (the same values).
+      internal::SmallCholesky<N> cholesky;
+      if (!AllFinite(rhs) || !cholesky.Factor(Crba(joint))) return false;
+      Vec<double> ddq = rhs;
+      cholesky.SolveInPlace(&ddq);
+      if (!ddq.allFinite()) return false;
+      acceleration = ddq;
+    } else {
+      const Eigen::Matrix<T, N, N> M = Crba(joint);
+      // LLT does not see a NaN (NaN <= 0 is false): check first.
+      if (!AllFinite(M) || !AllFinite(rhs)) return false;
+      const Eigen::LLT<Eigen::Matrix<T, N, N>> llt(M);
+      if (llt.info() != Eigen::Success) return false;
+      acceleration = llt.solve(rhs);
+    }
     velocity = dqv;
     return true;
   }
@@ -341,11 +467,13 @@ class SerialChain {
   template <typename T>
   using Vec3 = internal::Vec3<T>;
 
-  // Body i's frame in body i-1's: x_parent = R x_child + r, R = E Rz(q).
+  // Body i's frame in body i-1's: x_parent = R x_child + r, R = E Rz(q) for
+  // a revolute joint, E for a prismatic one. R is formed once per joint and
+  // call (18 products), and each vector then turns by it in 15 operations.
   template <typename T>
   struct Joint {
-    T c, s;       // cos q, sin q (revolute); 1, 0 for a prismatic joint
-    Vec3<T> r;    // the child's origin in the parent's frame
+    Eigen::Matrix<T, 3, 3> R;
+    Vec3<T> r;  // the child's origin in the parent's frame
   };
   template <typename T>
   Joint<T> Place(int i, const T& qi) const {
@@ -354,14 +482,17 @@ class SerialChain {
     const internal::ChainLink& l = links_[i];
     Joint<T> j;
     if (l.prismatic) {
-      j.c = T(1.0);
-      j.s = T(0.0);
+      j.R = l.rotation.template cast<T>();
       j.r = Vec3<T>(l.translation(0) + l.rotation(0, 2) * qi,
                     l.translation(1) + l.rotation(1, 2) * qi,
                     l.translation(2) + l.rotation(2, 2) * qi);
     } else {
-      j.c = cos(qi);
-      j.s = sin(qi);
+      const T c = cos(qi), s = sin(qi);
+      for (int a = 0; a < 3; ++a) {
+        j.R(a, 0) = c * l.rotation(a, 0) + s * l.rotation(a, 1);
+        j.R(a, 1) = c * l.rotation(a, 1) - s * l.rotation(a, 0);
+        j.R(a, 2) = T(l.rotation(a, 2));
+      }
       j.r = Vec3<T>(T(l.translation(0)), T(l.translation(1)), T(l.translation(2)));
     }
     return j;
@@ -377,14 +508,12 @@ class SerialChain {
   }
   // Parent-frame vector to child frame, and back.
   template <typename T>
-  Vec3<T> ToChild(int i, const Joint<T>& j, const Vec3<T>& v) const {
-    const Vec3<T> w = internal::RotateTransposed(links_[i].rotation, v);
-    return links_[i].prismatic ? w : internal::TurnBack(j.c, j.s, w);
+  EIGEN_ALWAYS_INLINE Vec3<T> ToChild(int, const Joint<T>& j, const Vec3<T>& v) const {
+    return internal::RotateTransposed(j.R, v);
   }
   template <typename T>
-  Vec3<T> ToParent(int i, const Joint<T>& j, const Vec3<T>& v) const {
-    return internal::Rotate(links_[i].rotation,
-                            links_[i].prismatic ? v : internal::Turn(j.c, j.s, v));
+  EIGEN_ALWAYS_INLINE Vec3<T> ToParent(int, const Joint<T>& j, const Vec3<T>& v) const {
+    return internal::Rotate(j.R, v);
   }
 
   // Each body's frame in the base's, base to tip: visit(i, R_i, p_i); R and p
@@ -398,7 +527,6 @@ class SerialChain {
   // The RNEA's values body by body, in doubles, as the derivatives use them
   // (each in the body's frame unless said).
   struct RneaBody {
-    Eigen::Matrix3d R;               // body frame to parent frame: E Rz(q)
     Eigen::Vector3d w_p, dw_p;       // the parent's angular velocity and acceleration
                                      // (parent frame)
     Eigen::Vector3d t;               // w_p x r (parent frame)
@@ -456,19 +584,33 @@ class SerialChain {
     double xa[2 * N], ua[N];
     for (int i = 0; i < 2 * N; ++i) xa[i] = x[i].a;
     for (int i = 0; i < N; ++i) ua[i] = u[i].a;
+    // The chain rule before the solve: M^{-1} ([-dID/d(q, dq), I] [x.v; u.v])
+    // solves for K columns, not 3N, and the identity block costs a copy.
+    constexpr int K = Jet::DIMENSION;
     Vec<double> ddq;
-    Eigen::Matrix<double, N, 3 * N> J;
-    if (!AccelerationJacobian(xa, ua, &ddq, &J)) return false;
+    RowsOf<K> D;
+    const auto chain = [&](const Eigen::Matrix<double, N, 2 * N>& did, RowsOf<K>* rows) {
+      for (int i = 0; i < N; ++i) {
+        rows->row(i) = u[i].v.transpose();
+        for (int j = 0; j < 2 * N; ++j) rows->row(i) -= did(i, j) * x[j].v.transpose();
+      }
+    };
+    if (!SolveAcceleration(xa, ua, &ddq, &D, chain)) return false;
     for (int i = 0; i < N; ++i) {
       xdot[i] = x[N + i];
-      Jet& out = xdot[N + i];
-      out.a = ddq(i);
-      out.v.setZero();
-      for (int j = 0; j < 2 * N; ++j) out.v += J(i, j) * x[j].v;
-      for (int j = 0; j < N; ++j) out.v += J(i, 2 * N + j) * u[j].v;
+      xdot[N + i].a = ddq(i);
+      xdot[N + i].v = D.row(i).transpose();
     }
     return true;
   }
+
+  // ddq = FD(x, u) and M(q)^{-1} B, where fill(dID/d(q, dq), &B) makes B:
+  // the Jacobian's rows or the chain rule's, solved in place.
+  template <int C>
+  using RowsOf = Eigen::Matrix<double, N, C, Eigen::RowMajor>;
+  template <int C, class Fill>
+  bool SolveAcceleration(const double* x, const double* u, Vec<double>* ddq, RowsOf<C>* rows,
+                         Fill&& fill) const;
 
   SerialChainDescription description_;
   std::array<internal::ChainLink, N> links_;
@@ -537,8 +679,8 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& j
       }
     }
     // The body's inertial force and its moment about the body's origin.
-    const Vec3<T> Iw = l.inertia * w;
-    const Vec3<T> Idw = l.inertia * dw;
+    const Vec3<T> Iw = internal::Rotate(l.inertia, w);
+    const Vec3<T> Idw = internal::Rotate(l.inertia, dw);
     force[i] = l.mass * a + Cross(dw, l.first_moment);
     moment[i] = Idw + Cross(l.first_moment, a);
     if (dq != nullptr) {
@@ -551,14 +693,6 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& j
           b.w = w;
           b.Iw = Iw;
           b.wh = wh;
-          const Joint<double>& jd = j;
-          if (l.prismatic) {
-            b.R = l.rotation;
-          } else {
-            b.R.col(0) = jd.c * l.rotation.col(0) + jd.s * l.rotation.col(1);
-            b.R.col(1) = jd.c * l.rotation.col(1) - jd.s * l.rotation.col(0);
-            b.R.col(2) = l.rotation.col(2);
-          }
         }
       }
     }
@@ -652,8 +786,8 @@ void SerialChain<N>::AddAccelerations(const Joints<double>& joint, const Vec<dou
     RneaBody& b = (*record)[i];
     const V dap = da + ddw.cross(joint[i].r);
     b.dw_p += ddw;
-    da = b.R.transpose() * dap;
-    ddw = b.R.transpose() * ddw;
+    da = joint[i].R.transpose() * dap;
+    ddw = joint[i].R.transpose() * ddw;
     b.a_in += da;
     b.dw_in += ddw;
     if (l.prismatic) {
@@ -669,9 +803,9 @@ void SerialChain<N>::AddAccelerations(const Joints<double>& joint, const Vec<dou
     b.f += df[i];
     b.n += dn[i];
     if (i == 0) break;
-    const V f = b.R * df[i];
+    const V f = joint[i].R * df[i];
     df[i - 1] += f;
-    dn[i - 1] += b.R * dn[i] + joint[i].r.cross(f);
+    dn[i - 1] += joint[i].R * dn[i] + joint[i].r.cross(f);
   }
 }
 
@@ -684,27 +818,12 @@ void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<doub
                                      const RneaRecord& body,
                                      Eigen::Matrix<double, N, 2 * N>* out) const {
   using V = Eigen::Vector3d;
-  // Rz(q)^T y by q is y x z: (y1, -y0, 0).
-  const auto turned = [](const V& y) { return V(y(1), -y(0), 0.0); };
-
-  // The tangents by q_k and dq_k (columns k and N + k of the result) travel
-  // together, as the two columns of a 3 x 2 matrix: one path, and the two
-  // columns of a row side by side in one SIMD register.
-  using P = Eigen::Matrix<double, 3, 2, Eigen::RowMajor>;
-  const auto cross = [](const V& v, const P& t) {  // v x each column
-    P c;
-    c.row(0) = v(1) * t.row(2) - v(2) * t.row(1);
-    c.row(1) = v(2) * t.row(0) - v(0) * t.row(2);
-    c.row(2) = v(0) * t.row(1) - v(1) * t.row(0);
-    return c;
-  };
-  const auto turned_pair = [](const P& t) {  // each column y to y x z
-    P c;
-    c.row(0) = t.row(1);
-    c.row(1) = -t.row(0);
-    c.row(2).setZero();
-    return c;
-  };
+  using P = internal::TangentPair;
+  using internal::CrossEach;
+  using internal::RotateEach;
+  using internal::RotateTransposedEach;
+  using internal::TurnedEach;
+  using internal::TurnedZ;
   std::array<P, N> dforce, dmoment;  // each body's own force and moment tangents
   for (int k = 0; k < N; ++k) {
     const internal::ChainLink& lk = links_[k];
@@ -714,16 +833,17 @@ void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<doub
     if (lk.prismatic) {
       // By q: the origin slides along E z, d ap = dw_p x Ez + w_p x (w_p x Ez).
       const V ez = lk.rotation.col(2);
-      ta.col(0) = bk.R.transpose() * (bk.dw_p.cross(ez) + bk.w_p.cross(bk.w_p.cross(ez)));
+      ta.SetColumn(0, joint[k].R.transpose() *
+                          (bk.dw_p.cross(ez) + bk.w_p.cross(bk.w_p.cross(ez))));
       // By dq: 2 w x z qd.
-      ta.col(1) = 2.0 * turned(bk.w_in);
+      ta.SetColumn(1, 2.0 * TurnedZ(bk.w_in));
     } else {
       // By q: the turn; then the joint's w_in x z qd moves with w_in.
-      tw.col(0) = turned(bk.w_in);
-      ta.col(0) = turned(bk.a_in);
-      tdw.col(0) = turned(bk.dw_in) + dq(k) * turned(V(tw.col(0)));
+      tw.SetColumn(0, TurnedZ(bk.w_in));
+      ta.SetColumn(0, TurnedZ(bk.a_in));
+      tdw.SetColumn(0, TurnedZ(bk.dw_in) + dq(k) * TurnedZ(tw.Column(0)));
       // By dq: w_in x z qd, and w(2) += qd.
-      tdw.col(1) = turned(bk.w_in);
+      tdw.SetColumn(1, TurnedZ(bk.w_in));
       tw(2, 1) = 1.0;
     }
     for (int i = k; i < N; ++i) {
@@ -731,21 +851,21 @@ void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<doub
       const RneaBody& b = body[i];
       if (i > k) {  // through joint i, which does not move with q_k or dq_k
         const V& r = joint[i].r;
-        const P tap = ta - cross(r, tdw) - cross(b.t, tw) - cross(b.w_p, cross(r, tw));
-        const P tw_in = b.R.transpose() * tw;
-        ta = b.R.transpose() * tap;
-        tdw = b.R.transpose() * tdw;
+        const P tap = ta - CrossEach(r, tdw) - CrossEach(b.t, tw) - CrossEach(b.w_p, CrossEach(r, tw));
+        const P tw_in = RotateTransposedEach(joint[i].R, tw);
+        ta = RotateTransposedEach(joint[i].R, tap);
+        tdw = RotateTransposedEach(joint[i].R, tdw);
         if (l.prismatic) {
-          ta += (2.0 * dq(i)) * turned_pair(tw_in);
+          ta += (2.0 * dq(i)) * TurnedEach(tw_in);
         } else {
-          tdw += dq(i) * turned_pair(tw_in);
+          tdw += dq(i) * TurnedEach(tw_in);
         }
         tw = tw_in;
       }
       const V& h = l.first_moment;
-      dforce[i] = l.mass * ta - cross(h, tdw) - cross(b.wh, tw) - cross(b.w, cross(h, tw));
-      dmoment[i] = l.inertia * tdw + cross(h, ta) - cross(b.Iw, tw) +
-                   cross(b.w, P(l.inertia * tw));
+      dforce[i] = l.mass * ta - CrossEach(h, tdw) - CrossEach(b.wh, tw) - CrossEach(b.w, CrossEach(h, tw));
+      dmoment[i] = RotateEach(l.inertia, tdw) + CrossEach(h, ta) - CrossEach(b.Iw, tw) +
+                   CrossEach(b.w, RotateEach(l.inertia, tw));
     }
     // In: the tangents of the forces on body i and those beyond it.
     P F = P::Zero(), M = P::Zero();
@@ -761,13 +881,13 @@ void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<doub
       if (i == 0) break;
       const RneaBody& b = body[i];
       if (i == k && !l.prismatic) {  // by q_i: d(R v)/dq_i = R (z x v)
-        F.col(0) -= turned(b.f);
-        M.col(0) -= turned(b.n);
+        F.AddToColumn(0, -TurnedZ(b.f));
+        M.AddToColumn(0, -TurnedZ(b.n));
       }
-      F = (b.R * F).eval();
-      M = b.R * M + cross(joint[i].r, F);
+      F = RotateEach(joint[i].R, F);
+      M = RotateEach(joint[i].R, M) + CrossEach(joint[i].r, F);
       if (i == k && l.prismatic) {  // by q_i: r moves along E z
-        M.col(0) += l.rotation.col(2).cross(b.R * b.f);
+        M.AddToColumn(0, l.rotation.col(2).cross(joint[i].R * b.f));
       }
     }
   }
@@ -783,8 +903,9 @@ void SerialChain<N>::RneaDerivatives(const Joints<double>& joint, const Vec<doub
 }
 
 template <int N>
-bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
-                                          Eigen::Matrix<double, N, 3 * N>* jacobian) const {
+template <int C, class Fill>
+bool SerialChain<N>::SolveAcceleration(const double* x, const double* u, Vec<double>* ddq,
+                                       RowsOf<C>* rows, Fill&& fill) const {
   const Eigen::Map<const Vec<double>> q(x), dq(x + N), tau(u);
   const Vec<double> dqv = dq;
   // The same arithmetic as ForwardDynamics<double> for ddq (the same values),
@@ -793,30 +914,32 @@ bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<
   // The bias's RNEA keeps its values; ddq's share is added to them once known.
   RneaRecord record;
   const Vec<double> rhs = tau - Bias(joint, dqv, &record);
-  const Eigen::Matrix<double, N, N> M = Crba(joint);
-  if (!M.allFinite() || !rhs.allFinite()) return false;
-  const Eigen::LLT<Eigen::Matrix<double, N, N>> llt(M);
-  if (llt.info() != Eigen::Success) return false;
-  *ddq = llt.solve(rhs);
+  internal::SmallCholesky<N> cholesky;
+  if (!rhs.allFinite() || !cholesky.Factor(Crba(joint))) return false;
+  *ddq = rhs;
+  cholesky.SolveInPlace(ddq);
   AddAccelerations(joint, *ddq, &record);
   Eigen::Matrix<double, N, 2 * N> did;
   RneaDerivatives(joint, dqv, record, &did);
-  // J = M^{-1} [-dID/d(q, dq), I] = L^{-T} L^{-1} [...], M = L L^T, by
-  // substitution on whole rows (Eigen's general triangular solve costs more
-  // than the arithmetic at these sizes).
-  Eigen::Matrix<double, N, 3 * N>& J = *jacobian;
-  J.template leftCols<2 * N>() = -did;
-  J.template rightCols<N>().setIdentity();
-  const Eigen::Matrix<double, N, N>& L = llt.matrixLLT();  // L in the lower triangle
-  for (int r = 0; r < N; ++r) {
-    for (int k = 0; k < r; ++k) J.row(r) -= L(r, k) * J.row(k);
-    J.row(r) /= L(r, r);
+  fill(did, rows);
+  cholesky.SolveInPlace(rows);
+  return ddq->allFinite() && rows->allFinite();
+}
+
+template <int N>
+bool SerialChain<N>::AccelerationJacobian(const double* x, const double* u, Vec<double>* ddq,
+                                          Eigen::Matrix<double, N, 3 * N>* jacobian) const {
+  // J = M^{-1} [-dID/d(q, dq), I].
+  RowsOf<3 * N> J;
+  if (!SolveAcceleration(x, u, ddq, &J,
+                         [](const Eigen::Matrix<double, N, 2 * N>& did, RowsOf<3 * N>* rows) {
+                           rows->template leftCols<2 * N>() = -did;
+                           rows->template rightCols<N>().setIdentity();
+                         })) {
+    return false;
   }
-  for (int r = N - 1; r >= 0; --r) {
-    for (int k = r + 1; k < N; ++k) J.row(r) -= L(k, r) * J.row(k);
-    J.row(r) /= L(r, r);
-  }
-  return ddq->allFinite() && J.allFinite();
+  *jacobian = J;
+  return true;
 }
 
 template <int N>
@@ -828,9 +951,7 @@ void SerialChain<N>::WalkBodies(const Vec<T>& q, Eigen::Matrix<T, 3, 3>* R, Vec3
   for (int i = 0; i < N; ++i) {
     const Joint<T> j = Place(i, q(i));
     *p += *R * j.r;
-    Eigen::Matrix<T, 3, 3> next;
-    for (int c = 0; c < 3; ++c) next.col(c) = ToParent(i, j, Vec3<T>(Vec3<T>::Unit(c)));
-    *R = (*R * next).eval();
+    *R = (*R * j.R).eval();
     visit(i, *R, *p);
   }
 }
