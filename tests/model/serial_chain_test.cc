@@ -5,6 +5,7 @@
 #include "nmpc/model/serial_chain.h"
 
 #include <cmath>
+#include <limits>
 #include <random>
 
 #include <Eigen/Geometry>
@@ -177,6 +178,41 @@ TEST(SerialChainDescription, ScaledChangesTheDynamicsNotTheGeometry) {
   EXPECT_DOUBLE_EQ(d.joints[1].armature, 1.1 * 0.001);
   EXPECT_EQ(d.joints[1].translation, CartPole().joints[1].translation);
   EXPECT_THROW(CartPole().Scaled(-1.0), std::invalid_argument);
+}
+
+// The forward dynamics' own Cholesky factorisation against Eigen's LLT on
+// random symmetric positive definite matrices, and its refusals.
+TEST(SmallCholesky, SolvesAsEigensLltAndRefusesWhatIsNotPositiveDefinite) {
+  std::mt19937 rng(7);
+  std::uniform_real_distribution<double> uniform(-1.0, 1.0);
+  for (int trial = 0; trial < 50; ++trial) {
+    Eigen::Matrix<double, 5, 5> A;
+    for (int i = 0; i < 25; ++i) A(i) = uniform(rng);
+    const Eigen::Matrix<double, 5, 5> M =
+        A * A.transpose() + 0.1 * Eigen::Matrix<double, 5, 5>::Identity();
+    Eigen::Matrix<double, 5, 3, Eigen::RowMajor> B;
+    for (int i = 0; i < 15; ++i) B(i) = uniform(rng);
+    const Eigen::Matrix<double, 5, 3> expected = M.llt().solve(Eigen::Matrix<double, 5, 3>(B));
+    internal::SmallCholesky<5> cholesky;
+    ASSERT_TRUE(cholesky.Factor(M));
+    cholesky.SolveInPlace(&B);
+    EXPECT_LT((B - expected).norm(), 1e-10 * expected.norm());
+    Eigen::Matrix<double, 5, 1> v = expected.col(0);
+    cholesky.SolveInPlace(&v);
+    EXPECT_LT((M * v - expected.col(0)).norm(), 1e-10 * expected.col(0).norm());
+  }
+  internal::SmallCholesky<2> cholesky;
+  Eigen::Matrix2d M;
+  M << 1.0, 2.0, 2.0, 1.0;  // eigenvalues 3 and -1
+  EXPECT_FALSE(cholesky.Factor(M));
+  M << 1.0, 0.0, 0.0, 0.0;  // singular
+  EXPECT_FALSE(cholesky.Factor(M));
+  M << 1.0, std::nan(""), std::nan(""), 1.0;
+  EXPECT_FALSE(cholesky.Factor(M));
+  M << 1.0, 0.0, 0.0, std::numeric_limits<double>::infinity();
+  EXPECT_FALSE(cholesky.Factor(M));
+  M << 4.0, 2.0, 2.0, 5.0;
+  EXPECT_TRUE(cholesky.Factor(M));
 }
 
 }  // namespace
