@@ -29,6 +29,7 @@
 #ifdef NMPC_HAVE_IPOPT
 #include "common/quadratic_problem.h"
 #include "nmpc/ipopt/ipopt_nmpc.h"
+#include "nmpc/ipopt/ocp_ipopt_nmpc.h"
 #endif
 
 namespace {
@@ -67,6 +68,15 @@ std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name,
     o.torque_limit = limit;
     return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
+  if (name == "ipopt_nmpc_ocp" || name == "ipopt_nmpc_ocp_exact") {
+    // The same problem on the OCP layer (multiple shooting, sparse).
+    nmpc::IpoptNmpcOptions o;
+    o.torque_limit = limit;
+    return std::make_unique<nmpc::OcpIpoptNmpc<TwoLinkArm>>(
+        Nominal(), o,
+        name == "ipopt_nmpc_ocp" ? nmpc::OcpIpoptOptions::Hessian::kGaussNewton
+                                 : nmpc::OcpIpoptOptions::Hessian::kExact);
+  }
 #endif
   const bool gps = nmpc::NeedsGps(name);
   return nmpc::MakeArmController(name, Nominal(), gps ? &Gps(nmpc::IsSparse(name)) : nullptr,
@@ -77,6 +87,8 @@ std::vector<std::string> Names() {
   std::vector<std::string> names = nmpc::ArmControllerNames();
 #ifdef NMPC_HAVE_IPOPT
   names.push_back("ipopt_nmpc");
+  names.push_back("ipopt_nmpc_ocp");
+  names.push_back("ipopt_nmpc_ocp_exact");
 #endif
   return names;
 }

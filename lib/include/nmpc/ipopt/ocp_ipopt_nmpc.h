@@ -1,0 +1,164 @@
+// The paper's NMPC through Ipopt as an instance of the general
+// optimal-control layer: TrackingProblem (control/tracking_problem.h, the
+// same problem OcpNmpc solves by the Riccati SQP) transcribed by OcpIpopt
+// (ipopt/ocp_ipopt.h: multiple shooting, sparse Jacobian and Hessian), with
+// the Gauss-Newton Hessian or the exact Hessian of the Lagrangian, behind
+// the manipulator Controller interface.
+//
+//   nmpc::IpoptNmpcOptions o;                                   // the paper's tuning
+//   nmpc::OcpIpoptNmpc<nmpc::TwoLinkArm> c(nominal_arm, o, nmpc::OcpIpoptOptions::Hessian::kExact);
+//   const nmpc::StepSummary s = c.Step(x, preview, &tau);
+//
+// IpoptNmpc (ipopt_nmpc.h) solves the same optimum by single shooting (the
+// p torques only, dense); this one carries the states and the integral state
+// as variables and their dynamics as equality constraints. Per step: the
+// preview gives p_k = (q_ref, dq_ref), x_0 = (x, zeta), a warm start from
+// the shifted solution and multipliers (the first step from gravity
+// compensation and the held state); torque limits are input bounds. A failed step returns
+// FallbackTorque (fallback.h), clipped, and the next one starts cold.
+// Ipopt allocates inside every solve, as for IpoptNmpc.
+#ifndef NMPC_IPOPT_OCP_IPOPT_NMPC_H_
+#define NMPC_IPOPT_OCP_IPOPT_NMPC_H_
+
+#include <cmath>
+#include <memory>
+#include <stdexcept>
+#include <string>
+#include <vector>
+
+#include "nmpc/control/controller.h"
+#include "nmpc/control/error_state.h"
+#include "nmpc/control/fallback.h"
+#include "nmpc/control/tracking_problem.h"
+#include "nmpc/ipopt/ipopt_nmpc.h"
+#include "nmpc/ipopt/ocp_ipopt.h"
+
+namespace nmpc {
+
+template <class Model>
+class OcpIpoptNmpc : public Controller<Model> {
+ public:
+  static constexpr int kNq = Model::kNq, kNx = Model::kNx;
+  using typename Controller<Model>::State;
+  using typename Controller<Model>::Joints;
+  using Problem = TrackingProblem<Model>;
+  using Solver = OcpIpopt<Problem>;
+  using Hessian = OcpIpoptOptions::Hessian;
+
+  // Throws std::invalid_argument naming a bad option.
+  OcpIpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
+               Hessian hessian = Hessian::kGaussNewton,
+               std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
+      : nominal_(nominal),
+        options_(Validated(options)),
+        solver_(Problem(nominal, options.discretization, options.weights, forward),
+                Bounds(options), SolverOptions(options, hessian)) {
+    this->set_name(std::string(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc") + "_ocp" +
+                   (hessian == Hessian::kExact ? "_exact" : ""));
+    limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
+    Reset();
+  }
+
+  int horizon() const override { return options_.horizon; }
+  void Reset() override {
+    zeta_.setZero();
+    has_previous_ = false;
+    solver_.ShiftWarmStart();  // no-op before a solve; the next solve warm-starts
+    cold_ = true;
+  }
+  const Solver& solver() const { return solver_; }
+  const Joints& integral_state() const { return zeta_; }
+
+  StepSummary Step(const State& x, const ReferencePreview<Model>& preview, Joints* tau) override {
+    StepSummary s;
+    const int n = options_.horizon;
+    if (!IsFiniteInput(x, preview, n + 1)) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite state or reference, or preview too short";
+      return Fail(x, preview, tau, s);
+    }
+    typename Solver::Parameter p;
+    for (int k = 0; k <= n; ++k) {
+      p.template head<kNq>() = preview[k].q;
+      p.template tail<kNq>() = preview[k].dq;
+      solver_.SetParameter(k, p);
+    }
+    typename Solver::State x0;
+    x0.template head<kNx>() = x;
+    x0.template tail<kNq>() = zeta_;
+    if (cold_) ColdStart(x0);
+    const OcpSummary r = solver_.Solve(x0);
+    s.status = r.status;
+    s.message = r.message;
+    s.ipopt_iterations = r.iterations;
+    s.evaluations = r.evaluations;
+    s.cost = 2.0 * r.cost;  // |r|^2, OcpNmpc's convention
+    if (IsFailure(r.status)) return Fail(x, preview, tau, s);
+    *tau = solver_.input(0).cwiseMax(-limit_).cwiseMin(limit_);
+    if (!tau->allFinite()) {
+      s.status = Status::kSolverFailure;
+      s.message = "Ipopt returned a non-finite torque";
+      return Fail(x, preview, tau, s);
+    }
+    zeta_ += preview[0].q - x.template head<kNq>();
+    previous_ = *tau;
+    has_previous_ = true;
+    cold_ = false;
+    solver_.ShiftWarmStart();
+    return s;
+  }
+
+ private:
+  static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
+    std::string why;
+    if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
+    return o;
+  }
+  static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o, Hessian hessian) {
+    OcpIpoptOptions s;
+    s.horizon = o.horizon;
+    s.ipopt = o.ipopt;
+    s.hessian = hessian;
+    return s;
+  }
+  static OcpConstraints<Problem> Bounds(const IpoptNmpcOptions& o) {
+    OcpConstraints<Problem> c;
+    for (int i = 0; i < o.torque_limit.size(); ++i) {
+      if (std::isfinite(o.torque_limit[i])) c.BoundInput(i, -o.torque_limit[i], o.torque_limit[i]);
+    }
+    return c;
+  }
+
+  // The first step's start, and the one after a failure: gravity
+  // compensation at the measured q (clipped) on every stage, every state at
+  // x0.
+  void ColdStart(const typename Solver::State& x0) {
+    const int n = options_.horizon;
+    Joints g = nominal_.Gravity(Joints(x0.template head<kNq>())).cwiseMax(-limit_).cwiseMin(limit_);
+    if (!g.allFinite()) g.setZero();
+    states_.assign(n + 1, x0);
+    inputs_.assign(n, g);
+    solver_.SetInitialGuess(states_, inputs_);
+  }
+
+  StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
+                   const StepSummary& s) {
+    AccumulateError(x, preview, &zeta_);
+    cold_ = true;
+    *tau = FallbackTorque(nominal_, Joints(x.template head<kNq>()),
+                          has_previous_ ? &previous_ : nullptr, limit_);
+    return s;
+  }
+
+  Model nominal_;
+  IpoptNmpcOptions options_;
+  Solver solver_;
+  std::vector<typename Solver::State> states_;
+  std::vector<typename Solver::Input> inputs_;
+  Joints limit_, zeta_ = Joints::Zero(), previous_ = Joints::Zero();
+  bool cold_ = true, has_previous_ = false;
+};
+
+}  // namespace nmpc
+
+#endif  // NMPC_IPOPT_OCP_IPOPT_NMPC_H_

@@ -1,0 +1,97 @@
+// ipopt_nmpc on the OCP layer (OcpIpoptNmpc: TrackingProblem through
+// OcpIpopt's multiple-shooting transcription) against figures from outside
+// this code: the closed-loop RMSE that CasADi + Ipopt and acados give for the
+// converged NMPC (issues 13 and 14), with the Gauss-Newton and the exact
+// Hessian; and against the single-shooting IpoptNmpc, torque by torque.
+#include "nmpc/ipopt/ocp_ipopt_nmpc.h"
+
+#include <gtest/gtest.h>
+
+#include "nmpc/sim/paper_scenario.h"
+
+namespace nmpc {
+namespace {
+
+using Hessian = OcpIpoptOptions::Hessian;
+
+ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scenario,
+                                     int steps = 1000) {
+  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions(scenario);
+  o.steps = steps;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
+  return loop.Run(c);
+}
+
+struct Pinned {
+  const char* scenario;
+  double delta, rmse_q1, rmse_q2;
+};
+
+TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
+  for (const Hessian h : {Hessian::kGaussNewton, Hessian::kExact}) {
+    for (const Pinned& p : {Pinned{"paper", 0.1, 0.111353, 0.033535},
+                            Pinned{"paper", 0.0, 0.098763, 0.025002},
+                            Pinned{"torque_limited", 0.1, 0.327344, 0.105896}}) {
+      IpoptNmpcOptions o;
+      o.torque_limit = ScenarioTorqueLimit(p.scenario);
+      OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)), o, h);
+      const auto run = RunLoop(&c, p.scenario);
+      const char* which = h == Hessian::kExact ? "exact" : "gauss-newton";
+      EXPECT_EQ(run.failures, 0) << which;
+      EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta << " " << which;
+      EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta << " " << which;
+      if (o.torque_limit.size() > 0) {
+        EXPECT_LE(run.max_abs_tau[0], 25.0 + 1e-9);
+        EXPECT_LE(run.max_abs_tau[1], 7.0 + 1e-9);
+        EXPECT_GE(run.max_abs_tau[0], 25.0 - 1e-6);  // the limit binds
+      }
+    }
+  }
+}
+
+// The two transcriptions of one problem give the same torque every step
+// (each converged to Ipopt's tolerance), in both scenarios.
+TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
+  for (const char* scenario : {"paper", "torque_limited"}) {
+    IpoptNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(scenario);
+    const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, Hessian::kExact);
+    IpoptNmpc<TwoLinkArm> dense(nominal, o);
+    EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp_exact");
+    const auto a = RunLoop(&ocp, scenario, 300);
+    const auto b = RunLoop(&dense, scenario, 300);
+    ASSERT_EQ(a.steps.size(), b.steps.size());
+    double worst = 0.0;
+    for (size_t k = 0; k < a.steps.size(); ++k) {
+      worst = std::max(worst, (a.steps[k].tau - b.steps[k].tau).cwiseAbs().maxCoeff());
+    }
+    EXPECT_LT(worst, 1e-4) << scenario;
+    EXPECT_EQ(a.failures + b.failures, 0);
+  }
+}
+
+TEST(OcpIpoptNmpc, BadInputGivesAStatusAndAFallbackWithinLimits) {
+  IpoptNmpcOptions o;
+  o.torque_limit = Eigen::Vector2d(25.0, 7.0);
+  OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(), o);
+  ReferencePreview<TwoLinkArm> preview(o.horizon + 1);
+  for (auto& s : preview) s = PaperReference().Sample(0.0);
+  Eigen::Vector4d x(0.1, 0.2, 0.0, 0.0);
+  Eigen::Vector2d tau;
+  x[0] = std::nan("");
+  const StepSummary s = c.Step(x, preview, &tau);
+  EXPECT_EQ(s.status, Status::kInvalidInput);
+  EXPECT_TRUE(tau.allFinite());
+  EXPECT_LE(std::abs(tau[0]), 25.0);
+  EXPECT_LE(std::abs(tau[1]), 7.0);
+  x[0] = 0.1;
+  EXPECT_EQ(c.Step(x, ReferencePreview<TwoLinkArm>(3), &tau).status, Status::kInvalidInput);
+  EXPECT_EQ(c.Step(x, preview, &tau).status, Status::kConverged);
+  IpoptNmpcOptions bad;
+  bad.horizon = 0;
+  EXPECT_THROW(OcpIpoptNmpc<TwoLinkArm>(TwoLinkArm(), bad), std::invalid_argument);
+}
+
+}  // namespace
+}  // namespace nmpc
