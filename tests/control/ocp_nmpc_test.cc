@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/independent_figures.h"
 #include "nmpc/sim/gp_training.h"
 #include "nmpc/sim/paper_scenario.h"
 
@@ -20,30 +21,14 @@ ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scen
   return loop.Run(c);
 }
 
-struct Pinned {
-  const char* scenario;
-  double delta, rmse_q1, rmse_q2;
-};
-
-// CasADi + Ipopt and acados v0.5.5 on the same problem (horizon 10, one RK4
-// step per interval), as the issues quote them: 6 digits.
 TEST(OcpNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
-  for (const Pinned& p : {Pinned{"paper", 0.1, 0.111353, 0.033535},
-                          Pinned{"paper", 0.0, 0.098763, 0.025002},
-                          Pinned{"torque_limited", 0.1, 0.327344, 0.105896}}) {
-    GaussNewtonNmpcOptions o;
-    o.torque_limit = ScenarioTorqueLimit(p.scenario);
-    OcpNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)), o);
-    const auto run = RunLoop(&c, p.scenario);
-    EXPECT_EQ(run.failures, 0);
-    EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta;
-    EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta;
-    if (o.torque_limit.size() > 0) {
-      EXPECT_LE(run.max_abs_tau[0], 25.0 + 1e-9);
-      EXPECT_LE(run.max_abs_tau[1], 7.0 + 1e-9);
-      EXPECT_GE(run.max_abs_tau[0], 25.0 - 1e-6);  // the limit binds
-    }
-  }
+  testing::ExpectIndependentFigures(
+      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+        GaussNewtonNmpcOptions o;
+        o.torque_limit = limit;
+        return std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, o);
+      },
+      "OcpNmpc");
 }
 
 // One QP a step tracks within 1e-4 rad of the converged controller (the
@@ -57,8 +42,10 @@ TEST(OcpNmpc, RealTimeIterationTracksLikeTheConvergedController) {
     EXPECT_EQ(rti.name(), "nmpc_rti");
     const auto run = RunLoop(&rti, scenario);
     EXPECT_EQ(run.failures, 0);
-    const double q1 = scenario[0] == 'p' ? 0.111353 : 0.327344;
-    const double q2 = scenario[0] == 'p' ? 0.033535 : 0.105896;
+    // The converged loop's figures (delta = 0.1) of this scenario.
+    const testing::IndependentFigure& f =
+        testing::kIndependentFigures[scenario[0] == 'p' ? 0 : 2];
+    const double q1 = f.rmse_q1, q2 = f.rmse_q2;
     EXPECT_NEAR(run.rmse[0], q1, 1e-4) << scenario;
     EXPECT_NEAR(run.rmse[1], q2, 1e-4) << scenario;
     EXPECT_GT(std::abs(run.rmse[0] - q1), 1e-7) << "one QP a step is not the converged loop";

@@ -7,6 +7,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/independent_figures.h"
 #include "nmpc/sim/paper_scenario.h"
 
 namespace nmpc {
@@ -22,30 +23,15 @@ ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scen
   return loop.Run(c);
 }
 
-struct Pinned {
-  const char* scenario;
-  double delta, rmse_q1, rmse_q2;
-};
-
 TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
   for (const Hessian h : {Hessian::kGaussNewton, Hessian::kExact}) {
-    for (const Pinned& p : {Pinned{"paper", 0.1, 0.111353, 0.033535},
-                            Pinned{"paper", 0.0, 0.098763, 0.025002},
-                            Pinned{"torque_limited", 0.1, 0.327344, 0.105896}}) {
-      IpoptNmpcOptions o;
-      o.torque_limit = ScenarioTorqueLimit(p.scenario);
-      OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)), o, h);
-      const auto run = RunLoop(&c, p.scenario);
-      const char* which = h == Hessian::kExact ? "exact" : "gauss-newton";
-      EXPECT_EQ(run.failures, 0) << which;
-      EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta << " " << which;
-      EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta << " " << which;
-      if (o.torque_limit.size() > 0) {
-        EXPECT_LE(run.max_abs_tau[0], 25.0 + 1e-9);
-        EXPECT_LE(run.max_abs_tau[1], 7.0 + 1e-9);
-        EXPECT_GE(run.max_abs_tau[0], 25.0 - 1e-6);  // the limit binds
-      }
-    }
+    testing::ExpectIndependentFigures(
+        [h](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+          IpoptNmpcOptions o;
+          o.torque_limit = limit;
+          return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, h);
+        },
+        h == Hessian::kExact ? "exact Hessian" : "Gauss-Newton Hessian");
   }
 }
 

@@ -6,6 +6,7 @@
 
 #include <gtest/gtest.h>
 
+#include "common/independent_figures.h"
 #include "nmpc/sim/gp_training.h"
 
 namespace nmpc {
@@ -55,21 +56,11 @@ TEST(TorqueLimitedScenario, NoControllerCommandsBeyondTheLimits) {
 // horizon 10, one RK4 step per interval; figures as issues 13 and 14 quote
 // them, 6 digits): a 2x regression, or any change of the optimum, fails.
 TEST(PaperScenario, ConvergedNmpcMatchesTwoIndependentSolvers) {
-  const struct {
-    const char* scenario;
-    double delta, rmse_q1, rmse_q2;
-  } pins[] = {{"paper", 0.1, 0.111353, 0.033535},
-              {"paper", 0.0, 0.098763, 0.025002},
-              {"torque_limited", 0.1, 0.327344, 0.105896}};
-  for (const auto& p : pins) {
-    auto c = MakeArmController("nmpc", TwoLinkArm(TwoLinkArmParameters().Scaled(p.delta)),
-                               nullptr, ScenarioTorqueLimit(p.scenario));
-    ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), ScenarioLoopOptions(p.scenario));
-    const auto& run = loop.Run(c.get());
-    EXPECT_EQ(run.failures, 0);
-    EXPECT_NEAR(run.rmse[0], p.rmse_q1, 6e-7) << p.scenario << " " << p.delta;
-    EXPECT_NEAR(run.rmse[1], p.rmse_q2, 6e-7) << p.scenario << " " << p.delta;
-  }
+  testing::ExpectIndependentFigures(
+      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+        return MakeArmController("nmpc", nominal, nullptr, limit);
+      },
+      "nmpc");
 }
 
 // Every controller of the comparison, the GP ones included (small GPs:

@@ -48,7 +48,7 @@ class OcpNmpc : public Controller<Model> {
       : nominal_(nominal),
         options_(Validated(options)),
         solver_(Problem(nominal, options.discretization, options.weights, forward),
-                Bounds(options), TrackingSqpOptions(options)) {
+                TrackingTorqueBounds<Model>(options.torque_limit), TrackingSqpOptions(options)) {
     this->set_name(std::string(forward ? "gp_nmpc" : "nmpc") +
                    (options.real_time_iteration ? "_rti" : ""));
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
@@ -91,24 +91,8 @@ class OcpNmpc : public Controller<Model> {
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("GaussNewtonNmpcOptions: " + why);
     return o;
   }
-  static OcpConstraints<Problem> Bounds(const GaussNewtonNmpcOptions& o) {
-    OcpConstraints<Problem> c;
-    for (int i = 0; i < o.torque_limit.size(); ++i) {
-      if (std::isfinite(o.torque_limit[i])) c.BoundInput(i, -o.torque_limit[i], o.torque_limit[i]);
-    }
-    return c;
-  }
-
   bool SetParameters(const ReferencePreview<Model>& preview) {
-    const int n = options_.horizon;
-    if (static_cast<int>(preview.size()) < n + 1) return false;
-    typename Solver::Parameter p;
-    for (int k = 0; k <= n; ++k) {
-      p.template head<kNq>() = preview[k].q;
-      p.template tail<kNq>() = preview[k].dq;
-      solver_.SetParameter(k, p);
-    }
-    return true;
+    return SetTrackingParameters(preview, options_.horizon, &solver_);
   }
 
   StepSummary Run(const State& x, const ReferencePreview<Model>& preview, Joints* tau,

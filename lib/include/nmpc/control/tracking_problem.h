@@ -17,14 +17,17 @@
 #ifndef NMPC_CONTROL_TRACKING_PROBLEM_H_
 #define NMPC_CONTROL_TRACKING_PROBLEM_H_
 
+#include <cmath>
 #include <memory>
 
 #include <Eigen/Core>
 #include <ceres/jet.h>
 
+#include "nmpc/control/controller.h"
 #include "nmpc/control/error_state.h"
 #include "nmpc/control/learned_correction.h"
 #include "nmpc/model/autodiff_dynamics.h"
+#include "nmpc/ocp/constraints.h"
 
 namespace nmpc {
 
@@ -152,6 +155,31 @@ class TrackingProblem {
   Eigen::Matrix<double, 3 * kNq, 1> sqrt_q_;
   Joints sqrt_r_;
 };
+
+// What the controllers on this problem (OcpNmpc, OcpIpoptNmpc) share: the
+// torque limits (finite entries; none when empty) as input bounds, and the
+// preview as the per-stage parameters p_k = (q_ref, dq_ref), k = 0 .. horizon
+// (false, nothing set, when the preview is shorter).
+template <class Model>
+OcpConstraints<TrackingProblem<Model>> TrackingTorqueBounds(const Eigen::VectorXd& torque_limit) {
+  OcpConstraints<TrackingProblem<Model>> c;
+  for (int i = 0; i < torque_limit.size(); ++i) {
+    if (std::isfinite(torque_limit[i])) c.BoundInput(i, -torque_limit[i], torque_limit[i]);
+  }
+  return c;
+}
+template <class Model, class Solver>
+bool SetTrackingParameters(const ReferencePreview<Model>& preview, int horizon, Solver* solver) {
+  if (static_cast<int>(preview.size()) < horizon + 1) return false;
+  constexpr int kNq = Model::kNq;
+  typename Solver::Parameter p;
+  for (int k = 0; k <= horizon; ++k) {
+    p.template head<kNq>() = preview[k].q;
+    p.template tail<kNq>() = preview[k].dq;
+    solver->SetParameter(k, p);
+  }
+  return true;
+}
 
 }  // namespace nmpc
 

@@ -52,7 +52,7 @@ class OcpIpoptNmpc : public Controller<Model> {
       : nominal_(nominal),
         options_(Validated(options)),
         solver_(Problem(nominal, options.discretization, options.weights, forward),
-                Bounds(options), SolverOptions(options, hessian)) {
+                TrackingTorqueBounds<Model>(options.torque_limit), SolverOptions(options, hessian)) {
     this->set_name(std::string(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc") + "_ocp" +
                    (hessian == Hessian::kExact ? "_exact" : ""));
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
@@ -77,12 +77,7 @@ class OcpIpoptNmpc : public Controller<Model> {
       s.message = "non-finite state or reference, or preview too short";
       return Fail(x, preview, tau, s);
     }
-    typename Solver::Parameter p;
-    for (int k = 0; k <= n; ++k) {
-      p.template head<kNq>() = preview[k].q;
-      p.template tail<kNq>() = preview[k].dq;
-      solver_.SetParameter(k, p);
-    }
+    SetTrackingParameters(preview, n, &solver_);
     typename Solver::State x0;
     x0.template head<kNx>() = x;
     x0.template tail<kNq>() = zeta_;
@@ -120,13 +115,6 @@ class OcpIpoptNmpc : public Controller<Model> {
     s.ipopt = o.ipopt;
     s.hessian = hessian;
     return s;
-  }
-  static OcpConstraints<Problem> Bounds(const IpoptNmpcOptions& o) {
-    OcpConstraints<Problem> c;
-    for (int i = 0; i < o.torque_limit.size(); ++i) {
-      if (std::isfinite(o.torque_limit[i])) c.BoundInput(i, -o.torque_limit[i], o.torque_limit[i]);
-    }
-    return c;
   }
 
   // The first step's start, and the one after a failure: gravity
