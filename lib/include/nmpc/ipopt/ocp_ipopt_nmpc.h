@@ -63,8 +63,7 @@ class OcpIpoptNmpc : public Controller<Model> {
   void Reset() override {
     zeta_.setZero();
     has_previous_ = false;
-    solver_.ShiftWarmStart();  // no-op before a solve; the next solve warm-starts
-    cold_ = true;
+    cold_ = true;  // the next step starts from ColdStart's guess
   }
   const Solver& solver() const { return solver_; }
   const Joints& integral_state() const { return zeta_; }
