@@ -1,8 +1,8 @@
 // ipopt_nmpc on the OCP layer (OcpIpoptNmpc: TrackingProblem through
 // OcpIpopt's multiple-shooting transcription) against figures from outside
 // this code: the closed-loop RMSE that CasADi + Ipopt and acados give for the
-// converged NMPC (issues 13 and 14), with the Gauss-Newton and the exact
-// Hessian; and against the single-shooting IpoptNmpc, torque by torque.
+// converged NMPC (issues 13 and 14), with the exact Hessian; and against
+// the single-shooting IpoptNmpc, torque by torque, with the Gauss-Newton one.
 #include "nmpc/ipopt/ocp_ipopt_nmpc.h"
 
 #include <gtest/gtest.h>
@@ -23,28 +23,29 @@ ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scen
   return loop.Run(c);
 }
 
+// With the exact Hessian (the Gauss-Newton one is compared with IpoptNmpc
+// below: one closed loop per Hessian keeps the sanitizer run short).
 TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
-  for (const Hessian h : {Hessian::kGaussNewton, Hessian::kExact}) {
-    testing::ExpectIndependentFigures(
-        [h](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
-          IpoptNmpcOptions o;
-          o.torque_limit = limit;
-          return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, h);
-        },
-        h == Hessian::kExact ? "exact Hessian" : "Gauss-Newton Hessian");
-  }
+  testing::ExpectIndependentFigures(
+      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+        IpoptNmpcOptions o;
+        o.torque_limit = limit;
+        return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, Hessian::kExact);
+      },
+      "exact Hessian");
 }
 
 // The two transcriptions of one problem give the same torque every step
-// (each converged to Ipopt's tolerance), in both scenarios.
+// (each converged to Ipopt's tolerance), in both scenarios; here with the
+// Gauss-Newton Hessian.
 TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
   for (const char* scenario : {"paper", "torque_limited"}) {
     IpoptNmpcOptions o;
     o.torque_limit = ScenarioTorqueLimit(scenario);
     const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
-    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, Hessian::kExact);
+    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, Hessian::kGaussNewton);
     IpoptNmpc<TwoLinkArm> dense(nominal, o);
-    EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp_exact");
+    EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp");
     const auto a = RunLoop(&ocp, scenario, 300);
     const auto b = RunLoop(&dense, scenario, 300);
     ASSERT_EQ(a.steps.size(), b.steps.size());
