@@ -125,6 +125,31 @@ TEST(SerialChain, JetValuesEqualDoubles) {
   for (int i = 0; i < 4; ++i) EXPECT_DOUBLE_EQ(fj[i].a, f[i]);
 }
 
+// A Jet of one derivative (a directional derivative, as a user's check
+// might seed it) compiles and gives the central difference along that
+// direction.
+TEST(SerialChain, OneDerivativeJetIsTheDirectionalDerivative) {
+  const SerialChain<2> chain(CartPole());
+  using Jet = ceres::Jet<double, 1>;
+  const double x[] = {0.2, -1.1, 0.4, 2.0}, u[] = {1.5, -0.3};
+  const double dx[] = {0.3, -0.7, 0.2, 0.5}, du[] = {-0.4, 0.9};
+  Jet xj[4], uj[2], fj[4];
+  for (int i = 0; i < 4; ++i) xj[i] = Jet(x[i]), xj[i].v[0] = dx[i];
+  for (int i = 0; i < 2; ++i) uj[i] = Jet(u[i]), uj[i].v[0] = du[i];
+  ASSERT_TRUE(chain(xj, uj, fj));
+  const double h = 1e-6;
+  double xp[4], xm[4], up[2], um[2], fp[4], fm[4];
+  for (int i = 0; i < 4; ++i) xp[i] = x[i] + h * dx[i], xm[i] = x[i] - h * dx[i];
+  for (int i = 0; i < 2; ++i) up[i] = u[i] + h * du[i], um[i] = u[i] - h * du[i];
+  ASSERT_TRUE(chain(xp, up, fp));
+  ASSERT_TRUE(chain(xm, um, fm));
+  for (int i = 0; i < 4; ++i) {
+    const double fd = (fp[i] - fm[i]) / (2.0 * h);
+    EXPECT_NEAR(fj[i].v[0], fd, 1e-6 * (1.0 + std::abs(fd))) << "row " << i;
+  }
+  EXPECT_GT(std::abs(fj[3].v[0]), 1e-3);  // a direction that moves the pole
+}
+
 TEST(SerialChainDescription, BadValuesAreRefusedNamingTheJoint) {
   struct Case {
     void (*edit)(SerialChainDescription*);

@@ -606,8 +606,10 @@ class SerialChain {
 
   // ddq = FD(x, u) and M(q)^{-1} B, where fill(dID/d(q, dq), &B) makes B:
   // the Jacobian's rows or the chain rule's, solved in place.
+  // Row-major, for the substitution's row operations (Eigen wants a single
+  // column column-major: a Jet of one derivative).
   template <int C>
-  using RowsOf = Eigen::Matrix<double, N, C, Eigen::RowMajor>;
+  using RowsOf = Eigen::Matrix<double, N, C, C == 1 ? Eigen::ColMajor : Eigen::RowMajor>;
   template <int C, class Fill>
   bool SolveAcceleration(const double* x, const double* u, Vec<double>* ddq, RowsOf<C>* rows,
                          Fill&& fill) const;
