@@ -24,6 +24,16 @@ inline constexpr IndependentFigure kIndependentFigures[] = {
     {"paper", 0.0, 0.098763, 0.025002},
     {"torque_limited", 0.1, 0.327344, 0.105896}};
 
+// The paper scenario's closed loop (scenario "paper" or "torque_limited") of
+// controller c on the true arm, for `steps` steps.
+inline ClosedLoopResult<TwoLinkArm> RunScenarioLoop(Controller<TwoLinkArm>* c,
+                                                    const char* scenario, int steps = 1000) {
+  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions(scenario);
+  o.steps = steps;
+  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
+  return loop.Run(c);
+}
+
 // For each figure: the 1000-step closed loop of the controller that
 // make(nominal, torque_limit) builds (the nominal arm scaled by 1 + delta),
 // its RMSE within 6e-7 rad of the figure, no failed step; with limits, no
@@ -34,8 +44,7 @@ void ExpectIndependentFigures(Make&& make, const std::string& label) {
     const Eigen::VectorXd limit = ScenarioTorqueLimit(f.scenario);
     std::unique_ptr<Controller<TwoLinkArm>> c =
         make(TwoLinkArm(TwoLinkArmParameters().Scaled(f.delta)), limit);
-    ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), ScenarioLoopOptions(f.scenario));
-    const auto& run = loop.Run(c.get());
+    const ClosedLoopResult<TwoLinkArm> run = RunScenarioLoop(c.get(), f.scenario);
     const std::string where = label + " " + f.scenario + " delta " + std::to_string(f.delta);
     EXPECT_EQ(run.failures, 0) << where;
     EXPECT_NEAR(run.rmse[0], f.rmse_q1, 6e-7) << where;

@@ -14,13 +14,6 @@
 namespace nmpc {
 namespace {
 
-ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scenario, int steps = 1000) {
-  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions(scenario);
-  o.steps = steps;
-  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
-  return loop.Run(c);
-}
-
 TEST(OcpNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
   testing::ExpectIndependentFigures(
       [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
@@ -40,7 +33,7 @@ TEST(OcpNmpc, RealTimeIterationTracksLikeTheConvergedController) {
     o.real_time_iteration = true;
     OcpNmpc<TwoLinkArm> rti(TwoLinkArm(TwoLinkArmParameters().Scaled(0.1)), o);
     EXPECT_EQ(rti.name(), "nmpc_rti");
-    const auto run = RunLoop(&rti, scenario);
+    const auto run = testing::RunScenarioLoop(&rti, scenario);
     EXPECT_EQ(run.failures, 0);
     // The converged loop's figures (delta = 0.1) of this scenario.
     const testing::IndependentFigure& f =
@@ -64,13 +57,14 @@ TEST(OcpNmpc, GpNmpcEqualsTheCondensedSolver) {
   OcpNmpc<TwoLinkArm> ocp(nominal, {}, gps.ForwardCorrection());
   GaussNewtonNmpc<TwoLinkArm> condensed(nominal, {}, gps.ForwardCorrection());
   EXPECT_EQ(ocp.name(), "gp_nmpc");
-  const auto a = RunLoop(&ocp, "paper", 300);
-  const auto b = RunLoop(&condensed, "paper", 300);
+  const auto a = testing::RunScenarioLoop(&ocp, "paper", 300);
+  const auto b = testing::RunScenarioLoop(&condensed, "paper", 300);
   EXPECT_EQ(a.failures, 0);
   EXPECT_LT((a.rmse - b.rmse).cwiseAbs().maxCoeff(), 1e-6);
   // ... and the GP changes the loop (the correction is really used).
   OcpNmpc<TwoLinkArm> plain(nominal, {});
-  EXPECT_GT((a.rmse - RunLoop(&plain, "paper", 300).rmse).cwiseAbs().maxCoeff(), 1e-3);
+  const auto c = testing::RunScenarioLoop(&plain, "paper", 300);
+  EXPECT_GT((a.rmse - c.rmse).cwiseAbs().maxCoeff(), 1e-3);
 }
 
 TEST(OcpNmpc, BadInputGivesAStatusAndTheFallback) {

@@ -15,25 +15,28 @@ namespace {
 
 using Hessian = OcpIpoptOptions::Hessian;
 
-ClosedLoopResult<TwoLinkArm> RunLoop(Controller<TwoLinkArm>* c, const char* scenario,
-                                     int steps = 1000) {
-  ClosedLoopOptions<TwoLinkArm> o = ScenarioLoopOptions(scenario);
-  o.steps = steps;
-  ClosedLoop<TwoLinkArm> loop(TwoLinkArm(), PaperReference(), o);
-  return loop.Run(c);
-}
-
-// With the exact Hessian (the Gauss-Newton one is compared with IpoptNmpc
-// below: one closed loop per Hessian keeps the sanitizer run short).
-TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
+void ExpectIndependentFigures(Hessian h, const char* label) {
   testing::ExpectIndependentFigures(
-      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+      [h](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
         IpoptNmpcOptions o;
         o.torque_limit = limit;
-        return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, Hessian::kExact);
+        return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, h);
       },
-      "exact Hessian");
+      label);
 }
+
+TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
+  ExpectIndependentFigures(Hessian::kExact, "exact Hessian");
+}
+
+// The same with the Gauss-Newton Hessian, in the Release build only: under
+// the sanitizers these three closed loops take minutes (that build compares
+// the Gauss-Newton transcription with IpoptNmpc step by step, below).
+#if !defined(__SANITIZE_ADDRESS__)
+TEST(OcpIpoptNmpc, GaussNewtonClosedLoopMatchesTwoIndependentSolvers) {
+  ExpectIndependentFigures(Hessian::kGaussNewton, "Gauss-Newton Hessian");
+}
+#endif
 
 // The two transcriptions of one problem give the same torque every step
 // (each converged to Ipopt's tolerance), in both scenarios; here with the
@@ -46,8 +49,8 @@ TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
     OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, Hessian::kGaussNewton);
     IpoptNmpc<TwoLinkArm> dense(nominal, o);
     EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp");
-    const auto a = RunLoop(&ocp, scenario, 300);
-    const auto b = RunLoop(&dense, scenario, 300);
+    const auto a = testing::RunScenarioLoop(&ocp, scenario, 300);
+    const auto b = testing::RunScenarioLoop(&dense, scenario, 300);
     ASSERT_EQ(a.steps.size(), b.steps.size());
     double worst = 0.0;
     for (size_t k = 0; k < a.steps.size(); ++k) {

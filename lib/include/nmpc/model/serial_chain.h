@@ -508,11 +508,11 @@ class SerialChain {
   }
   // Parent-frame vector to child frame, and back.
   template <typename T>
-  EIGEN_ALWAYS_INLINE Vec3<T> ToChild(int, const Joint<T>& j, const Vec3<T>& v) const {
+  EIGEN_ALWAYS_INLINE Vec3<T> ToChild(const Joint<T>& j, const Vec3<T>& v) const {
     return internal::RotateTransposed(j.R, v);
   }
   template <typename T>
-  EIGEN_ALWAYS_INLINE Vec3<T> ToParent(int, const Joint<T>& j, const Vec3<T>& v) const {
+  EIGEN_ALWAYS_INLINE Vec3<T> ToParent(const Joint<T>& j, const Vec3<T>& v) const {
     return internal::Rotate(j.R, v);
   }
 
@@ -644,7 +644,7 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& j
     Vec3<T> a_parent = a + Cross(dw, j.r);
     const Vec3<T> t = dq != nullptr ? Cross(w, j.r) : zero;
     if (dq != nullptr) a_parent += Cross(w, t);
-    const Vec3<T> w_in = ToChild(i, j, w);
+    const Vec3<T> w_in = ToChild(j, w);
     if constexpr (kDouble) {
       if (record != nullptr) {
         RneaBody& b = (*record)[i];
@@ -653,8 +653,8 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& j
         b.t = t;
       }
     }
-    a = ToChild(i, j, a_parent);
-    dw = ToChild(i, j, dw);
+    a = ToChild(j, a_parent);
+    dw = ToChild(j, dw);
     w = w_in;
     if constexpr (kDouble) {
       if (record != nullptr) {
@@ -709,9 +709,9 @@ typename SerialChain<N>::template Vec<T> SerialChain<N>::Rnea(const Joints<T>& j
       }
     }
     if (i > 0) {
-      const Vec3<T> f = ToParent(i, joint[i], force[i]);
+      const Vec3<T> f = ToParent(joint[i], force[i]);
       force[i - 1] += f;
-      moment[i - 1] += ToParent(i, joint[i], moment[i]) + Cross(joint[i].r, f);
+      moment[i - 1] += ToParent(joint[i], moment[i]) + Cross(joint[i].r, f);
     }
   }
   return tau;
@@ -734,11 +734,11 @@ Eigen::Matrix<T, N, N> SerialChain<N>::Crba(const Joints<T>& joint) const {
   }
   for (int i = N - 1; i > 0; --i) {
     const Joint<T>& j = joint[i];
-    const Vec3<T> hp = ToParent(i, j, h[i]);
+    const Vec3<T> hp = ToParent(j, h[i]);
     // R I R^T, column by column of R I^T = R I (I symmetric).
     Mat3 RI, RIRt;
-    for (int c = 0; c < 3; ++c) RI.col(c) = ToParent(i, j, Vec3<T>(inertia[i].col(c)));
-    for (int r = 0; r < 3; ++r) RIRt.col(r) = ToParent(i, j, Vec3<T>(RI.row(r).transpose()));
+    for (int c = 0; c < 3; ++c) RI.col(c) = ToParent(j, Vec3<T>(inertia[i].col(c)));
+    for (int r = 0; r < 3; ++r) RIRt.col(r) = ToParent(j, Vec3<T>(RI.row(r).transpose()));
     // Shift to the parent's origin: - m [r]x[r]x - [r]x[h]x - [h]x[r]x.
     const Vec3<T>& r = j.r;
     const T rr = r.dot(r), rh = r.dot(hp);
@@ -766,8 +766,8 @@ Eigen::Matrix<T, N, N> SerialChain<N>::Crba(const Joints<T>& joint) const {
     }
     M(i, i) = (links_[i].prismatic ? f(2) : n(2)) + links_[i].armature;
     for (int k = i; k > 0; --k) {
-      const Vec3<T> fp = ToParent(k, joint[k], f);
-      n = ToParent(k, joint[k], n) + Cross(joint[k].r, fp);
+      const Vec3<T> fp = ToParent(joint[k], f);
+      n = ToParent(joint[k], n) + Cross(joint[k].r, fp);
       f = fp;
       M(k - 1, i) = links_[k - 1].prismatic ? f(2) : n(2);
       M(i, k - 1) = M(k - 1, i);

@@ -595,15 +595,19 @@ class RiccatiQp {
         if (w.llt.info() != Eigen::Success) return false;
       }
       w.use_inverse = Nu <= 4 && !barrier;
-      if (w.use_inverse) {
+      if constexpr (Nu <= 4) {
         // Eigen's closed-form inverse of a small fixed matrix (positive
         // definite: checked by the Cholesky above) beats a blocked
         // triangular solve with a matrix right-hand side; not with barrier
         // weights, whose conditioning needs the Cholesky solve (measured:
-        // an interior point then stalls).
-        w.Quu_inv = Quu.inverse();
-        w.K.noalias() = -(w.Quu_inv.lazyProduct(Qux));
-      } else {
+        // an interior point then stalls). Not instantiated above 4 inputs
+        // (Eigen's LU inverse would only cost compile time).
+        if (w.use_inverse) {
+          w.Quu_inv = Quu.inverse();
+          w.K.noalias() = -(w.Quu_inv.lazyProduct(Qux));
+        }
+      }
+      if (!w.use_inverse) {
         w.K = -Qux;
         w.llt.solveInPlace(w.K);
       }
