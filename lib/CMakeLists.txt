@@ -16,6 +16,7 @@ add_library(nmpc
   src/model/pendulum.cc
   src/model/serial_chain.cc
   src/model/two_link_arm.cc
+  src/ocp/riccati_qp.cc
   src/sim/gp_training.cc
   src/sim/metrics.cc
   src/sim/paper_scenario.cc

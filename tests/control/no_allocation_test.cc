@@ -139,20 +139,17 @@ TEST(NoAllocation, OcpNmpc) {
   }
 }
 
-// A general problem with state bounds and a path constraint (the interior
-// point in the Riccati recursion), by the SQP's own loop.
-TEST(NoAllocation, SqpSolverWithInequalities) {
-  OcpConstraints<PendulumTracking> c;
-  c.BoundInput(0, -8.0, 8.0);
-  c.BoundState(1, -2.0, 2.0);
-  c.BoundPath(0, -5.0, 5.0).Soft(10.0, 10.0);
+// The SQP's own loop on a problem, converged and real-time, from x.
+template <class Problem>
+void ExpectSqpAllocatesNothing(const Problem& problem, const OcpConstraints<Problem>& c,
+                               const Eigen::Matrix<double, Problem::kNx, 1>& start) {
   for (bool rti : {false, true}) {
     SqpOptions o;
     o.horizon = 20;
     o.real_time_iteration = rti;
-    SqpSolver<PendulumTracking> s(PendulumTracking{}, c, o);
+    SqpSolver<Problem> s(problem, c, o);
     for (int k = 0; k <= o.horizon; ++k) s.SetParameter(k, Eigen::Matrix<double, 1, 1>(1.0));
-    Eigen::Vector2d x(-M_PI / 2, 0.0), next;
+    Eigen::Matrix<double, Problem::kNx, 1> x = start, next;
     long seen = 0;
     g_eigen_violations = 0;
     for (int k = 0; k < 100; ++k) {
@@ -168,14 +165,90 @@ TEST(NoAllocation, SqpSolverWithInequalities) {
       s.ShiftWarmStart();
       Eigen::internal::set_is_malloc_allowed(true);
       g_counting = false;
-      EXPECT_FALSE(IsFailure(s.summary().status)) << k;
+      EXPECT_FALSE(IsFailure(s.summary().status)) << k << " " << s.summary().message;
       if (k >= 2) seen += g_allocations;
-      PendulumTracking{}.Dynamics(x.data(), s.command().data(), nullptr, next.data());
+      problem.Dynamics(x.data(), s.command().data(), nullptr, next.data());
       x = next;
     }
     EXPECT_EQ(seen, 0) << rti;
     EXPECT_EQ(g_eigen_violations, 0) << rti;
   }
+}
+
+// A general problem with state bounds and a path constraint (the interior
+// point in the Riccati recursion, on fixed sizes).
+TEST(NoAllocation, SqpSolverWithInequalities) {
+  OcpConstraints<PendulumTracking> c;
+  c.BoundInput(0, -8.0, 8.0);
+  c.BoundState(1, -2.0, 2.0);
+  c.BoundPath(0, -5.0, 5.0).Soft(10.0, 10.0);
+  ExpectSqpAllocatesNothing(PendulumTracking{}, c, Eigen::Vector2d(-M_PI / 2, 0.0));
+}
+
+// Five pendulums coupled by springs, each with its torque, tracking the
+// angle p[0]: 10 states and 5 inputs, large enough for the library's
+// dynamic-size Riccati engine (riccati_qp.h), which must not allocate
+// either.
+struct CoupledPendulums {
+  static constexpr int kBodies = 5;
+  static constexpr int kNx = 2 * kBodies, kNu = kBodies, kNr = 3 * kBodies,
+                       kNrN = 2 * kBodies, kNp = 1, kNh = 1;
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double*, T* x_next) const {
+    using std::sin;
+    const double dt = 0.05;
+    for (int i = 0; i < kBodies; ++i) {
+      const T left = i > 0 ? x[i - 1] - x[i] : T(0.0);
+      const T right = i + 1 < kBodies ? x[i + 1] - x[i] : T(0.0);
+      const T ddq = -9.81 * sin(x[i]) - 0.2 * x[kBodies + i] + 4.0 * (left + right) + u[i];
+      x_next[kBodies + i] = x[kBodies + i] + dt * ddq;
+      x_next[i] = x[i] + dt * x_next[kBodies + i];
+    }
+    return true;
+  }
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double* p, T* r) const {
+    for (int i = 0; i < kBodies; ++i) {
+      r[i] = 3.0 * (x[i] - p[0]);
+      r[kBodies + i] = 0.5 * x[kBodies + i];
+      r[2 * kBodies + i] = 0.3 * u[i];
+    }
+    return true;
+  }
+  template <typename T>
+  bool TerminalResidual(const T* x, const double* p, T* r) const {
+    for (int i = 0; i < kBodies; ++i) {
+      r[i] = 10.0 * (x[i] - p[0]);
+      r[kBodies + i] = 2.0 * x[kBodies + i];
+    }
+    return true;
+  }
+  template <typename T>
+  bool PathConstraint(const T* x, const T* u, const double*, T* h) const {
+    using std::cos;
+    h[0] = T(0.0);
+    for (int i = 0; i < kBodies; ++i) h[0] += u[i] * cos(x[i]);
+    return true;
+  }
+};
+
+TEST(NoAllocation, SqpSolverOnTheDynamicSizeRiccatiEngine) {
+  using Qp = SqpSolver<CoupledPendulums>::Qp;
+  static_assert(std::is_base_of_v<
+                internal::RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>, Qp>);
+  OcpConstraints<CoupledPendulums> c;
+  for (int i = 0; i < CoupledPendulums::kBodies; ++i) {
+    c.BoundInput(i, -8.0, 8.0);
+    c.BoundState(CoupledPendulums::kBodies + i, -2.0, 2.0);
+  }
+  c.BoundPath(0, -20.0, 20.0).Soft(10.0, 10.0);
+  Eigen::Matrix<double, 10, 1> x = Eigen::Matrix<double, 10, 1>::Zero();
+  x.head<5>().setConstant(-M_PI / 2);
+  ExpectSqpAllocatesNothing(CoupledPendulums{}, c, x);
+  // And with the input bounds only (the projected Newton method).
+  OcpConstraints<CoupledPendulums> inputs;
+  for (int i = 0; i < CoupledPendulums::kBodies; ++i) inputs.BoundInput(i, -8.0, 8.0);
+  ExpectSqpAllocatesNothing(CoupledPendulums{}, inputs, x);
 }
 
 // The GP controllers' models: GPs of 300 points (the step's work is the

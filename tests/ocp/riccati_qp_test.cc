@@ -12,9 +12,23 @@ namespace nmpc {
 namespace {
 
 constexpr int kNx = 3, kNu = 2, kNg = 4, kN = 6;
-using Qp = RiccatiQp<kNx, kNu, kNg>;
+// Every test runs on both engines: the fixed-size one these small sizes
+// select, and the dynamic-size one the library compiles for large problems.
+using FixedQp = RiccatiQp<kNx, kNu, kNg>;
+static_assert(kRiccatiFixedSizes<kNx, kNu, kNg>);
+struct DynamicQp : internal::RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic> {
+  explicit DynamicQp(int horizon) : RiccatiEngine(horizon, kNx, kNu, kNg) {}
+};
+static_assert(!kRiccatiFixedSizes<14, 7, 21>);
+static_assert(std::is_base_of_v<DynamicQp::RiccatiEngine, RiccatiQp<14, 7, 21>>);
+
+template <class Qp>
+class RiccatiQpTest : public ::testing::Test {};
+using Engines = ::testing::Types<FixedQp, DynamicQp>;
+TYPED_TEST_SUITE(RiccatiQpTest, Engines);
 
 // A random convex stage QP with stable-ish dynamics.
+template <class Qp>
 void RandomProblem(Qp* qp, std::mt19937* rng) {
   std::normal_distribution<double> n(0.0, 1.0);
   auto random = [&](auto* m) {
@@ -22,7 +36,7 @@ void RandomProblem(Qp* qp, std::mt19937* rng) {
       for (int j = 0; j < m->cols(); ++j) (*m)(i, j) = n(*rng);
   };
   for (int k = 0; k <= kN; ++k) {
-    Qp::Stage& st = qp->stage(k);
+    typename Qp::Stage& st = qp->stage(k);
     Eigen::Matrix<double, kNx + kNu, kNx + kNu> L;
     random(&L);
     Eigen::Matrix<double, kNx + kNu, kNx + kNu> H = L * L.transpose();
@@ -56,6 +70,7 @@ struct Dense {
   Eigen::VectorXd g, e, lo, hi;
 };
 
+template <class Qp>
 Dense Assemble(Qp& qp) {
   Dense d;
   d.H.setZero(kNv, kNv);
@@ -68,7 +83,7 @@ Dense Assemble(Qp& qp) {
   d.E.block(0, Xi(0), kNx, kNx).setIdentity();
   d.e.head(kNx) = qp.initial_state();
   for (int k = 0; k <= kN; ++k) {
-    const Qp::Stage& st = qp.stage(k);
+    const typename Qp::Stage& st = qp.stage(k);
     d.H.block(Xi(k), Xi(k), kNx, kNx) = st.Q;
     d.g.segment(Xi(k), kNx) = st.q;
     d.G.block(k * kNg, Xi(k), kNg, kNx) = st.C;
@@ -90,6 +105,7 @@ Dense Assemble(Qp& qp) {
   return d;
 }
 
+template <class Qp>
 Eigen::VectorXd Primal(const Qp& qp) {
   Eigen::VectorXd w(kNv);
   for (int k = 0; k <= kN; ++k) {
@@ -99,7 +115,8 @@ Eigen::VectorXd Primal(const Qp& qp) {
   return w;
 }
 
-TEST(RiccatiQp, EqualityConstrainedQpEqualsDenseKkt) {
+TYPED_TEST(RiccatiQpTest, EqualityConstrainedQpEqualsDenseKkt) {
+  using Qp = TypeParam;
   std::mt19937 rng(3);
   for (int trial = 0; trial < 5; ++trial) {
     Qp qp(kN);
@@ -116,13 +133,13 @@ TEST(RiccatiQp, EqualityConstrainedQpEqualsDenseKkt) {
     const RiccatiQpInfo info = qp.Solve({});
     ASSERT_TRUE(info.converged) << info.message;
     EXPECT_EQ(info.iterations, 1);
-    EXPECT_LT((Primal(qp) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9);
+    EXPECT_LT((Primal(qp) - sol.head(kNv)).template lpNorm<Eigen::Infinity>(), 1e-9);
     // The dense multipliers y of E w = e: H w + g + E'y = 0. In the QP's
     // convention the dynamics rows x_{k+1} - ... carry -pi_{k+1}... check
     // the stationarity with the Riccati multipliers instead (sign-free):
     // y_k = -pi_k (x_0 row: -pi_0).
     for (int k = 0; k <= kN; ++k) {
-      EXPECT_LT((qp.pi(k) + sol.segment(kNv + k * kNx, kNx)).lpNorm<Eigen::Infinity>(), 1e-8)
+      EXPECT_LT((qp.pi(k) + sol.segment(kNv + k * kNx, kNx)).template lpNorm<Eigen::Infinity>(), 1e-8)
           << "stage " << k;
     }
   }
@@ -131,6 +148,7 @@ TEST(RiccatiQp, EqualityConstrainedQpEqualsDenseKkt) {
 // The KKT conditions of min 1/2 w'Hw + g'w, E w = e, lo <= G w <= hi (soft
 // rows: lo - s <= G w <= hi + s, s >= 0, cost l1 s + 1/2 l2 s^2), checked on
 // the dense data with the QP's multipliers.
+template <class Qp>
 void ExpectKkt(Qp& qp, const Dense& d, double tol) {
   const Eigen::VectorXd w = Primal(qp);
   Eigen::VectorXd mult((kN + 1) * kNg);  // lam_lo - lam_hi
@@ -141,11 +159,11 @@ void ExpectKkt(Qp& qp, const Dense& d, double tol) {
   Eigen::VectorXd y(kNe);
   for (int k = 0; k <= kN; ++k) y.segment(k * kNx, kNx) = -qp.pi(k);
   const Eigen::VectorXd stat = d.H * w + d.g + d.E.transpose() * y - d.G.transpose() * mult;
-  EXPECT_LT(stat.lpNorm<Eigen::Infinity>(), tol) << "stationarity";
-  EXPECT_LT((d.E * w - d.e).lpNorm<Eigen::Infinity>(), tol) << "equalities";
+  EXPECT_LT(stat.template lpNorm<Eigen::Infinity>(), tol) << "stationarity";
+  EXPECT_LT((d.E * w - d.e).template lpNorm<Eigen::Infinity>(), tol) << "equalities";
   const Eigen::VectorXd gw = d.G * w;
   for (int k = 0; k <= kN; ++k) {
-    const Qp::Stage& st = qp.stage(k);
+    const typename Qp::Stage& st = qp.stage(k);
     for (int i = 0; i < kNg; ++i) {
       const int row = k * kNg + i;
       const double ll = qp.multipliers(k)(i, 0), lh = qp.multipliers(k)(i, 1);
@@ -176,7 +194,8 @@ void ExpectKkt(Qp& qp, const Dense& d, double tol) {
   }
 }
 
-TEST(RiccatiQp, BoundsAndGeneralRowsSatisfyKkt) {
+TYPED_TEST(RiccatiQpTest, BoundsAndGeneralRowsSatisfyKkt) {
+  using Qp = TypeParam;
   std::mt19937 rng(11);
   std::normal_distribution<double> n(0.0, 1.0);
   int active = 0;
@@ -187,7 +206,7 @@ TEST(RiccatiQp, BoundsAndGeneralRowsSatisfyKkt) {
     // gradients push against the rows.
     qp.initial_state().setZero();
     for (int k = 0; k <= kN; ++k) {
-      Qp::Stage& st = qp.stage(k);
+      typename Qp::Stage& st = qp.stage(k);
       st.b.setZero();
       st.q *= 3.0;
       st.r *= 3.0;
@@ -221,13 +240,14 @@ TEST(RiccatiQp, BoundsAndGeneralRowsSatisfyKkt) {
   EXPECT_GT(active, 5);  // the bounds really bind
 }
 
-TEST(RiccatiQp, SoftRowsAreExactPenalties) {
+TYPED_TEST(RiccatiQpTest, SoftRowsAreExactPenalties) {
+  using Qp = TypeParam;
   std::mt19937 rng(5);
   Qp qp(kN);
   RandomProblem(&qp, &rng);
   // An infeasible pair: u_0 >= 1 hard-wise impossible with u_0 <= -1 soft.
   for (int k = 0; k < kN; ++k) {
-    Qp::Stage& st = qp.stage(k);
+    typename Qp::Stage& st = qp.stage(k);
     st.D(0, 0) = 1.0;
     st.lo[0] = -2.0;
     st.hi[0] = 2.0;
@@ -244,11 +264,12 @@ TEST(RiccatiQp, SoftRowsAreExactPenalties) {
   for (int k = 0; k < kN; ++k) EXPECT_LE(qp.u(k)[0], 2.0 + 1e-8);
 }
 
-TEST(RiccatiQp, InfeasibleHardRowsReportNotConverged) {
+TYPED_TEST(RiccatiQpTest, InfeasibleHardRowsReportNotConverged) {
+  using Qp = TypeParam;
   std::mt19937 rng(7);
   Qp qp(kN);
   RandomProblem(&qp, &rng);
-  Qp::Stage& st = qp.stage(2);
+  typename Qp::Stage& st = qp.stage(2);
   st.D(0, 0) = 1.0;
   st.D(1, 0) = 1.0;
   st.hi[0] = -1.0;
@@ -260,7 +281,8 @@ TEST(RiccatiQp, InfeasibleHardRowsReportNotConverged) {
   EXPECT_STRNE(info.message, "");
 }
 
-TEST(RiccatiQp, FactorizeThenFeedbackEqualsFullSolve) {
+TYPED_TEST(RiccatiQpTest, FactorizeThenFeedbackEqualsFullSolve) {
+  using Qp = TypeParam;
   std::mt19937 rng(9);
   Qp qp(kN);
   RandomProblem(&qp, &rng);
@@ -275,10 +297,11 @@ TEST(RiccatiQp, FactorizeThenFeedbackEqualsFullSolve) {
   const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
   qp.initial_state().setZero();  // unknown at factorisation
   ASSERT_TRUE(qp.Factorize({}));
-  const Eigen::Vector2d u0 = qp.FeedbackInput(x0);
-  EXPECT_LT((u0 - sol.segment(Ui(0), kNu)).lpNorm<Eigen::Infinity>(), 1e-9);
+  typename Qp::VecU u0 = Qp::VecU::Zero(kNu);
+  qp.FeedbackInput(x0, &u0);
+  EXPECT_LT((u0 - sol.segment(Ui(0), kNu)).template lpNorm<Eigen::Infinity>(), 1e-9);
   qp.Expand(x0);
-  EXPECT_LT((Primal(qp) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9);
+  EXPECT_LT((Primal(qp) - sol.head(kNv)).template lpNorm<Eigen::Infinity>(), 1e-9);
 }
 
 }  // namespace
@@ -289,26 +312,27 @@ namespace {
 
 // The input-box method against the interior point (whose KKT conditions
 // the test above checks) on the same QPs.
-TEST(RiccatiQp, InputBoxProjectedNewtonEqualsInteriorPoint) {
+TYPED_TEST(RiccatiQpTest, InputBoxProjectedNewtonEqualsInteriorPoint) {
+  using Qp = TypeParam;
   std::mt19937 rng(21);
   int held = 0;
   for (int trial = 0; trial < 10; ++trial) {
     Qp ipm(kN), box(kN);
     RandomProblem(&ipm, &rng);
     for (int k = 0; k < kN; ++k) {
-      Qp::Stage& st = ipm.stage(k);
+      typename Qp::Stage& st = ipm.stage(k);
       st.q *= 3.0;
       st.r *= 3.0;
       st.D(0, 0) = 1.0;
       st.D(1, 1) = 1.0;
-      st.lo.head<2>() << -0.4, -0.3;
-      st.hi.head<2>() << 0.5, 0.2;
+      st.lo.template head<2>() << -0.4, -0.3;
+      st.hi.template head<2>() << 0.5, 0.2;
     }
     for (int k = 0; k <= kN; ++k) box.stage(k) = ipm.stage(k);
     box.initial_state() = ipm.initial_state();
     for (int k = 0; k < kN; ++k) {
-      box.box_lo(k) = ipm.stage(k).lo.head<2>();
-      box.box_hi(k) = ipm.stage(k).hi.head<2>();
+      box.box_lo(k) = ipm.stage(k).lo.template head<2>();
+      box.box_hi(k) = ipm.stage(k).hi.template head<2>();
     }
     RiccatiQpOptions o;
     o.tolerance = 1e-11;
@@ -319,11 +343,11 @@ TEST(RiccatiQp, InputBoxProjectedNewtonEqualsInteriorPoint) {
     ASSERT_TRUE(b.converged) << b.message;
     EXPECT_LE(b.iterations, 10);
     for (int k = 0; k <= kN; ++k) {
-      EXPECT_LT((ipm.x(k) - box.x(k)).lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
-      EXPECT_LT((ipm.pi(k) - box.pi(k)).lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
+      EXPECT_LT((ipm.x(k) - box.x(k)).template lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
+      EXPECT_LT((ipm.pi(k) - box.pi(k)).template lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
       if (k == kN) continue;
-      EXPECT_LT((ipm.u(k) - box.u(k)).lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
-      EXPECT_LT((ipm.multipliers(k).topRows<2>() - box.box_multipliers(k)).lpNorm<Eigen::Infinity>(),
+      EXPECT_LT((ipm.u(k) - box.u(k)).template lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
+      EXPECT_LT((ipm.multipliers(k).template topRows<2>() - box.box_multipliers(k)).template lpNorm<Eigen::Infinity>(),
                 1e-6);
       for (int i = 0; i < 2; ++i) {
         held += box.u(k)[i] <= box.box_lo(k)[i] + 1e-12 || box.u(k)[i] >= box.box_hi(k)[i] - 1e-12;

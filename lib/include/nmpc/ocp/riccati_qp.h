@@ -21,13 +21,21 @@
 // whatever the active set, and it needs no combinatorial book-keeping
 // inside the recursion; it does not warm-start (an active set would).
 //
-// Fixed sizes per stage (Nx states, Nu inputs, at most Ng rows); buffers
-// sized by the constructor: Solve() does not allocate.
+// Sizes per stage: Nx states, Nu inputs, at most Ng rows. A problem with at
+// most 8 states, 4 inputs and 16 rows a stage is solved on fixed-size Eigen
+// matrices, compiled in the caller's translation unit; a larger one by the
+// same code on dynamic sizes, compiled once in the library
+// (src/ocp/riccati_qp.cc): the fixed-size templates of a large problem were
+// most of its file's compile time (the Panda example: RiccatiQp<14, 7, 21>
+// was about half of the template instantiation clang's -ftime-trace
+// showed). Either way the buffers are sized by the constructor: no solve
+// allocates.
 #ifndef NMPC_OCP_RICCATI_QP_H_
 #define NMPC_OCP_RICCATI_QP_H_
 
 #include <algorithm>
 #include <cmath>
+#include <stdexcept>
 #include <string>
 #include <vector>
 
@@ -72,9 +80,20 @@ struct RiccatiQpInfo {
   const char* message = "";
 };
 
+namespace internal {
+
+// The Riccati QP on sizes that are fixed (Nx, Nu, Ng > 0) or all
+// Eigen::Dynamic (then given to the constructor). RiccatiQp below chooses.
+// The member functions are defined out of the class, not inline, so that
+// the explicit instantiation declaration at the end of this file keeps the
+// dynamic engine's code out of the callers' translation units.
 template <int Nx, int Nu, int Ng>
-class RiccatiQp {
+class RiccatiEngine {
  public:
+  static_assert((Nx > 0 && Nu > 0 && Ng > 0) ||
+                    (Nx == Eigen::Dynamic && Nu == Eigen::Dynamic && Ng == Eigen::Dynamic),
+                "RiccatiEngine: sizes all fixed and positive, or all Eigen::Dynamic");
+  static constexpr bool kDynamic = Nx == Eigen::Dynamic;
   using VecX = Eigen::Matrix<double, Nx, 1>;
   using VecU = Eigen::Matrix<double, Nu, 1>;
   using VecG = Eigen::Matrix<double, Ng, 1>;
@@ -87,33 +106,29 @@ class RiccatiQp {
   using MatXG = Eigen::Matrix<double, Nx, Ng>;
   using MatUG = Eigen::Matrix<double, Nu, Ng>;
   using SideG = Eigen::Matrix<double, Ng, 2>;  // column 0: lower side, 1: upper side
+  using SideU = Eigen::Matrix<double, Nu, 2>;
 
   // The data of stage k (k = N: only Q, q, C, lo, hi and the soft fields
-  // are read; its u is absent).
+  // are read; its u is absent). The constructor sizes and zeroes it, the
+  // bounds infinite, no row soft.
   struct Stage {
-    MatXX A = MatXX::Zero();
-    MatXU B = MatXU::Zero();
-    VecX b = VecX::Zero();
-    MatXX Q = MatXX::Zero();
-    MatUX S = MatUX::Zero();
-    MatUU R = MatUU::Zero();
-    VecX q = VecX::Zero();
-    VecU r = VecU::Zero();
-    MatGX C = MatGX::Zero();
-    MatGU D = MatGU::Zero();
-    VecG lo = VecG::Constant(-INFINITY), hi = VecG::Constant(INFINITY);
-    Eigen::Matrix<bool, Ng, 1> soft = Eigen::Matrix<bool, Ng, 1>::Constant(false);
-    VecG l1 = VecG::Zero(), l2 = VecG::Zero();
+    MatXX A;
+    MatXU B;
+    VecX b;
+    MatXX Q;
+    MatUX S;
+    MatUU R;
+    VecX q;
+    VecU r;
+    MatGX C;
+    MatGU D;
+    VecG lo, hi;
+    Eigen::Matrix<bool, Ng, 1> soft;
+    VecG l1, l2;
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
 
-  explicit RiccatiQp(int horizon) : n_(horizon) {
-    stages_.resize(n_ + 1);
-    work_.resize(n_ + 1);
-    x_.assign(n_ + 1, VecX::Zero());
-    u_.assign(n_ + 1, VecU::Zero());
-    pi_.assign(n_ + 1, VecX::Zero());
-  }
+  RiccatiEngine(int horizon, int nx, int nu, int ng);
 
   int horizon() const { return n_; }
   Stage& stage(int k) { return stages_[k]; }
@@ -129,62 +144,8 @@ class RiccatiQp {
   const SideG& multipliers(int k) const { return work_[k].lam; }
   const SideG& slacks(int k) const { return work_[k].s; }
 
-  RiccatiQpInfo Solve(const RiccatiQpOptions& o) {
-    RiccatiQpInfo info;
-    const int m = Initialize();
-    if (m == 0) {
-      // An equality-constrained LQ problem: one factorisation and solve.
-      info.iterations = 1;
-      if (!BuildAndFactorize(o, Mode::kData)) return Failed(&info, "Riccati factorisation failed");
-      VectorPass();
-      ForwardPass(false);
-      info.converged = true;  // exact (residuals: rounding; not computed)
-      return info;
-    }
-    // Tolerances relative to the data's scale (a cost weighted by 1e4 has
-    // gradients of that size), and a floor on the centring target: driving mu
-    // far below its tolerance only makes the barrier weights lam / t
-    // overflow the Riccati recursion.
-    const double scale = DataScale();
-    const double mu_floor = 0.1 * o.complementarity;
-    for (int it = 0; it < o.max_iterations; ++it) {
-      info.iterations = it + 1;
-      const double mu = Complementarity() / m;
-      if (it > 0) {
-        Residuals(&info);
-        info.complementarity = mu;
-        if (info.stationarity <= o.tolerance * scale && info.equality <= o.tolerance * scale &&
-            info.inequality <= o.tolerance * scale && mu <= o.complementarity) {
-          info.converged = true;
-          info.iterations = it;
-          return info;
-        }
-      }
-      if (!std::isfinite(mu)) return Failed(&info, "QP iterate is not finite");
-      // Predictor (affine scaling, sigma = 0).
-      SetComplementarityTargets(0.0, /*corrector=*/false);
-      if (!BuildAndFactorize(o, Mode::kBarrier)) return Failed(&info, "Riccati factorisation failed");
-      VectorPass();
-      ForwardPass(true);
-      RecoverInequalitySteps();
-      const double alpha_aff = MaxStep(1.0);
-      const double mu_aff = ComplementarityAfter(alpha_aff) / m;
-      const double sigma = std::pow(std::min(1.0, mu_aff / std::max(mu, 1e-300)), 3);
-      // Corrector: centring plus the second-order term, same factorisation.
-      SaveAffine();
-      SetComplementarityTargets(std::max(sigma * mu, mu_floor), /*corrector=*/true);
-      UpdateGradients();
-      VectorPass();
-      ForwardPass(true);
-      RecoverInequalitySteps();
-      const double alpha = std::min(1.0, o.fraction_to_boundary * MaxStep(1.0 / o.fraction_to_boundary));
-      TakeStep(alpha);
-    }
-    Residuals(&info);
-    info.complementarity = Complementarity() / m;
-    info.message = "QP interior point reached its iteration cap (hard constraints infeasible?)";
-    return info;
-  }
+  // The QP with its rows, by the interior point.
+  RiccatiQpInfo Solve(const RiccatiQpOptions& o);
 
   // The QP with box bounds on the inputs only, box_lo(k) <= u_k <=
   // box_hi(k) (the stages' rows are ignored), by projected Newton on the
@@ -199,105 +160,35 @@ class RiccatiQp {
   VecU& box_lo(int k) { return work_[k].box_lo; }
   VecU& box_hi(int k) { return work_[k].box_hi; }
   // Multipliers of the input box after SolveInputBox (columns: lower, upper).
-  const Eigen::Matrix<double, Nu, 2>& box_multipliers(int k) const { return work_[k].box_lam; }
-  RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm) {
-    RiccatiQpInfo info;
-    for (int k = 0; k < n_; ++k) {
-      Work& w = work_[k];
-      if (!warm) u_[k].setZero();
-      u_[k] = u_[k].cwiseMax(w.box_lo).cwiseMin(w.box_hi);
-      w.has.setConstant(false);
-    }
-    double cost = SimulateAndGradient(true);
-    for (int it = 0; it < o.max_iterations; ++it) {
-      info.iterations = it + 1;
-      // Held set, and the LQ step about the simulated trajectory (zero
-      // defects and initial residual).
-      for (int k = 0; k < n_; ++k) {
-        Work& w = work_[k];
-        for (int i = 0; i < Nu; ++i) {
-          const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
-          const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
-          w.free[i] = (at_lo || at_hi) ? 0.0 : 1.0;
-        }
-        w.be.setZero();
-      }
-      xbar0_work_.setZero();
-      if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
-        return Failed(&info, "Riccati factorisation failed");
-      }
-      VectorPass();
-      ForwardPass(true);
-      double step = 0.0, scale = 1.0;
-      for (int k = 0; k < n_; ++k) {
-        step = std::max(step, work_[k].du.template lpNorm<Eigen::Infinity>());
-        scale = std::max(scale, u_[k].template lpNorm<Eigen::Infinity>());
-      }
-      if (step <= 1e-13 * scale) {
-        info.converged = true;
-        break;
-      }
-      // Projected backtracking on the reduced cost.
-      for (int k = 0; k < n_; ++k) work_[k].du_saved = u_[k];
-      double alpha = 1.0, trial = cost;
-      bool decreased = false;
-      for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
-        for (int k = 0; k < n_; ++k) {
-          const Work& w = work_[k];
-          u_[k] = (w.du_saved + alpha * w.du).cwiseMax(w.box_lo).cwiseMin(w.box_hi);
-        }
-        trial = SimulateAndGradient(false);
-        if (trial <= cost) {
-          decreased = true;
-          break;
-        }
-      }
-      if (!decreased) {
-        // Not a descent direction for the projected problem (a held set
-        // that cycles): report it; the caller has the interior point.
-        for (int k = 0; k < n_; ++k) u_[k] = work_[k].du_saved;
-        SimulateAndGradient(true);
-        break;
-      }
-      const double change = std::abs(cost - trial);
-      cost = SimulateAndGradient(true);
-      if (change <= 1e-15 * std::abs(cost)) {
-        info.converged = true;
-        break;
-      }
-    }
-    // Multipliers: costates as pi, the box's from the reduced gradient.
-    for (int k = 0; k < n_; ++k) {
-      Work& w = work_[k];
-      for (int i = 0; i < Nu; ++i) {
-        w.box_lam(i, 0) = (u_[k][i] <= w.box_lo[i]) ? std::max(0.0, w.gu[i]) : 0.0;
-        w.box_lam(i, 1) = (u_[k][i] >= w.box_hi[i]) ? std::max(0.0, -w.gu[i]) : 0.0;
-      }
-    }
-    if (!info.converged) info.message = "input-box QP reached its iteration cap";
-    return info;
-  }
+  const SideU& box_multipliers(int k) const { return work_[k].box_lam; }
+  RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm);
 
   // The LQ split of the real-time iteration (no inequality rows): Factorize()
   // before x_0 is known (P_k, K_k, and the feedforward k_k), then
-  // FeedbackInput(xbar0) = u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
+  // FeedbackInput(xbar0, &u0): u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
   // whole solution. False when R + B'PB is not positive definite.
-  bool Factorize(const RiccatiQpOptions& o) {
-    Initialize();
-    if (!BuildAndFactorize(o, Mode::kData)) return false;
-    VectorPass();
-    return true;
+  bool Factorize(const RiccatiQpOptions& o);
+  template <class Derived>
+  void FeedbackInput(const Eigen::MatrixBase<Derived>& xbar0, VecU* u0) const {
+    u0->noalias() = work_[0].K * xbar0;
+    *u0 += work_[0].kff;
   }
-  VecU FeedbackInput(const VecX& xbar0) const {
-    return work_[0].K * xbar0 + work_[0].kff;
-  }
-  void Expand(const VecX& xbar0) {
+  template <class Derived>
+  void Expand(const Eigen::MatrixBase<Derived>& xbar0) {
     xbar0_ = xbar0;
     xbar0_work_ = xbar0;
     ForwardPass(false);
   }
 
  private:
+  // Where the factorisation's gradients come from: the stages' data (an LQ
+  // problem), the interior point's eliminated terms at the iterate, or as
+  // they are (the input-box method's, set by SimulateAndGradient), with the
+  // held inputs taken out.
+  enum class Mode { kData, kBarrier, kHeldInputs };
+  // Eigen's closed-form inverse of Quu: for at most 4 fixed inputs.
+  static constexpr bool kSmallInverse = !kDynamic && Nu <= 4;
+
   struct Work {
     // Barrier-modified Hessian and gradient, dynamics residual.
     MatXX Qt;
@@ -324,513 +215,829 @@ class RiccatiQp {
     VecU du;
     VecX pi_new;
     MatXU Bw;                     // B as the recursion uses it
-    VecU free = VecU::Ones();     // input box: 1 free, 0 held at a bound
+    VecU free;                    // input box: 1 free, 0 held at a bound
     VecU box_lo, box_hi;          // input box
-    Eigen::Matrix<double, Nu, 2> box_lam;  // its multipliers (lower, upper)
+    SideU box_lam;                // its multipliers (lower, upper)
     VecU du_saved;                // the input box's iterate before a search
     VecU gu;                      // the input box: reduced gradient dcost/du_k
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
+  // The intermediate results of the passes, sized once (a temporary of a
+  // dynamic size would allocate).
+  struct Scratch {
+    VecG g, dg, gamma, wsum, mult;
+    VecX v, qx, gx, e;
+    VecU qu, ru, sx, gu;
+    MatXX closed, Pc, SK, Pt;
+    MatXU PB;
+    MatUU Quu;
+    MatUX Qux, RK;
+    MatXG CtW;
+    MatUG DtW;
+    EIGEN_MAKE_ALIGNED_OPERATOR_NEW
+  };
 
+  // Sizes: compile-time constants for fixed sizes.
+  int nx() const { return kDynamic ? nx_ : Nx; }
+  int nu() const { return kDynamic ? nu_ : Nu; }
+  int ng() const { return kDynamic ? ng_ : Ng; }
   static double Sign(int side) { return side == 0 ? 1.0 : -1.0; }
-  // max(1, the largest gradient, offset or finite bound entry).
-  double DataScale() const {
-    double s = 1.0;
-    for (int k = 0; k <= n_; ++k) {
-      const Stage& st = stages_[k];
-      s = std::max(s, st.q.template lpNorm<Eigen::Infinity>());
-      if (k < n_) {
-        s = std::max(s, st.r.template lpNorm<Eigen::Infinity>());
-        s = std::max(s, st.b.template lpNorm<Eigen::Infinity>());
-      }
-      for (int i = 0; i < Ng; ++i) {
-        if (std::isfinite(st.lo[i])) s = std::max(s, std::abs(st.lo[i]));
-        if (std::isfinite(st.hi[i])) s = std::max(s, std::abs(st.hi[i]));
-      }
-    }
-    return s;
-  }
   bool Present(int k, int i, int side) const {
     const Stage& st = stages_[k];
     return side == 0 ? std::isfinite(st.lo[i]) : std::isfinite(st.hi[i]);
   }
-  // g = C x + D u at the current iterate (rows of stage k).
-  VecG RowValues(int k) const {
-    VecG g = stages_[k].C * x_[k];
-    if (k < n_) g.noalias() += stages_[k].D * u_[k];
-    return g;
-  }
-  // y = sign (g - bound): the side's margin at the iterate.
+  // The side's margin sign (g - bound) at the iterate.
   double Margin(int k, int i, int side, const VecG& g) const {
     const Stage& st = stages_[k];
     return side == 0 ? g[i] - st.lo[i] : st.hi[i] - g[i];
   }
 
-  // Zero start, interior slacks and multipliers. Returns the number of
-  // present sides.
-  int Initialize() {
-    int m = 0;
-    for (int k = 0; k <= n_; ++k) {
-      x_[k].setZero();
-      u_[k].setZero();
-      pi_[k].setZero();
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      if (!st.lo.array().isFinite().any() && !st.hi.array().isFinite().any()) {
-        w.has.setConstant(false);  // no rows at this stage
-        continue;
-      }
-      const VecG g = RowValues(k);
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          const bool has = Present(k, i, side);
-          w.has(i, side) = has;
-          w.t(i, side) = 1.0;
-          w.lam(i, side) = 0.0;
-          w.s(i, side) = 0.0;
-          w.nu(i, side) = 0.0;
-          if (!has) continue;
-          ++m;
-          const double y = Margin(k, i, side, g);
-          w.lam(i, side) = 1.0;
-          if (stages_[k].soft[i]) {
-            // lam + nu = l1 at the start, so that the slack's stationarity
-            // l1 + l2 s - lam - nu holds for a large l1 (else its residual
-            // takes tens of iterations to remove).
-            w.s(i, side) = 1.0 + std::max(0.0, -y);
-            w.lam(i, side) = w.nu(i, side) = std::max(1.0, 0.5 * stages_[k].l1[i]);
-            w.t(i, side) = y + w.s(i, side);
-          } else {
-            w.t(i, side) = std::max(y, 1.0);
-          }
-        }
-      }
-    }
-    xbar0_work_ = xbar0_;
-    return m;
-  }
-
-  double Complementarity() const {
-    double c = 0.0;
-    for (int k = 0; k <= n_; ++k) {
-      const Work& w = work_[k];
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          if (!w.has(i, side)) continue;
-          c += w.lam(i, side) * w.t(i, side);
-          if (stages_[k].soft[i]) c += w.nu(i, side) * w.s(i, side);
-        }
-      }
-    }
-    return c;
-  }
-  double ComplementarityAfter(double a) const {
-    double c = 0.0;
-    for (int k = 0; k <= n_; ++k) {
-      const Work& w = work_[k];
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          if (!w.has(i, side)) continue;
-          c += (w.lam(i, side) + a * w.dlam(i, side)) * (w.t(i, side) + a * w.dt(i, side));
-          if (stages_[k].soft[i]) {
-            c += (w.nu(i, side) + a * w.dnu(i, side)) * (w.s(i, side) + a * w.ds(i, side));
-          }
-        }
-      }
-    }
-    return c;
-  }
-
-  // rc = lam t - target (+ the affine second-order term in the corrector).
-  void SetComplementarityTargets(double target, bool corrector) {
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      w.rc = w.lam.cwiseProduct(w.t).array() - target;
-      w.rcs = w.nu.cwiseProduct(w.s).array() - target;
-      if (corrector) {
-        w.rc += w.dlam_aff.cwiseProduct(w.dt_aff);
-        w.rcs += w.dnu_aff.cwiseProduct(w.ds_aff);
-      }
-    }
-  }
-  void SaveAffine() {
-    for (Work& w : work_) {
-      w.dt_aff = w.dt;
-      w.dlam_aff = w.dlam;
-      w.ds_aff = w.ds;
-      w.dnu_aff = w.dnu;
-    }
-  }
-
-  // Per side: W = lam / t and, soft, Z = l2 + W + nu / s; the eliminated
-  // weight Wt = W (1 - W / Z) and offset et (see the header comment's
-  // elimination: dlam = -et - Wt c' d).
-  void EliminatedTerms(int k) {
-    Work& w = work_[k];
-    const Stage& st = stages_[k];
-    const VecG g = RowValues(k);
-    for (int i = 0; i < Ng; ++i) {
-      for (int side = 0; side < 2; ++side) {
-        w.Wt(i, side) = 0.0;
-        w.et(i, side) = 0.0;
-        if (!w.has(i, side)) continue;
-        const double t = w.t(i, side), lam = w.lam(i, side);
-        const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
-        const double W = lam / t;
-        const double e = (w.rc(i, side) + lam * rp) / t;
-        if (st.soft[i]) {
-          const double s = w.s(i, side), nu = w.nu(i, side);
-          const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
-          const double Z = st.l2[i] + W + nu / s;
-          w.Z(i, side) = Z;
-          w.Wt(i, side) = W * (1.0 - W / Z);
-          w.et(i, side) = e - (W / Z) * (rs + e + w.rcs(i, side) / s);
-        } else {
-          w.Wt(i, side) = W;
-          w.et(i, side) = e;
-        }
-      }
-    }
-  }
-
-  // Gradient of the eliminated LQ problem at the iterate: H d + g + C'gamma.
-  void UpdateGradients() {
-    for (int k = 0; k <= n_; ++k) {
-      EliminatedTerms(k);
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      const VecG gamma = -(w.lam.col(0) - w.et.col(0)) + (w.lam.col(1) - w.et.col(1));
-      w.qt.noalias() = st.Q * x_[k];
-      w.qt += st.q;
-      w.qt.noalias() += st.C.transpose() * gamma;
-      if (k < n_) {
-        w.qt.noalias() += st.S.transpose() * u_[k];
-        w.rt.noalias() = st.R * u_[k];
-        w.rt += st.r;
-        w.rt.noalias() += st.S * x_[k];
-        w.rt.noalias() += st.D.transpose() * gamma;
-        w.be.noalias() = st.A * x_[k];
-        w.be.noalias() += st.B * u_[k];
-        w.be += st.b - x_[k + 1];
-      }
-    }
-    xbar0_work_ = xbar0_ - x_[0];
-  }
-
-  // Where the factorisation's gradients come from: the stages' data (an LQ
-  // problem), the interior point's eliminated terms at the iterate, or as
-  // they are (the input-box method's, set by SimulateAndGradient), with the
-  // held inputs taken out.
-  enum class Mode { kData, kBarrier, kHeldInputs };
-
-  bool BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
-    const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
-    if (barrier) {
-      UpdateGradients();
-    } else if (mode == Mode::kData) {
-      for (int k = 0; k <= n_; ++k) {
-        Work& w = work_[k];
-        const Stage& st = stages_[k];
-        w.qt = st.q;
-        if (k < n_) {
-          w.rt = st.r;
-          w.be = st.b;
-        }
-      }
-      xbar0_work_ = xbar0_;
-    }
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      w.Qt = st.Q;
-      if (o.regularization > 0.0) w.Qt.diagonal().array() += o.regularization;
-      if (k < n_) {
-        w.St = st.S;
-        w.Rt = st.R;
-        w.Bw = st.B;
-        if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
-        if (masked) {
-          // Held inputs leave the LQ problem: identity rows of R, zero rows
-          // of S and of the gradient, zero columns of B.
-          const VecU& f = w.free;
-          w.Rt = f.asDiagonal() * w.Rt * f.asDiagonal();
-          w.Rt.diagonal() += (VecU::Ones() - f);
-          w.St = f.asDiagonal() * w.St;
-          w.Bw = st.B * f.asDiagonal();
-          w.rt = w.rt.cwiseProduct(f);
-        }
-      }
-      if (barrier && w.has.any()) {
-        const VecG wsum = w.Wt.col(0) + w.Wt.col(1);
-        const MatXG CtW = st.C.transpose() * wsum.asDiagonal();
-        w.Qt.noalias() += CtW.lazyProduct(st.C);
-        if (k < n_) {
-          const MatUG DtW = st.D.transpose() * wsum.asDiagonal();
-          w.St.noalias() += DtW.lazyProduct(st.C);
-          w.Rt.noalias() += DtW.lazyProduct(st.D);
-        }
-      }
-    }
-    // Backward: P_N = Qt_N, and for k < N the gain K = -Quu^-1 Qux and
-    //   P_k = Qt + K'Rt K + St'K + K'St + (A + B K)' P_{k+1} (A + B K),
-    // which equals Qxx - K'Quu K but stays positive semidefinite in rounding
-    // when the barrier weights of nearly active rows grow large (the short
-    // form loses definiteness there and the next Cholesky fails).
-    work_[n_].P = work_[n_].Qt;
-    for (int k = n_ - 1; k >= 0; --k) {
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      const MatXX& Pn = work_[k + 1].P;
-      const MatXU& B = w.Bw;  // B, or with held inputs' columns zero
-      const MatXU PB = Pn * B;
-      MatUU Quu = w.Rt;
-      Quu.noalias() += B.transpose() * PB;
-      MatUX Qux = w.St;
-      Qux.noalias() += PB.transpose() * st.A;
-      w.llt.compute(Quu);
-      if (w.llt.info() != Eigen::Success) {
-        // Rounding near a singular Quu: a relative shift, once.
-        Quu.diagonal().array() += 1e-12 * (1.0 + Quu.diagonal().cwiseAbs().maxCoeff());
-        w.llt.compute(Quu);
-        if (w.llt.info() != Eigen::Success) return false;
-      }
-      w.use_inverse = Nu <= 4 && !barrier;
-      if constexpr (Nu <= 4) {
-        // Eigen's closed-form inverse of a small fixed matrix (positive
-        // definite: checked by the Cholesky above) beats a blocked
-        // triangular solve with a matrix right-hand side; not with barrier
-        // weights, whose conditioning needs the Cholesky solve (measured:
-        // an interior point then stalls). Not instantiated above 4 inputs
-        // (Eigen's LU inverse would only cost compile time).
-        if (w.use_inverse) {
-          w.Quu_inv = Quu.inverse();
-          w.K.noalias() = -(w.Quu_inv.lazyProduct(Qux));
-        }
-      }
-      if (!w.use_inverse) {
-        w.K = -Qux;
-        w.llt.solveInPlace(w.K);
-      }
-      MatXX closed = st.A;
-      closed.noalias() += B * w.K;
-      const MatXX Pc = Pn.lazyProduct(closed);
-      const MatUX RK = w.Rt * w.K;
-      const MatXX SK = w.St.transpose() * w.K;
-      w.P = w.Qt;
-      w.P.noalias() += w.K.transpose() * RK;
-      w.P += SK + SK.transpose();
-      w.P.noalias() += closed.transpose().lazyProduct(Pc);
-      w.P = 0.5 * (w.P + w.P.transpose()).eval();
-      if (!w.P.allFinite()) return false;
-    }
-    return true;
-  }
-
-  // x from xbar_0 and U (dynamics with b), the cost, and (with_gradient) the
-  // costates pi_k and the gradients qt, rt of the cost at (x, U).
-  double SimulateAndGradient(bool with_gradient) {
-    x_[0] = xbar0_;
-    double cost = 0.0;
-    for (int k = 0; k <= n_; ++k) {
-      const Stage& st = stages_[k];
-      VecX qx = st.Q * x_[k];
-      if (k < n_) {
-        qx.noalias() += st.S.transpose() * u_[k];
-        VecU ru = st.R * u_[k];
-        ru.noalias() += st.S * x_[k];
-        cost += 0.5 * (x_[k].dot(st.Q * x_[k]) + u_[k].dot(st.R * u_[k])) +
-                u_[k].dot(st.S * x_[k]) + st.q.dot(x_[k]) + st.r.dot(u_[k]);
-        x_[k + 1].noalias() = st.A * x_[k];
-        x_[k + 1].noalias() += st.B * u_[k];
-        x_[k + 1] += st.b;
-        work_[k].rt = ru + st.r;
-      } else {
-        cost += 0.5 * x_[k].dot(st.Q * x_[k]) + st.q.dot(x_[k]);
-      }
-      work_[k].qt = qx + st.q;
-    }
-    if (!with_gradient) return cost;
-    pi_[n_] = work_[n_].qt;
-    for (int k = n_ - 1; k >= 0; --k) {
-      Work& w = work_[k];
-      w.gu = w.rt;
-      w.gu.noalias() += stages_[k].B.transpose() * pi_[k + 1];
-      pi_[k] = w.qt;
-      pi_[k].noalias() += stages_[k].A.transpose() * pi_[k + 1];
-    }
-    return cost;
-  }
-
-  // Backward vector pass: p_k and the feedforward kff from the gradients.
-  void VectorPass() {
-    work_[n_].p = work_[n_].qt;
-    for (int k = n_ - 1; k >= 0; --k) {
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      const Work& nx = work_[k + 1];
-      VecX v = nx.p;
-      v.noalias() += nx.P * w.be;
-      VecU qu = w.rt;
-      qu.noalias() += w.Bw.transpose() * v;
-      VecX qx = w.qt;
-      qx.noalias() += st.A.transpose() * v;
-      if (w.use_inverse) {
-        w.kff.noalias() = -(w.Quu_inv * qu);
-      } else {
-        w.kff = -qu;
-        w.llt.solveInPlace(w.kff);
-      }
-      w.p = qx;
-      w.p.noalias() += w.K.transpose() * qu;
-    }
-  }
-
-  // Forward pass from the initial residual: the step (delta = true, stored
-  // in dx, du and the new multipliers in pi_new) or, for an LQ problem, the
-  // solution itself.
-  void ForwardPass(bool delta) {
-    VecX dx = xbar0_work_;
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      w.dx = dx;
-      w.pi_new.noalias() = w.P * dx;
-      w.pi_new += w.p;
-      if (k == n_) break;
-      const Stage& st = stages_[k];
-      w.du.noalias() = w.K * dx;
-      w.du += w.kff;
-      VecX next = w.be;
-      next.noalias() += st.A * dx;
-      next.noalias() += st.B * w.du;
-      dx = next;
-    }
-    if (!delta) {
-      for (int k = 0; k <= n_; ++k) {
-        x_[k] = work_[k].dx;
-        if (k < n_) u_[k] = work_[k].du;
-        pi_[k] = work_[k].pi_new;
-      }
-    }
-  }
-
-  void RecoverInequalitySteps() {
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      VecG dg = st.C * w.dx;
-      if (k < n_) dg.noalias() += st.D * w.du;
-      const VecG g = RowValues(k);
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          w.dt(i, side) = w.dlam(i, side) = w.ds(i, side) = w.dnu(i, side) = 0.0;
-          if (!w.has(i, side)) continue;
-          const double cd = Sign(side) * dg[i];
-          const double t = w.t(i, side), lam = w.lam(i, side);
-          const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
-          double ds = 0.0;
-          if (st.soft[i]) {
-            const double s = w.s(i, side), nu = w.nu(i, side);
-            const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
-            const double W = lam / t;
-            const double e = (w.rc(i, side) + lam * rp) / t;
-            ds = -(rs + e + w.rcs(i, side) / s + W * cd) / w.Z(i, side);
-            w.ds(i, side) = ds;
-            w.dnu(i, side) = (-w.rcs(i, side) - nu * ds) / s;
-          }
-          w.dt(i, side) = cd + ds + rp;
-          w.dlam(i, side) = (-w.rc(i, side) - lam * w.dt(i, side)) / t;
-        }
-      }
-    }
-  }
-
-  // The largest a <= cap keeping t, lam, s, nu >= 0.
-  double MaxStep(double cap) const {
-    double a = cap;
-    auto limit = [&a](double v, double dv) {
-      if (dv < 0.0) a = std::min(a, -v / dv);
-    };
-    for (int k = 0; k <= n_; ++k) {
-      const Work& w = work_[k];
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          if (!w.has(i, side)) continue;
-          limit(w.t(i, side), w.dt(i, side));
-          limit(w.lam(i, side), w.dlam(i, side));
-          if (stages_[k].soft[i]) {
-            limit(w.s(i, side), w.ds(i, side));
-            limit(w.nu(i, side), w.dnu(i, side));
-          }
-        }
-      }
-    }
-    return a;
-  }
-
-  void TakeStep(double a) {
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      x_[k] += a * w.dx;
-      if (k < n_) u_[k] += a * w.du;
-      pi_[k] += a * (w.pi_new - pi_[k]);
-      w.t += a * w.dt;
-      w.lam += a * w.dlam;
-      w.s += a * w.ds;
-      w.nu += a * w.dnu;
-    }
-  }
-
-  // KKT residuals of the QP at the iterate (infinity norms).
-  void Residuals(RiccatiQpInfo* info) const {
-    double stat = 0.0, eq = (xbar0_ - x_[0]).template lpNorm<Eigen::Infinity>(), ineq = 0.0;
-    for (int k = 0; k <= n_; ++k) {
-      const Stage& st = stages_[k];
-      const Work& w = work_[k];
-      const VecG mult = w.lam.col(0) - w.lam.col(1);  // d/dg of -sum lam sign (g - b)
-      VecX gx = st.Q * x_[k] + st.q - st.C.transpose() * mult - pi_[k];
-      if (k < n_) {
-        gx.noalias() += st.S.transpose() * u_[k];
-        gx.noalias() += st.A.transpose() * pi_[k + 1];
-        VecU gu = st.R * u_[k] + st.S * x_[k] + st.r - st.D.transpose() * mult;
-        gu.noalias() += st.B.transpose() * pi_[k + 1];
-        stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
-        const VecX e = st.A * x_[k] + st.B * u_[k] + st.b - x_[k + 1];
-        eq = std::max(eq, e.template lpNorm<Eigen::Infinity>());
-      }
-      stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
-      const VecG g = RowValues(k);
-      for (int i = 0; i < Ng; ++i) {
-        for (int side = 0; side < 2; ++side) {
-          if (!w.has(i, side)) continue;
-          // The side's primal residual y + s - t (t >= 0: below -tol only
-          // when the row is violated).
-          ineq = std::max(ineq, std::abs(Margin(k, i, side, g) + w.s(i, side) - w.t(i, side)));
-          if (st.soft[i]) {
-            const double rs = st.l1[i] + st.l2[i] * w.s(i, side) - w.lam(i, side) - w.nu(i, side);
-            stat = std::max(stat, std::abs(rs));
-          }
-        }
-      }
-    }
-    info->stationarity = stat;
-    info->equality = eq;
-    info->inequality = std::max(0.0, ineq);
-  }
-
+  double DataScale() const;
+  void RowValues(int k, VecG* g) const;
+  int Initialize();
+  double Complementarity() const;
+  double ComplementarityAfter(double a) const;
+  void SetComplementarityTargets(double target, bool corrector);
+  void SaveAffine();
+  void EliminatedTerms(int k);
+  void UpdateGradients();
+  bool BuildAndFactorize(const RiccatiQpOptions& o, Mode mode);
+  double SimulateAndGradient(bool with_gradient);
+  void VectorPass();
+  void ForwardPass(bool delta);
+  void RecoverInequalitySteps();
+  double MaxStep(double cap) const;
+  void TakeStep(double a);
+  void Residuals(RiccatiQpInfo* info) const;
   static RiccatiQpInfo Failed(RiccatiQpInfo* info, const char* why) {
     info->converged = false;
     info->message = why;
     return *info;
   }
 
-  int n_;
+  int n_, nx_, nu_, ng_;
   std::vector<Stage, Eigen::aligned_allocator<Stage>> stages_;
   std::vector<Work, Eigen::aligned_allocator<Work>> work_;
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
-  VecX xbar0_ = VecX::Zero(), xbar0_work_ = VecX::Zero();
+  VecX xbar0_, xbar0_work_;
+  mutable Scratch s_;
 };
 
+}  // namespace internal
+
+// The stage-structured QP of Nx states, Nu inputs and Ng rows a stage, on
+// fixed sizes when they are small, else on the library's dynamic engine.
+template <int Nx, int Nu, int Ng>
+inline constexpr bool kRiccatiFixedSizes = Nx <= 8 && Nu <= 4 && Ng <= 16;
+
+template <int Nx, int Nu, int Ng>
+class RiccatiQp
+    : public internal::RiccatiEngine<kRiccatiFixedSizes<Nx, Nu, Ng> ? Nx : Eigen::Dynamic,
+                                     kRiccatiFixedSizes<Nx, Nu, Ng> ? Nu : Eigen::Dynamic,
+                                     kRiccatiFixedSizes<Nx, Nu, Ng> ? Ng : Eigen::Dynamic> {
+  using Base =
+      internal::RiccatiEngine<kRiccatiFixedSizes<Nx, Nu, Ng> ? Nx : Eigen::Dynamic,
+                              kRiccatiFixedSizes<Nx, Nu, Ng> ? Nu : Eigen::Dynamic,
+                              kRiccatiFixedSizes<Nx, Nu, Ng> ? Ng : Eigen::Dynamic>;
+
+ public:
+  static_assert(Nx > 0 && Nu > 0 && Ng > 0, "RiccatiQp: sizes must be positive");
+  explicit RiccatiQp(int horizon) : Base(horizon, Nx, Nu, Ng) {}
+};
+
+namespace internal {
+template <int Nx, int Nu, int Ng>
+RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
+    : n_(horizon), nx_(nx), nu_(nu), ng_(ng) {
+  if (!kDynamic && (nx != Nx || nu != Nu || ng != Ng)) {
+    throw std::invalid_argument("RiccatiEngine: the sizes differ from the template's");
+  }
+  if (horizon < 1 || nx < 1 || nu < 1 || ng < 1) {
+    throw std::invalid_argument("RiccatiEngine: horizon and sizes must be >= 1");
+  }
+  stages_.resize(n_ + 1);
+  work_.resize(n_ + 1);
+  for (Stage& st : stages_) {
+    st.A.setZero(nx, nx);
+    st.B.setZero(nx, nu);
+    st.b.setZero(nx);
+    st.Q.setZero(nx, nx);
+    st.S.setZero(nu, nx);
+    st.R.setZero(nu, nu);
+    st.q.setZero(nx);
+    st.r.setZero(nu);
+    st.C.setZero(ng, nx);
+    st.D.setZero(ng, nu);
+    st.lo.setConstant(ng, -INFINITY);
+    st.hi.setConstant(ng, INFINITY);
+    st.soft.setConstant(ng, false);
+    st.l1.setZero(ng);
+    st.l2.setZero(ng);
+  }
+  for (Work& w : work_) {
+    w.Qt.setZero(nx, nx);
+    w.St.setZero(nu, nx);
+    w.Rt.setZero(nu, nu);
+    w.qt.setZero(nx);
+    w.be.setZero(nx);
+    w.rt.setZero(nu);
+    w.P.setZero(nx, nx);
+    w.p.setZero(nx);
+    w.K.setZero(nu, nx);
+    w.kff.setZero(nu);
+    w.llt = Eigen::LLT<MatUU>(nu);
+    w.Quu_inv.setZero(nu, nu);
+    w.has.setConstant(ng, 2, false);
+    for (SideG* m : {&w.t, &w.lam, &w.s, &w.nu, &w.dt, &w.dlam, &w.ds, &w.dnu, &w.dt_aff,
+                     &w.dlam_aff, &w.ds_aff, &w.dnu_aff, &w.rc, &w.rcs, &w.Wt, &w.et, &w.Z}) {
+      m->setZero(ng, 2);
+    }
+    w.dx.setZero(nx);
+    w.du.setZero(nu);
+    w.pi_new.setZero(nx);
+    w.Bw.setZero(nx, nu);
+    w.free.setOnes(nu);
+    w.box_lo.setConstant(nu, -INFINITY);
+    w.box_hi.setConstant(nu, INFINITY);
+    w.box_lam.setZero(nu, 2);
+    w.du_saved.setZero(nu);
+    w.gu.setZero(nu);
+  }
+  x_.assign(n_ + 1, VecX::Zero(nx));
+  u_.assign(n_ + 1, VecU::Zero(nu));
+  pi_.assign(n_ + 1, VecX::Zero(nx));
+  xbar0_.setZero(nx);
+  xbar0_work_.setZero(nx);
+  for (VecG* v : {&s_.g, &s_.dg, &s_.gamma, &s_.wsum, &s_.mult}) v->setZero(ng);
+  for (VecX* v : {&s_.v, &s_.qx, &s_.gx, &s_.e}) v->setZero(nx);
+  for (VecU* v : {&s_.qu, &s_.ru, &s_.sx, &s_.gu}) v->setZero(nu);
+  for (MatXX* m : {&s_.closed, &s_.Pc, &s_.SK, &s_.Pt}) m->setZero(nx, nx);
+  s_.PB.setZero(nx, nu);
+  s_.Quu.setZero(nu, nu);
+  s_.Qux.setZero(nu, nx);
+  s_.RK.setZero(nu, nx);
+  s_.CtW.setZero(nx, ng);
+  s_.DtW.setZero(nu, ng);
+}
+
+template <int Nx, int Nu, int Ng>
+RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
+  RiccatiQpInfo info;
+  const int m = Initialize();
+  if (m == 0) {
+    // An equality-constrained LQ problem: one factorisation and solve.
+    info.iterations = 1;
+    if (!BuildAndFactorize(o, Mode::kData)) return Failed(&info, "Riccati factorisation failed");
+    VectorPass();
+    ForwardPass(false);
+    info.converged = true;  // exact (residuals: rounding; not computed)
+    return info;
+  }
+  // Tolerances relative to the data's scale (a cost weighted by 1e4 has
+  // gradients of that size), and a floor on the centring target: driving mu
+  // far below its tolerance only makes the barrier weights lam / t
+  // overflow the Riccati recursion.
+  const double scale = DataScale();
+  const double mu_floor = 0.1 * o.complementarity;
+  for (int it = 0; it < o.max_iterations; ++it) {
+    info.iterations = it + 1;
+    const double mu = Complementarity() / m;
+    if (it > 0) {
+      Residuals(&info);
+      info.complementarity = mu;
+      if (info.stationarity <= o.tolerance * scale && info.equality <= o.tolerance * scale &&
+          info.inequality <= o.tolerance * scale && mu <= o.complementarity) {
+        info.converged = true;
+        info.iterations = it;
+        return info;
+      }
+    }
+    if (!std::isfinite(mu)) return Failed(&info, "QP iterate is not finite");
+    // Predictor (affine scaling, sigma = 0).
+    SetComplementarityTargets(0.0, /*corrector=*/false);
+    if (!BuildAndFactorize(o, Mode::kBarrier)) return Failed(&info, "Riccati factorisation failed");
+    VectorPass();
+    ForwardPass(true);
+    RecoverInequalitySteps();
+    const double alpha_aff = MaxStep(1.0);
+    const double mu_aff = ComplementarityAfter(alpha_aff) / m;
+    const double sigma = std::pow(std::min(1.0, mu_aff / std::max(mu, 1e-300)), 3);
+    // Corrector: centring plus the second-order term, same factorisation.
+    SaveAffine();
+    SetComplementarityTargets(std::max(sigma * mu, mu_floor), /*corrector=*/true);
+    UpdateGradients();
+    VectorPass();
+    ForwardPass(true);
+    RecoverInequalitySteps();
+    const double alpha = std::min(1.0, o.fraction_to_boundary * MaxStep(1.0 / o.fraction_to_boundary));
+    TakeStep(alpha);
+  }
+  Residuals(&info);
+  info.complementarity = Complementarity() / m;
+  info.message = "QP interior point reached its iteration cap (hard constraints infeasible?)";
+  return info;
+}
+
+template <int Nx, int Nu, int Ng>
+RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o, bool warm) {
+  RiccatiQpInfo info;
+  for (int k = 0; k < n_; ++k) {
+    Work& w = work_[k];
+    if (!warm) u_[k].setZero();
+    u_[k] = u_[k].cwiseMax(w.box_lo).cwiseMin(w.box_hi);
+    w.has.setConstant(false);
+  }
+  double cost = SimulateAndGradient(true);
+  for (int it = 0; it < o.max_iterations; ++it) {
+    info.iterations = it + 1;
+    // Held set, and the LQ step about the simulated trajectory (zero
+    // defects and initial residual).
+    for (int k = 0; k < n_; ++k) {
+      Work& w = work_[k];
+      for (int i = 0; i < nu(); ++i) {
+        const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
+        const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
+        w.free[i] = (at_lo || at_hi) ? 0.0 : 1.0;
+      }
+      w.be.setZero();
+    }
+    xbar0_work_.setZero();
+    if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
+      return Failed(&info, "Riccati factorisation failed");
+    }
+    VectorPass();
+    ForwardPass(true);
+    double step = 0.0, scale = 1.0;
+    for (int k = 0; k < n_; ++k) {
+      step = std::max(step, work_[k].du.template lpNorm<Eigen::Infinity>());
+      scale = std::max(scale, u_[k].template lpNorm<Eigen::Infinity>());
+    }
+    if (step <= 1e-13 * scale) {
+      info.converged = true;
+      break;
+    }
+    // Projected backtracking on the reduced cost.
+    for (int k = 0; k < n_; ++k) work_[k].du_saved = u_[k];
+    double alpha = 1.0, trial = cost;
+    bool decreased = false;
+    for (int ls = 0; ls < 30; ++ls, alpha *= 0.5) {
+      for (int k = 0; k < n_; ++k) {
+        const Work& w = work_[k];
+        u_[k] = (w.du_saved + alpha * w.du).cwiseMax(w.box_lo).cwiseMin(w.box_hi);
+      }
+      trial = SimulateAndGradient(false);
+      if (trial <= cost) {
+        decreased = true;
+        break;
+      }
+    }
+    if (!decreased) {
+      // Not a descent direction for the projected problem (a held set
+      // that cycles): report it; the caller has the interior point.
+      for (int k = 0; k < n_; ++k) u_[k] = work_[k].du_saved;
+      SimulateAndGradient(true);
+      break;
+    }
+    const double change = std::abs(cost - trial);
+    cost = SimulateAndGradient(true);
+    if (change <= 1e-15 * std::abs(cost)) {
+      info.converged = true;
+      break;
+    }
+  }
+  // Multipliers: costates as pi, the box's from the reduced gradient.
+  for (int k = 0; k < n_; ++k) {
+    Work& w = work_[k];
+    for (int i = 0; i < nu(); ++i) {
+      w.box_lam(i, 0) = (u_[k][i] <= w.box_lo[i]) ? std::max(0.0, w.gu[i]) : 0.0;
+      w.box_lam(i, 1) = (u_[k][i] >= w.box_hi[i]) ? std::max(0.0, -w.gu[i]) : 0.0;
+    }
+  }
+  if (!info.converged) info.message = "input-box QP reached its iteration cap";
+  return info;
+}
+
+template <int Nx, int Nu, int Ng>
+bool RiccatiEngine<Nx, Nu, Ng>::Factorize(const RiccatiQpOptions& o) {
+  Initialize();
+  if (!BuildAndFactorize(o, Mode::kData)) return false;
+  VectorPass();
+  return true;
+}
+
+// max(1, the largest gradient, offset or finite bound entry).
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::DataScale() const {
+  double s = 1.0;
+  for (int k = 0; k <= n_; ++k) {
+    const Stage& st = stages_[k];
+    s = std::max(s, st.q.template lpNorm<Eigen::Infinity>());
+    if (k < n_) {
+      s = std::max(s, st.r.template lpNorm<Eigen::Infinity>());
+      s = std::max(s, st.b.template lpNorm<Eigen::Infinity>());
+    }
+    for (int i = 0; i < ng(); ++i) {
+      if (std::isfinite(st.lo[i])) s = std::max(s, std::abs(st.lo[i]));
+      if (std::isfinite(st.hi[i])) s = std::max(s, std::abs(st.hi[i]));
+    }
+  }
+  return s;
+}
+
+// g = C x + D u at the current iterate (rows of stage k).
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::RowValues(int k, VecG* g) const {
+  g->noalias() = stages_[k].C * x_[k];
+  if (k < n_) g->noalias() += stages_[k].D * u_[k];
+}
+
+// Zero start, interior slacks and multipliers. Returns the number of
+// present sides.
+template <int Nx, int Nu, int Ng>
+int RiccatiEngine<Nx, Nu, Ng>::Initialize() {
+  int m = 0;
+  for (int k = 0; k <= n_; ++k) {
+    x_[k].setZero();
+    u_[k].setZero();
+    pi_[k].setZero();
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    if (!st.lo.array().isFinite().any() && !st.hi.array().isFinite().any()) {
+      w.has.setConstant(false);  // no rows at this stage
+      continue;
+    }
+    VecG& g = s_.g;
+    RowValues(k, &g);
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        const bool has = Present(k, i, side);
+        w.has(i, side) = has;
+        w.t(i, side) = 1.0;
+        w.lam(i, side) = 0.0;
+        w.s(i, side) = 0.0;
+        w.nu(i, side) = 0.0;
+        if (!has) continue;
+        ++m;
+        const double y = Margin(k, i, side, g);
+        w.lam(i, side) = 1.0;
+        if (st.soft[i]) {
+          // lam + nu = l1 at the start, so that the slack's stationarity
+          // l1 + l2 s - lam - nu holds for a large l1 (else its residual
+          // takes tens of iterations to remove).
+          w.s(i, side) = 1.0 + std::max(0.0, -y);
+          w.lam(i, side) = w.nu(i, side) = std::max(1.0, 0.5 * st.l1[i]);
+          w.t(i, side) = y + w.s(i, side);
+        } else {
+          w.t(i, side) = std::max(y, 1.0);
+        }
+      }
+    }
+  }
+  xbar0_work_ = xbar0_;
+  return m;
+}
+
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::Complementarity() const {
+  double c = 0.0;
+  for (int k = 0; k <= n_; ++k) {
+    const Work& w = work_[k];
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        if (!w.has(i, side)) continue;
+        c += w.lam(i, side) * w.t(i, side);
+        if (stages_[k].soft[i]) c += w.nu(i, side) * w.s(i, side);
+      }
+    }
+  }
+  return c;
+}
+
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::ComplementarityAfter(double a) const {
+  double c = 0.0;
+  for (int k = 0; k <= n_; ++k) {
+    const Work& w = work_[k];
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        if (!w.has(i, side)) continue;
+        c += (w.lam(i, side) + a * w.dlam(i, side)) * (w.t(i, side) + a * w.dt(i, side));
+        if (stages_[k].soft[i]) {
+          c += (w.nu(i, side) + a * w.dnu(i, side)) * (w.s(i, side) + a * w.ds(i, side));
+        }
+      }
+    }
+  }
+  return c;
+}
+
+// rc = lam t - target (+ the affine second-order term in the corrector).
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::SetComplementarityTargets(double target, bool corrector) {
+  for (int k = 0; k <= n_; ++k) {
+    Work& w = work_[k];
+    w.rc = w.lam.cwiseProduct(w.t).array() - target;
+    w.rcs = w.nu.cwiseProduct(w.s).array() - target;
+    if (corrector) {
+      w.rc += w.dlam_aff.cwiseProduct(w.dt_aff);
+      w.rcs += w.dnu_aff.cwiseProduct(w.ds_aff);
+    }
+  }
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::SaveAffine() {
+  for (Work& w : work_) {
+    w.dt_aff = w.dt;
+    w.dlam_aff = w.dlam;
+    w.ds_aff = w.ds;
+    w.dnu_aff = w.dnu;
+  }
+}
+
+// Per side: W = lam / t and, soft, Z = l2 + W + nu / s; the eliminated
+// weight Wt = W (1 - W / Z) and offset et (see the header comment's
+// elimination: dlam = -et - Wt c' d).
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::EliminatedTerms(int k) {
+  Work& w = work_[k];
+  const Stage& st = stages_[k];
+  VecG& g = s_.g;
+  RowValues(k, &g);
+  for (int i = 0; i < ng(); ++i) {
+    for (int side = 0; side < 2; ++side) {
+      w.Wt(i, side) = 0.0;
+      w.et(i, side) = 0.0;
+      if (!w.has(i, side)) continue;
+      const double t = w.t(i, side), lam = w.lam(i, side);
+      const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
+      const double W = lam / t;
+      const double e = (w.rc(i, side) + lam * rp) / t;
+      if (st.soft[i]) {
+        const double s = w.s(i, side), nu = w.nu(i, side);
+        const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
+        const double Z = st.l2[i] + W + nu / s;
+        w.Z(i, side) = Z;
+        w.Wt(i, side) = W * (1.0 - W / Z);
+        w.et(i, side) = e - (W / Z) * (rs + e + w.rcs(i, side) / s);
+      } else {
+        w.Wt(i, side) = W;
+        w.et(i, side) = e;
+      }
+    }
+  }
+}
+
+// Gradient of the eliminated LQ problem at the iterate: H d + g + C'gamma.
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::UpdateGradients() {
+  for (int k = 0; k <= n_; ++k) {
+    EliminatedTerms(k);
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    VecG& gamma = s_.gamma;
+    gamma = -(w.lam.col(0) - w.et.col(0)) + (w.lam.col(1) - w.et.col(1));
+    w.qt.noalias() = st.Q * x_[k];
+    w.qt += st.q;
+    w.qt.noalias() += st.C.transpose() * gamma;
+    if (k < n_) {
+      w.qt.noalias() += st.S.transpose() * u_[k];
+      w.rt.noalias() = st.R * u_[k];
+      w.rt += st.r;
+      w.rt.noalias() += st.S * x_[k];
+      w.rt.noalias() += st.D.transpose() * gamma;
+      w.be.noalias() = st.A * x_[k];
+      w.be.noalias() += st.B * u_[k];
+      w.be += st.b - x_[k + 1];
+    }
+  }
+  xbar0_work_ = xbar0_ - x_[0];
+}
+
+template <int Nx, int Nu, int Ng>
+bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
+  const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
+  if (barrier) {
+    UpdateGradients();
+  } else if (mode == Mode::kData) {
+    for (int k = 0; k <= n_; ++k) {
+      Work& w = work_[k];
+      const Stage& st = stages_[k];
+      w.qt = st.q;
+      if (k < n_) {
+        w.rt = st.r;
+        w.be = st.b;
+      }
+    }
+    xbar0_work_ = xbar0_;
+  }
+  Scratch& s = s_;
+  for (int k = 0; k <= n_; ++k) {
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    w.Qt = st.Q;
+    if (o.regularization > 0.0) w.Qt.diagonal().array() += o.regularization;
+    if (k < n_) {
+      w.St = st.S;
+      w.Rt = st.R;
+      w.Bw = st.B;
+      if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
+      if (masked) {
+        // Held inputs leave the LQ problem: identity rows of R, zero rows
+        // of S and of the gradient, zero columns of B.
+        const auto f = w.free.array();
+        w.Rt.array().colwise() *= f;
+        w.Rt.array().rowwise() *= f.transpose();
+        w.Rt.diagonal().array() += 1.0 - f;
+        w.St.array().colwise() *= f;
+        w.Bw.array().rowwise() *= f.transpose();
+        w.rt.array() *= f;
+      }
+    }
+    if (barrier && w.has.any()) {
+      s.wsum = w.Wt.col(0) + w.Wt.col(1);
+      s.CtW.noalias() = st.C.transpose() * s.wsum.asDiagonal();
+      w.Qt.noalias() += s.CtW.lazyProduct(st.C);
+      if (k < n_) {
+        s.DtW.noalias() = st.D.transpose() * s.wsum.asDiagonal();
+        w.St.noalias() += s.DtW.lazyProduct(st.C);
+        w.Rt.noalias() += s.DtW.lazyProduct(st.D);
+      }
+    }
+  }
+  // Backward: P_N = Qt_N, and for k < N the gain K = -Quu^-1 Qux and
+  //   P_k = Qt + K'Rt K + St'K + K'St + (A + B K)' P_{k+1} (A + B K),
+  // which equals Qxx - K'Quu K but stays positive semidefinite in rounding
+  // when the barrier weights of nearly active rows grow large (the short
+  // form loses definiteness there and the next Cholesky fails).
+  work_[n_].P = work_[n_].Qt;
+  for (int k = n_ - 1; k >= 0; --k) {
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    const MatXX& Pn = work_[k + 1].P;
+    const MatXU& B = w.Bw;  // B, or with held inputs' columns zero
+    s.PB.noalias() = Pn * B;
+    MatUU& Quu = s.Quu;
+    Quu = w.Rt;
+    Quu.noalias() += B.transpose() * s.PB;
+    MatUX& Qux = s.Qux;
+    Qux = w.St;
+    Qux.noalias() += s.PB.transpose() * st.A;
+    w.llt.compute(Quu);
+    if (w.llt.info() != Eigen::Success) {
+      // Rounding near a singular Quu: a relative shift, once.
+      Quu.diagonal().array() += 1e-12 * (1.0 + Quu.diagonal().cwiseAbs().maxCoeff());
+      w.llt.compute(Quu);
+      if (w.llt.info() != Eigen::Success) return false;
+    }
+    w.use_inverse = kSmallInverse && !barrier;
+    if constexpr (kSmallInverse) {
+      // Eigen's closed-form inverse of a small fixed matrix (positive
+      // definite: checked by the Cholesky above) beats a blocked
+      // triangular solve with a matrix right-hand side; not with barrier
+      // weights, whose conditioning needs the Cholesky solve (measured:
+      // an interior point then stalls).
+      if (w.use_inverse) {
+        w.Quu_inv = Quu.inverse();
+        w.K.noalias() = -(w.Quu_inv.lazyProduct(Qux));
+      }
+    }
+    if (!w.use_inverse) {
+      w.K = -Qux;
+      w.llt.solveInPlace(w.K);
+    }
+    s.closed = st.A;
+    s.closed.noalias() += B * w.K;
+    s.Pc.noalias() = Pn.lazyProduct(s.closed);
+    s.RK.noalias() = w.Rt * w.K;
+    s.SK.noalias() = w.St.transpose() * w.K;
+    w.P = w.Qt;
+    w.P.noalias() += w.K.transpose() * s.RK;
+    w.P += s.SK + s.SK.transpose();
+    w.P.noalias() += s.closed.transpose().lazyProduct(s.Pc);
+    s.Pt = w.P.transpose();
+    w.P = 0.5 * (w.P + s.Pt);
+    if (!w.P.allFinite()) return false;
+  }
+  return true;
+}
+
+// x from xbar_0 and U (dynamics with b), the cost, and (with_gradient) the
+// costates pi_k and the gradients qt, rt of the cost at (x, U).
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::SimulateAndGradient(bool with_gradient) {
+  Scratch& s = s_;
+  x_[0] = xbar0_;
+  double cost = 0.0;
+  for (int k = 0; k <= n_; ++k) {
+    const Stage& st = stages_[k];
+    s.qx.noalias() = st.Q * x_[k];
+    if (k < n_) {
+      s.ru.noalias() = st.R * u_[k];
+      s.sx.noalias() = st.S * x_[k];
+      cost += 0.5 * (x_[k].dot(s.qx) + u_[k].dot(s.ru)) + u_[k].dot(s.sx) + st.q.dot(x_[k]) +
+              st.r.dot(u_[k]);
+      s.qx.noalias() += st.S.transpose() * u_[k];
+      s.ru += s.sx;
+      x_[k + 1].noalias() = st.A * x_[k];
+      x_[k + 1].noalias() += st.B * u_[k];
+      x_[k + 1] += st.b;
+      work_[k].rt = s.ru + st.r;
+    } else {
+      cost += 0.5 * x_[k].dot(s.qx) + st.q.dot(x_[k]);
+    }
+    work_[k].qt = s.qx + st.q;
+  }
+  if (!with_gradient) return cost;
+  pi_[n_] = work_[n_].qt;
+  for (int k = n_ - 1; k >= 0; --k) {
+    Work& w = work_[k];
+    w.gu = w.rt;
+    w.gu.noalias() += stages_[k].B.transpose() * pi_[k + 1];
+    pi_[k] = w.qt;
+    pi_[k].noalias() += stages_[k].A.transpose() * pi_[k + 1];
+  }
+  return cost;
+}
+
+// Backward vector pass: p_k and the feedforward kff from the gradients.
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::VectorPass() {
+  Scratch& s = s_;
+  work_[n_].p = work_[n_].qt;
+  for (int k = n_ - 1; k >= 0; --k) {
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    const Work& nx = work_[k + 1];
+    s.v = nx.p;
+    s.v.noalias() += nx.P * w.be;
+    s.qu = w.rt;
+    s.qu.noalias() += w.Bw.transpose() * s.v;
+    s.qx = w.qt;
+    s.qx.noalias() += st.A.transpose() * s.v;
+    if (w.use_inverse) {
+      w.kff.noalias() = -(w.Quu_inv * s.qu);
+    } else {
+      w.kff = -s.qu;
+      w.llt.solveInPlace(w.kff);
+    }
+    w.p = s.qx;
+    w.p.noalias() += w.K.transpose() * s.qu;
+  }
+}
+
+// Forward pass from the initial residual: the step (delta = true, stored
+// in dx, du and the new multipliers in pi_new) or, for an LQ problem, the
+// solution itself.
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::ForwardPass(bool delta) {
+  work_[0].dx = xbar0_work_;
+  for (int k = 0; k <= n_; ++k) {
+    Work& w = work_[k];
+    w.pi_new.noalias() = w.P * w.dx;
+    w.pi_new += w.p;
+    if (k == n_) break;
+    const Stage& st = stages_[k];
+    w.du.noalias() = w.K * w.dx;
+    w.du += w.kff;
+    VecX& next = work_[k + 1].dx;
+    next = w.be;
+    next.noalias() += st.A * w.dx;
+    next.noalias() += st.B * w.du;
+  }
+  if (!delta) {
+    for (int k = 0; k <= n_; ++k) {
+      x_[k] = work_[k].dx;
+      if (k < n_) u_[k] = work_[k].du;
+      pi_[k] = work_[k].pi_new;
+    }
+  }
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::RecoverInequalitySteps() {
+  VecG& dg = s_.dg;
+  VecG& g = s_.g;
+  for (int k = 0; k <= n_; ++k) {
+    Work& w = work_[k];
+    const Stage& st = stages_[k];
+    dg.noalias() = st.C * w.dx;
+    if (k < n_) dg.noalias() += st.D * w.du;
+    RowValues(k, &g);
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        w.dt(i, side) = w.dlam(i, side) = w.ds(i, side) = w.dnu(i, side) = 0.0;
+        if (!w.has(i, side)) continue;
+        const double cd = Sign(side) * dg[i];
+        const double t = w.t(i, side), lam = w.lam(i, side);
+        const double rp = Margin(k, i, side, g) + w.s(i, side) - t;
+        double ds = 0.0;
+        if (st.soft[i]) {
+          const double s = w.s(i, side), nu = w.nu(i, side);
+          const double rs = st.l1[i] + st.l2[i] * s - lam - nu;
+          const double W = lam / t;
+          const double e = (w.rc(i, side) + lam * rp) / t;
+          ds = -(rs + e + w.rcs(i, side) / s + W * cd) / w.Z(i, side);
+          w.ds(i, side) = ds;
+          w.dnu(i, side) = (-w.rcs(i, side) - nu * ds) / s;
+        }
+        w.dt(i, side) = cd + ds + rp;
+        w.dlam(i, side) = (-w.rc(i, side) - lam * w.dt(i, side)) / t;
+      }
+    }
+  }
+}
+
+// The largest a <= cap keeping t, lam, s, nu >= 0.
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::MaxStep(double cap) const {
+  double a = cap;
+  auto limit = [&a](double v, double dv) {
+    if (dv < 0.0) a = std::min(a, -v / dv);
+  };
+  for (int k = 0; k <= n_; ++k) {
+    const Work& w = work_[k];
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        if (!w.has(i, side)) continue;
+        limit(w.t(i, side), w.dt(i, side));
+        limit(w.lam(i, side), w.dlam(i, side));
+        if (stages_[k].soft[i]) {
+          limit(w.s(i, side), w.ds(i, side));
+          limit(w.nu(i, side), w.dnu(i, side));
+        }
+      }
+    }
+  }
+  return a;
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::TakeStep(double a) {
+  for (int k = 0; k <= n_; ++k) {
+    Work& w = work_[k];
+    x_[k] += a * w.dx;
+    if (k < n_) u_[k] += a * w.du;
+    pi_[k] += a * (w.pi_new - pi_[k]);
+    w.t += a * w.dt;
+    w.lam += a * w.dlam;
+    w.s += a * w.ds;
+    w.nu += a * w.dnu;
+  }
+}
+
+// KKT residuals of the QP at the iterate (infinity norms).
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::Residuals(RiccatiQpInfo* info) const {
+  Scratch& s = s_;
+  double stat = 0.0, eq = (xbar0_ - x_[0]).template lpNorm<Eigen::Infinity>(), ineq = 0.0;
+  for (int k = 0; k <= n_; ++k) {
+    const Stage& st = stages_[k];
+    const Work& w = work_[k];
+    s.mult = w.lam.col(0) - w.lam.col(1);  // d/dg of -sum lam sign (g - b)
+    s.gx.noalias() = st.Q * x_[k];
+    s.gx += st.q;
+    s.gx.noalias() -= st.C.transpose() * s.mult;
+    s.gx -= pi_[k];
+    if (k < n_) {
+      s.gx.noalias() += st.S.transpose() * u_[k];
+      s.gx.noalias() += st.A.transpose() * pi_[k + 1];
+      s.gu.noalias() = st.R * u_[k];
+      s.gu.noalias() += st.S * x_[k];
+      s.gu += st.r;
+      s.gu.noalias() -= st.D.transpose() * s.mult;
+      s.gu.noalias() += st.B.transpose() * pi_[k + 1];
+      stat = std::max(stat, s.gu.template lpNorm<Eigen::Infinity>());
+      s.e.noalias() = st.A * x_[k];
+      s.e.noalias() += st.B * u_[k];
+      s.e += st.b - x_[k + 1];
+      eq = std::max(eq, s.e.template lpNorm<Eigen::Infinity>());
+    }
+    stat = std::max(stat, s.gx.template lpNorm<Eigen::Infinity>());
+    RowValues(k, &s.g);
+    for (int i = 0; i < ng(); ++i) {
+      for (int side = 0; side < 2; ++side) {
+        if (!w.has(i, side)) continue;
+        // The side's primal residual y + s - t (t >= 0: below -tol only
+        // when the row is violated).
+        ineq = std::max(ineq, std::abs(Margin(k, i, side, s.g) + w.s(i, side) - w.t(i, side)));
+        if (st.soft[i]) {
+          const double rs = st.l1[i] + st.l2[i] * w.s(i, side) - w.lam(i, side) - w.nu(i, side);
+          stat = std::max(stat, std::abs(rs));
+        }
+      }
+    }
+  }
+  info->stationarity = stat;
+  info->equality = eq;
+  info->inequality = std::max(0.0, ineq);
+}
+
+// Compiled once, in the library (src/ocp/riccati_qp.cc).
+extern template class RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+
+}  // namespace internal
 }  // namespace nmpc
 
 #endif  // NMPC_OCP_RICCATI_QP_H_

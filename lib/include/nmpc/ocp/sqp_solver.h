@@ -163,6 +163,8 @@ class SqpSolver {
   using Parameter = typename Traits::Parameter;
   using Evaluator = StageEvaluator<Problem>;
   using Qp = RiccatiQp<kNx, kNu, kNg>;
+  // Per QP row, its lower and upper side.
+  using RowSides = Eigen::Matrix<double, kNg, 2>;
 
   SqpSolver(const Problem& problem, const OcpConstraints<Problem>& constraints,
             const SqpOptions& options)
@@ -181,7 +183,7 @@ class SqpSolver {
     lin_.resize(n_ + 1);
     lin_trial_.resize(n_ + 1);
     pi_.assign(n_ + 1, State::Zero());
-    lam_.assign(n_ + 1, Qp::SideG::Zero());
+    lam_.assign(n_ + 1, RowSides::Zero());
     rows_.resize(n_ + 1);
     bool only_hard_inputs = true;
     for (int k = 0; k <= n_; ++k) {
@@ -253,7 +255,7 @@ class SqpSolver {
   // k-1), and per QP row its lower/upper side's (rows: inputs, states, then
   // path or terminal).
   const State& dynamics_multiplier(int k) const { return pi_[k]; }
-  const typename Qp::SideG& inequality_multipliers(int k) const { return lam_[k]; }
+  const RowSides& inequality_multipliers(int k) const { return lam_[k]; }
   // The command of the last solve: u_0 of the solution, or the fallback.
   const Input& command() const { return command_; }
   const OcpSummary& summary() const { return summary_; }
@@ -902,7 +904,7 @@ class SqpSolver {
   std::vector<Parameter, Eigen::aligned_allocator<Parameter>> p_;
   Linearizations lin_, lin_trial_;
   States pi_;
-  std::vector<typename Qp::SideG, Eigen::aligned_allocator<typename Qp::SideG>> lam_;
+  std::vector<RowSides, Eigen::aligned_allocator<RowSides>> lam_;
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
   std::vector<std::vector<Row>> rows_;  // per stage, fixed at set-up
