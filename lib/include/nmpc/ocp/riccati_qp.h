@@ -346,7 +346,7 @@ RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
     w.p.setZero(nx);
     w.K.setZero(nu, nx);
     w.kff.setZero(nu);
-    w.llt = Eigen::LLT<MatUU>(nu);
+    w.llt.compute(MatUU::Identity(nu, nu));  // sizes it (and sets its info)
     w.Quu_inv.setZero(nu, nu);
     w.has.setConstant(ng, 2, false);
     for (SideG* m : {&w.t, &w.lam, &w.s, &w.nu, &w.dt, &w.dlam, &w.ds, &w.dnu, &w.dt_aff,
