@@ -256,4 +256,9 @@ if(NMPC_BUILD_BENCHMARKS)
   target_compile_definitions(nmpc_joints_bench PRIVATE NMPC_URDF_DIR="${PROJECT_SOURCE_DIR}/urdf")
   target_include_directories(nmpc_joints_bench PRIVATE ${CMAKE_CURRENT_SOURCE_DIR})
   set_target_properties(nmpc_joints_bench PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
+  # Not a benchmark: the probes behind docs/torque_limits.md's account of
+  # constrained GP-MPC (it prints two tables).
+  add_executable(nmpc_limits_probe bench/limits_probe.cc)
+  target_link_libraries(nmpc_limits_probe PRIVATE nmpc::scenario)
+  set_target_properties(nmpc_limits_probe PROPERTIES RUNTIME_OUTPUT_DIRECTORY ${CMAKE_CURRENT_BINARY_DIR}/bench)
 endif()
