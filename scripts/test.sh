@@ -4,8 +4,8 @@
 # UndefinedBehaviorSanitizer (build-asan/), then runs each libFuzzer target
 # for 30 s (scripts/fuzz.sh, build-fuzz/). `scripts/test.sh --no-sanitize`
 # skips the last two. The sanitizer build's debug information is -g1 (line
-# tables: enough for the sanitizers' stack traces): with -g, the slowest
-# file (tests/urdf/urdf_chain_test.cc) took 289 s to compile, with -g1 180 s.
+# tables: enough for the sanitizers' stack traces), which compiles the
+# slowest files faster than -g does.
 set -euo pipefail
 cd "$(dirname "$0")/.."
 scripts/setup.sh

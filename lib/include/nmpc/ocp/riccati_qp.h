@@ -246,7 +246,8 @@ class RiccatiEngine {
     const Stage& st = stages_[k];
     return side == 0 ? std::isfinite(st.lo[i]) : std::isfinite(st.hi[i]);
   }
-  // The side's margin sign (g - bound) at the iterate.
+  // The side's margin at the iterate, y = sign (g - bound): g - lo for the
+  // lower side, hi - g for the upper (>= 0 where the side holds).
   double Margin(int k, int i, int side, const VecG& g) const {
     const Stage& st = stages_[k];
     return side == 0 ? g[i] - st.lo[i] : st.hi[i] - g[i];
@@ -281,6 +282,8 @@ class RiccatiEngine {
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
   VecX xbar0_, xbar0_work_;
+  // The passes' temporaries. Residuals() and RowValues() are const but write
+  // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
 };
 
@@ -291,15 +294,17 @@ class RiccatiEngine {
 template <int Nx, int Nu, int Ng>
 inline constexpr bool kRiccatiFixedSizes = Nx <= 8 && Nu <= 4 && Ng <= 16;
 
+namespace internal {
+// The engine RiccatiQp<Nx, Nu, Ng> runs on: the fixed sizes, or all dynamic.
+template <int Nx, int Nu, int Ng, bool kFixed = kRiccatiFixedSizes<Nx, Nu, Ng>>
+using RiccatiEngineFor =
+    RiccatiEngine<kFixed ? Nx : Eigen::Dynamic, kFixed ? Nu : Eigen::Dynamic,
+                  kFixed ? Ng : Eigen::Dynamic>;
+}  // namespace internal
+
 template <int Nx, int Nu, int Ng>
-class RiccatiQp
-    : public internal::RiccatiEngine<kRiccatiFixedSizes<Nx, Nu, Ng> ? Nx : Eigen::Dynamic,
-                                     kRiccatiFixedSizes<Nx, Nu, Ng> ? Nu : Eigen::Dynamic,
-                                     kRiccatiFixedSizes<Nx, Nu, Ng> ? Ng : Eigen::Dynamic> {
-  using Base =
-      internal::RiccatiEngine<kRiccatiFixedSizes<Nx, Nu, Ng> ? Nx : Eigen::Dynamic,
-                              kRiccatiFixedSizes<Nx, Nu, Ng> ? Nu : Eigen::Dynamic,
-                              kRiccatiFixedSizes<Nx, Nu, Ng> ? Ng : Eigen::Dynamic>;
+class RiccatiQp : public internal::RiccatiEngineFor<Nx, Nu, Ng> {
+  using Base = internal::RiccatiEngineFor<Nx, Nu, Ng>;
 
  public:
   static_assert(Nx > 0 && Nu > 0 && Ng > 0, "RiccatiQp: sizes must be positive");
