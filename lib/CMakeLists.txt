@@ -17,6 +17,7 @@ add_library(nmpc
   src/model/serial_chain.cc
   src/model/two_link_arm.cc
   src/ocp/riccati_qp.cc
+  src/ocp/dense_condensing.cc
   src/sim/gp_training.cc
   src/sim/metrics.cc
   src/sim/paper_scenario.cc

@@ -1,7 +1,8 @@
 // How the paper's NMPC step grows with the horizon: the condensed
 // single-shooting GaussNewtonNmpc (dense Gauss-Newton system, its work cubic
-// in the horizon) against the OCP layer's multiple-shooting SQP on a
-// Riccati recursion (OcpNmpc, linear), converged and real-time iteration,
+// in the horizon) against the OCP layer's multiple-shooting SQP (OcpNmpc)
+// with its QPs by the Riccati recursion (linear) or condensed (the dense QP
+// in the inputs, cubic), converged and real-time iteration,
 // without and with the torque limits. Paper scenario at delta = 0.1, 1000
 // closed-loop steps per run; medians per step (and of the real-time
 // iterations' feedback phase), the best of `passes` runs.
@@ -32,7 +33,11 @@ struct Timing {
   double rmse_q1 = 0.0;
 };
 
-Timing Measure(bool ocp, bool rti, bool limited, int horizon, int steps, int passes) {
+// kCondensed: GaussNewtonNmpc; kRiccati, kCondensedQp: OcpNmpc with each
+// QP by the Riccati recursion or condensed (SqpOptions::condensing).
+enum class Solver { kCondensed, kRiccati, kCondensedQp };
+
+Timing Measure(Solver solver, bool rti, bool limited, int horizon, int steps, int passes) {
   const TwoLinkArm nominal(nmpc::TwoLinkArmParameters().Scaled(0.1));
   const char* scenario = limited ? "torque_limited" : "paper";
   nmpc::ClosedLoopOptions<TwoLinkArm> lo = nmpc::ScenarioLoopOptions(scenario);
@@ -42,8 +47,9 @@ Timing Measure(bool ocp, bool rti, bool limited, int horizon, int steps, int pas
   o.horizon = horizon;
   o.real_time_iteration = rti;
   o.torque_limit = nmpc::ScenarioTorqueLimit(scenario);
+  o.condensed_qp = solver == Solver::kCondensedQp;
   std::unique_ptr<nmpc::Controller<TwoLinkArm>> c;
-  if (ocp) {
+  if (solver != Solver::kCondensed) {
     c = std::make_unique<nmpc::OcpNmpc<TwoLinkArm>>(nominal, o);
   } else {
     c = std::make_unique<nmpc::GaussNewtonNmpc<TwoLinkArm>>(nominal, o);
@@ -89,19 +95,27 @@ int main(int argc, char** argv) {
               nmpc::testing::CpuName().c_str(), steps, passes);
   for (bool limited : {false, true}) {
     std::printf("\n%s\n", limited ? "torque-limited (|tau1| <= 25, |tau2| <= 7 N m)" : "unconstrained");
-    std::printf("| horizon | condensed nmpc | ocp nmpc (Riccati) | condensed nmpc_rti (feedback) | ocp nmpc_rti (feedback) |\n");
-    std::printf("|---|---|---|---|---|\n");
+    std::printf("| horizon | condensed nmpc | ocp nmpc (Riccati) | ocp nmpc (condensed QP) | "
+                "condensed nmpc_rti (feedback) | ocp nmpc_rti (feedback) | ocp nmpc_rti, condensed QP "
+                "(feedback) |\n");
+    std::printf("|---|---|---|---|---|---|---|\n");
     std::vector<double> ocp_conv, ocp_rti;
     for (int n : horizons) {
-      const Timing a = Measure(false, false, limited, n, steps, passes);
-      const Timing b = Measure(true, false, limited, n, steps, passes);
-      const Timing c = Measure(false, true, limited, n, steps, passes);
-      const Timing d = Measure(true, true, limited, n, steps, passes);
-      std::printf("| %d | %.1f us (%.2f it) | %.1f us (%.2f it) | %.1f us (%.2f) | %.1f us (%.2f) |\n", n,
-                  a.median_us, a.iterations, b.median_us, b.iterations, c.median_us, c.feedback_us,
-                  d.median_us, d.feedback_us);
-      if (std::abs(a.rmse_q1 - b.rmse_q1) > 1e-5) {
-        std::printf("  (closed loops differ: rmse_q1 %.6f vs %.6f)\n", a.rmse_q1, b.rmse_q1);
+      const Timing a = Measure(Solver::kCondensed, false, limited, n, steps, passes);
+      const Timing b = Measure(Solver::kRiccati, false, limited, n, steps, passes);
+      const Timing e = Measure(Solver::kCondensedQp, false, limited, n, steps, passes);
+      const Timing c = Measure(Solver::kCondensed, true, limited, n, steps, passes);
+      const Timing d = Measure(Solver::kRiccati, true, limited, n, steps, passes);
+      const Timing f = Measure(Solver::kCondensedQp, true, limited, n, steps, passes);
+      std::printf("| %d | %.1f us (%.2f it) | %.1f us (%.2f it) | %.1f us (%.2f it) | %.1f us (%.2f) "
+                  "| %.1f us (%.2f) | %.1f us (%.2f) |\n",
+                  n, a.median_us, a.iterations, b.median_us, b.iterations, e.median_us,
+                  e.iterations, c.median_us, c.feedback_us, d.median_us, d.feedback_us,
+                  f.median_us, f.feedback_us);
+      for (const Timing* t : {&b, &e}) {
+        if (std::abs(a.rmse_q1 - t->rmse_q1) > 1e-5) {
+          std::printf("  (closed loops differ: rmse_q1 %.6f vs %.6f)\n", a.rmse_q1, t->rmse_q1);
+        }
       }
       ocp_conv.push_back(b.median_us);
       ocp_rti.push_back(d.median_us);

@@ -143,10 +143,14 @@ TEST(NoAllocation, OcpNmpc) {
 template <class Problem>
 void ExpectSqpAllocatesNothing(const Problem& problem, const OcpConstraints<Problem>& c,
                                const Eigen::Matrix<double, Problem::kNx, 1>& start) {
-  for (bool rti : {false, true}) {
+  // Converged and real-time iteration, each QP by the Riccati recursion and
+  // condensed (SqpOptions::condensing).
+  for (int mode = 0; mode < 4; ++mode) {
+    const bool rti = mode % 2 == 1, condensing = mode >= 2;
     SqpOptions o;
     o.horizon = 20;
     o.real_time_iteration = rti;
+    o.condensing = condensing;
     SqpSolver<Problem> s(problem, c, o);
     for (int k = 0; k <= o.horizon; ++k) s.SetParameter(k, Eigen::Matrix<double, 1, 1>(1.0));
     Eigen::Matrix<double, Problem::kNx, 1> x = start, next;
@@ -170,8 +174,8 @@ void ExpectSqpAllocatesNothing(const Problem& problem, const OcpConstraints<Prob
       problem.Dynamics(x.data(), s.command().data(), nullptr, next.data());
       x = next;
     }
-    EXPECT_EQ(seen, 0) << rti;
-    EXPECT_EQ(g_eigen_violations, 0) << rti;
+    EXPECT_EQ(seen, 0) << "rti " << rti << ", condensing " << condensing;
+    EXPECT_EQ(g_eigen_violations, 0) << "rti " << rti << ", condensing " << condensing;
   }
 }
 

@@ -24,6 +24,33 @@ TEST(OcpNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
       "OcpNmpc");
 }
 
+// The same with each QP condensed (SqpOptions::condensing): the dense QP in
+// the inputs instead of the Riccati recursion, the same figures; and its
+// real-time iteration within 1e-4 rad of them.
+TEST(OcpNmpc, CondensedQpsGiveTheSameClosedLoop) {
+  testing::ExpectIndependentFigures(
+      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+        GaussNewtonNmpcOptions o;
+        o.torque_limit = limit;
+        o.condensed_qp = true;
+        return std::make_unique<OcpNmpc<TwoLinkArm>>(nominal, o);
+      },
+      "OcpNmpc, condensed QPs");
+  for (const char* scenario : {"paper", "torque_limited"}) {
+    GaussNewtonNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(scenario);
+    o.real_time_iteration = true;
+    o.condensed_qp = true;
+    OcpNmpc<TwoLinkArm> rti(TwoLinkArm(TwoLinkArmParameters().Scaled(0.1)), o);
+    const auto run = testing::RunScenarioLoop(&rti, scenario);
+    EXPECT_EQ(run.failures, 0);
+    const testing::IndependentFigure& f =
+        testing::kIndependentFigures[scenario[0] == 'p' ? 0 : 2];
+    EXPECT_NEAR(run.rmse[0], f.rmse_q1, 1e-4) << scenario;
+    EXPECT_NEAR(run.rmse[1], f.rmse_q2, 1e-4) << scenario;
+  }
+}
+
 // One QP a step tracks within 1e-4 rad of the converged controller (the
 // README's figures agree to their 4 printed digits).
 TEST(OcpNmpc, RealTimeIterationTracksLikeTheConvergedController) {

@@ -1,4 +1,4 @@
-// RiccatiQp against independent references: the dense KKT system of the same
+// RiccatiQp (and its condensed mode) against independent references: the dense KKT system of the same
 // QP assembled and solved by Eigen (no inequalities), and the KKT conditions
 // of the inequality-constrained QP checked densely on the assembled data.
 #include "nmpc/ocp/riccati_qp.h"
@@ -22,9 +22,18 @@ struct DynamicQp : internal::RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen
 static_assert(!kRiccatiFixedSizes<14, 7, 21>);
 static_assert(std::is_base_of_v<DynamicQp::RiccatiEngine, RiccatiQp<14, 7, 21>>);
 
+// And both with condensing: the states eliminated, the dense QP in the
+// inputs solved (riccati_qp.h DenseCondensing), the same solution.
+struct CondensedFixedQp : FixedQp {
+  explicit CondensedFixedQp(int horizon) : FixedQp(horizon) { EnableCondensing(); }
+};
+struct CondensedDynamicQp : DynamicQp {
+  explicit CondensedDynamicQp(int horizon) : DynamicQp(horizon) { EnableCondensing(); }
+};
+
 template <class Qp>
 class RiccatiQpTest : public ::testing::Test {};
-using Engines = ::testing::Types<FixedQp, DynamicQp>;
+using Engines = ::testing::Types<FixedQp, DynamicQp, CondensedFixedQp, CondensedDynamicQp>;
 TYPED_TEST_SUITE(RiccatiQpTest, Engines);
 
 // A random convex stage QP with stable-ish dynamics.
@@ -105,6 +114,18 @@ Dense Assemble(Qp& qp) {
   return d;
 }
 
+// The equality-constrained QP's primal and dual solution by the dense KKT
+// system [H E'; E 0] [w; -y] = [-g; e] (the rows ignored).
+Eigen::VectorXd SolveDenseKkt(const Dense& d) {
+  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(kNv + kNe, kNv + kNe);
+  K.topLeftCorner(kNv, kNv) = d.H;
+  K.topRightCorner(kNv, kNe) = d.E.transpose();
+  K.bottomLeftCorner(kNe, kNv) = d.E;
+  Eigen::VectorXd rhs(kNv + kNe);
+  rhs << -d.g, d.e;
+  return K.fullPivLu().solve(rhs);
+}
+
 template <class Qp>
 Eigen::VectorXd Primal(const Qp& qp) {
   Eigen::VectorXd w(kNv);
@@ -121,15 +142,7 @@ TYPED_TEST(RiccatiQpTest, EqualityConstrainedQpEqualsDenseKkt) {
   for (int trial = 0; trial < 5; ++trial) {
     Qp qp(kN);
     RandomProblem(&qp, &rng);
-    const Dense d = Assemble(qp);
-    // [H E'; E 0] [w; -y] = [-g; e]
-    Eigen::MatrixXd K = Eigen::MatrixXd::Zero(kNv + kNe, kNv + kNe);
-    K.topLeftCorner(kNv, kNv) = d.H;
-    K.topRightCorner(kNv, kNe) = d.E.transpose();
-    K.bottomLeftCorner(kNe, kNv) = d.E;
-    Eigen::VectorXd rhs(kNv + kNe);
-    rhs << -d.g, d.e;
-    const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
+    const Eigen::VectorXd sol = SolveDenseKkt(Assemble(qp));
     const RiccatiQpInfo info = qp.Solve({});
     ASSERT_TRUE(info.converged) << info.message;
     EXPECT_EQ(info.iterations, 1);
@@ -287,14 +300,7 @@ TYPED_TEST(RiccatiQpTest, FactorizeThenFeedbackEqualsFullSolve) {
   Qp qp(kN);
   RandomProblem(&qp, &rng);
   const Eigen::Vector3d x0 = qp.initial_state();
-  const Dense d = Assemble(qp);
-  Eigen::MatrixXd K = Eigen::MatrixXd::Zero(kNv + kNe, kNv + kNe);
-  K.topLeftCorner(kNv, kNv) = d.H;
-  K.topRightCorner(kNv, kNe) = d.E.transpose();
-  K.bottomLeftCorner(kNe, kNv) = d.E;
-  Eigen::VectorXd rhs(kNv + kNe);
-  rhs << -d.g, d.e;
-  const Eigen::VectorXd sol = K.fullPivLu().solve(rhs);
+  const Eigen::VectorXd sol = SolveDenseKkt(Assemble(qp));
   qp.initial_state().setZero();  // unknown at factorisation
   ASSERT_TRUE(qp.Factorize({}));
   typename Qp::VecU u0 = Qp::VecU::Zero(kNu);
@@ -302,6 +308,50 @@ TYPED_TEST(RiccatiQpTest, FactorizeThenFeedbackEqualsFullSolve) {
   EXPECT_LT((u0 - sol.segment(Ui(0), kNu)).template lpNorm<Eigen::Infinity>(), 1e-9);
   qp.Expand(x0);
   EXPECT_LT((Primal(qp) - sol.head(kNv)).template lpNorm<Eigen::Infinity>(), 1e-9);
+}
+
+// With a regularisation (the typed tests use none), condensing adds it to
+// the same Q and R as the Riccati recursion: the same solution and pi, with
+// rows and in the real-time split.
+TEST(RiccatiQpCondensing, RegularisedQpIsTheRecursionsQp) {
+  std::mt19937 rng(13);
+  RiccatiQpOptions o;
+  o.regularization = 0.7;
+  for (bool rows : {false, true}) {
+    FixedQp a(kN);
+    CondensedFixedQp b(kN);
+    RandomProblem(&a, &rng);
+    for (int k = 0; k < kN && rows; ++k) {
+      a.stage(k).D(0, 0) = 1.0;
+      a.stage(k).lo[0] = -0.2;
+      a.stage(k).hi[0] = 0.2;
+    }
+    for (int k = 0; k <= kN; ++k) b.stage(k) = a.stage(k);
+    b.initial_state() = a.initial_state();
+    const RiccatiQpInfo ia = a.Solve(o), ib = b.Solve(o);
+    ASSERT_TRUE(ia.converged && ib.converged);
+    if (!rows) {
+      Dense d = Assemble(a);
+      d.H.diagonal().array() += o.regularization;
+      const Eigen::VectorXd sol = SolveDenseKkt(d);
+      EXPECT_LT((Primal(a) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9) << "recursion";
+      EXPECT_LT((Primal(b) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9) << "condensed";
+    }
+    for (int k = 0; k <= kN; ++k) {
+      EXPECT_LT((a.x(k) - b.x(k)).lpNorm<Eigen::Infinity>(), 1e-7) << k;
+      EXPECT_LT((a.pi(k) - b.pi(k)).lpNorm<Eigen::Infinity>(), 1e-6) << k;
+      if (k < kN) EXPECT_LT((a.u(k) - b.u(k)).lpNorm<Eigen::Infinity>(), 1e-7) << k;
+    }
+    if (rows) continue;
+    const Eigen::Vector3d x0 = a.initial_state();
+    ASSERT_TRUE(a.Factorize(o) && b.Factorize(o));
+    a.Expand(x0);
+    b.Expand(x0);
+    for (int k = 0; k <= kN; ++k) {
+      EXPECT_LT((a.x(k) - b.x(k)).lpNorm<Eigen::Infinity>(), 1e-9) << k;
+      EXPECT_LT((a.pi(k) - b.pi(k)).lpNorm<Eigen::Infinity>(), 1e-8) << k;
+    }
+  }
 }
 
 }  // namespace

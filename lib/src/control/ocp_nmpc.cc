@@ -14,6 +14,7 @@ SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
   // The shifted states (not re-simulated): measured 3.0 against 3.9
   // iterations a step at horizon 80, the same at 10 (nmpc_horizon_bench).
   s.warm_start = SqpOptions::WarmStart::kShift;
+  s.condensing = o.condensed_qp;
   return s;
 }
 

@@ -82,6 +82,7 @@ class BoxQp {
   }
 
   int iterations() const { return iterations_; }
+  void set_max_iterations(int n) { max_iterations_ = n; }
 
  private:
   double Value(const Eigen::MatrixXd& H, const Eigen::VectorXd& g, const Eigen::VectorXd& d) {

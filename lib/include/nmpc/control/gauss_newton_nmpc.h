@@ -80,6 +80,10 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   // The two give the same closed loop to 6 digits.
   enum class Transcription { kAuto, kCondensed, kMultipleShooting };
   Transcription transcription = Transcription::kAuto;
+  // OcpNmpc only: condense each of its QPs (SqpOptions::condensing: the
+  // same steps, the dense QP in the inputs instead of the Riccati
+  // recursion). Default false.
+  bool condensed_qp = false;
   bool UsesMultipleShooting() const {
     return transcription == Transcription::kMultipleShooting ||
            (transcription == Transcription::kAuto && horizon >= 20);

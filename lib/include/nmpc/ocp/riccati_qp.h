@@ -35,6 +35,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <vector>
@@ -43,6 +44,8 @@
 #include <Eigen/Core>
 #include <Eigen/LU>  // inverse() of small fixed matrices
 #include <Eigen/StdVector>
+
+#include "nmpc/control/box_qp.h"
 
 namespace nmpc {
 
@@ -81,6 +84,11 @@ struct RiccatiQpInfo {
 };
 
 namespace internal {
+
+class DenseCondensing;
+struct DenseCondensingDeleter {
+  void operator()(DenseCondensing* d) const;
+};
 
 // The Riccati QP on sizes that are fixed (Nx, Nu, Ng > 0) or all
 // Eigen::Dynamic (then given to the constructor). RiccatiQp below chooses.
@@ -125,6 +133,24 @@ class RiccatiEngine {
     VecG lo, hi;
     Eigen::Matrix<bool, Ng, 1> soft;
     VecG l1, l2;
+    // Sized (for dynamic sizes) and zeroed, the bounds infinite, no row soft.
+    void Reset(int nx, int nu, int ng) {
+      A.setZero(nx, nx);
+      B.setZero(nx, nu);
+      b.setZero(nx);
+      Q.setZero(nx, nx);
+      S.setZero(nu, nx);
+      R.setZero(nu, nu);
+      q.setZero(nx);
+      r.setZero(nu);
+      C.setZero(ng, nx);
+      D.setZero(ng, nu);
+      lo.setConstant(ng, -INFINITY);
+      hi.setConstant(ng, INFINITY);
+      soft.setConstant(ng, false);
+      l1.setZero(ng);
+      l2.setZero(ng);
+    }
     EIGEN_MAKE_ALIGNED_OPERATOR_NEW
   };
 
@@ -163,6 +189,16 @@ class RiccatiEngine {
   const SideU& box_multipliers(int k) const { return work_[k].box_lam; }
   RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm);
 
+  // Condensing (call once, at set-up; it allocates): from then on Solve,
+  // SolveInputBox, Factorize and Expand eliminate the states, x_k = c_k +
+  // G_k (u_0 .. u_{k-1}), and solve the dense QP in the N Nu inputs
+  // (DenseCondensing below, compiled once in the library), then recover
+  // the states, the costates pi and the rows' multipliers: the same
+  // solution, with work cubic in the horizon instead of linear, and no
+  // state in the factorised system (short horizons).
+  void EnableCondensing();
+  bool condensing() const { return dense_ != nullptr; }
+
   // The LQ split of the real-time iteration (no inequality rows): Factorize()
   // before x_0 is known (P_k, K_k, and the feedforward k_k), then
   // FeedbackInput(xbar0, &u0): u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
@@ -177,6 +213,10 @@ class RiccatiEngine {
   void Expand(const Eigen::MatrixBase<Derived>& xbar0) {
     xbar0_ = xbar0;
     xbar0_work_ = xbar0;
+    if (dense_) {
+      ExpandDense();
+      return;
+    }
     ForwardPass(false);
   }
 
@@ -270,6 +310,11 @@ class RiccatiEngine {
   double MaxStep(double cap) const;
   void TakeStep(double a);
   void Residuals(RiccatiQpInfo* info) const;
+  // Condensing: the stages (and box bounds, inputs) to the dense solver,
+  // its solution back.
+  void ToDense(bool box, bool inputs);
+  void FromDense();
+  void ExpandDense();
   static RiccatiQpInfo Failed(RiccatiQpInfo* info, const char* why) {
     info->converged = false;
     info->message = why;
@@ -285,6 +330,77 @@ class RiccatiEngine {
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
+  std::unique_ptr<DenseCondensing, DenseCondensingDeleter> dense_;
+};
+
+// Compiled once, in the library (src/ocp/riccati_qp.cc).
+extern template class RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+
+// The condensed QP (RiccatiEngine::EnableCondensing): the stages' data in,
+// the same solution out. With G_k = d x_k / d U (U = (u_0 .. u_{N-1}),
+// lower block-triangular) and c_k the states at U = 0,
+//   H = sum_k [G_k; E_k]' [Q S'; S R] [G_k; E_k] + G_N' Q_N G_N,
+//   g = sum_k G_k'(Q c_k + q) + E_k'(S c_k + r) + G_N'(Q_N c_N + q_N),
+// each row C x_k + D u_k becomes a dense row of U with offset C c_k. The
+// dense QP with rows is the Riccati engine's on one stage (the inputs U, a
+// dummy state, the rows' interior point); with an input box only, the
+// projected-Newton BoxQp of control/box_qp.h; without rows, a Cholesky
+// factorisation of H (Factorize: g and c_k affine in xbar_0, so that the
+// feedback is a matrix-vector product). The costates come from the
+// stationarity in x backwards, pi_N = Q_N x_N + q_N + C_N' mu_N, pi_k =
+// Q x_k + S' u_k + q + C_k' mu_k + A_k' pi_{k+1} (mu = upper - lower side).
+// Buffers are sized by the constructor; no solve allocates.
+class DenseCondensing {
+ public:
+  using Engine = RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
+  using Stage = Engine::Stage;
+
+  DenseCondensing(int horizon, int nx, int nu, int ng);
+
+  Stage& stage(int k) { return stages_[k]; }
+  Eigen::VectorXd& initial_state() { return xbar0_; }
+  // The input box (u_0 .. u_{N-1} stacked), and the inputs a warm
+  // SolveInputBox starts from.
+  Eigen::VectorXd& box_lo() { return box_lo_; }
+  Eigen::VectorXd& box_hi() { return box_hi_; }
+  Eigen::VectorXd& inputs() { return U_; }
+
+  RiccatiQpInfo Solve(const RiccatiQpOptions& o);
+  RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm);
+  // Without rows: H factorised, u_0 = K xbar_0 + k; false when H is not
+  // positive definite. Then Expand(xbar_0) gives the whole solution.
+  bool Factorize(const RiccatiQpOptions& o);
+  const Eigen::MatrixXd& feedback_gain() const { return K0_; }
+  const Eigen::VectorXd& feedback_offset() const { return k0_; }
+  void Expand();  // from initial_state()
+
+  const Eigen::VectorXd& x(int k) const { return x_[k]; }
+  Eigen::VectorXd::ConstSegmentReturnType u(int k) const { return U_.segment(k * nu_, nu_); }
+  const Eigen::VectorXd& pi(int k) const { return pi_[k]; }
+  const Eigen::MatrixXd& multipliers(int k) const { return lam_[k]; }
+  const Eigen::MatrixXd& slacks(int k) const { return slack_[k]; }
+  const Eigen::MatrixXd& box_multipliers(int k) const { return box_lam_[k]; }
+
+ private:
+  // c_k (from xbar_0, or from 0 with Phi_k = d x_k / d xbar_0 and F = d g /
+  // d xbar_0 for the feedback), G_k, H and g; `regularization` on Q and R.
+  void Condense(double regularization, bool feedback);
+  void DenseRows();
+  // x_k from U and c_k (+ Phi_k xbar_0 for the feedback), then pi.
+  void Recover(bool feedback, bool rows);
+  int Columns(int k) const { return (k < n_ ? k : n_) * nu_; }  // of G_k not zero
+
+  int n_, nx_, nu_, ng_;
+  double regularization_ = 0.0;
+  std::vector<Stage, Eigen::aligned_allocator<Stage>> stages_;
+  std::vector<Eigen::MatrixXd> G_, Phi_, lam_, slack_, box_lam_;
+  std::vector<Eigen::VectorXd> c_, x_, pi_;
+  Eigen::VectorXd xbar0_, g_, U_, U0_, start_, box_lo_, box_hi_, grad_, k0_;
+  Eigen::VectorXd v_, vu_, mu_;
+  Eigen::MatrixXd H_, F_, KU_, K0_, QG_, SG_, Qr_, QPhi_;
+  Eigen::LLT<Eigen::MatrixXd> llt_;
+  Engine qp_;  // one stage: the inputs U and the rows
+  BoxQp box_;
 };
 
 }  // namespace internal
@@ -323,23 +439,7 @@ RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
   }
   stages_.resize(n_ + 1);
   work_.resize(n_ + 1);
-  for (Stage& st : stages_) {
-    st.A.setZero(nx, nx);
-    st.B.setZero(nx, nu);
-    st.b.setZero(nx);
-    st.Q.setZero(nx, nx);
-    st.S.setZero(nu, nx);
-    st.R.setZero(nu, nu);
-    st.q.setZero(nx);
-    st.r.setZero(nu);
-    st.C.setZero(ng, nx);
-    st.D.setZero(ng, nu);
-    st.lo.setConstant(ng, -INFINITY);
-    st.hi.setConstant(ng, INFINITY);
-    st.soft.setConstant(ng, false);
-    st.l1.setZero(ng);
-    st.l2.setZero(ng);
-  }
+  for (Stage& st : stages_) st.Reset(nx, nu, ng);
   for (Work& w : work_) {
     w.Qt.setZero(nx, nx);
     w.St.setZero(nu, nx);
@@ -388,6 +488,12 @@ RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
 
 template <int Nx, int Nu, int Ng>
 RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
+  if (dense_) {
+    ToDense(false, false);
+    const RiccatiQpInfo info = dense_->Solve(o);
+    FromDense();
+    return info;
+  }
   RiccatiQpInfo info;
   const int m = Initialize();
   if (m == 0) {
@@ -446,6 +552,12 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
 
 template <int Nx, int Nu, int Ng>
 RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o, bool warm) {
+  if (dense_) {
+    ToDense(true, warm);
+    const RiccatiQpInfo info = dense_->SolveInputBox(o, warm);
+    FromDense();
+    return info;
+  }
   RiccatiQpInfo info;
   for (int k = 0; k < n_; ++k) {
     Work& w = work_[k];
@@ -525,10 +637,72 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
 
 template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::Factorize(const RiccatiQpOptions& o) {
+  if (dense_) {
+    ToDense(false, false);
+    if (!dense_->Factorize(o)) return false;
+    work_[0].K = dense_->feedback_gain();
+    work_[0].kff = dense_->feedback_offset();
+    return true;
+  }
   Initialize();
   if (!BuildAndFactorize(o, Mode::kData)) return false;
   VectorPass();
   return true;
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::EnableCondensing() {
+  if (!dense_) dense_.reset(new DenseCondensing(n_, nx(), nu(), ng()));
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::ToDense(bool box, bool inputs) {
+  for (int k = 0; k <= n_; ++k) {
+    const Stage& st = stages_[k];
+    typename DenseCondensing::Stage& d = dense_->stage(k);
+    d.A = st.A;
+    d.B = st.B;
+    d.b = st.b;
+    d.Q = st.Q;
+    d.S = st.S;
+    d.R = st.R;
+    d.q = st.q;
+    d.r = st.r;
+    d.C = st.C;
+    d.D = st.D;
+    d.lo = st.lo;
+    d.hi = st.hi;
+    d.soft = st.soft;
+    d.l1 = st.l1;
+    d.l2 = st.l2;
+    if (k == n_) continue;
+    if (box) {
+      dense_->box_lo().segment(k * nu(), nu()) = work_[k].box_lo;
+      dense_->box_hi().segment(k * nu(), nu()) = work_[k].box_hi;
+    }
+    if (inputs) dense_->inputs().segment(k * nu(), nu()) = u_[k];
+  }
+  dense_->initial_state() = xbar0_;
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::FromDense() {
+  for (int k = 0; k <= n_; ++k) {
+    x_[k] = dense_->x(k);
+    pi_[k] = dense_->pi(k);
+    work_[k].lam = dense_->multipliers(k);
+    work_[k].s = dense_->slacks(k);
+    if (k == n_) continue;
+    u_[k] = dense_->u(k);
+    work_[k].box_lam = dense_->box_multipliers(k);
+  }
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::ExpandDense() {
+  dense_->initial_state() = xbar0_;
+  dense_->Expand();
+  FromDense();
 }
 
 // max(1, the largest gradient, offset or finite bound entry).
@@ -1038,9 +1212,6 @@ void RiccatiEngine<Nx, Nu, Ng>::Residuals(RiccatiQpInfo* info) const {
   info->equality = eq;
   info->inequality = std::max(0.0, ineq);
 }
-
-// Compiled once, in the library (src/ocp/riccati_qp.cc).
-extern template class RiccatiEngine<Eigen::Dynamic, Eigen::Dynamic, Eigen::Dynamic>;
 
 }  // namespace internal
 }  // namespace nmpc

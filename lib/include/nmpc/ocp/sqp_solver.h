@@ -106,6 +106,12 @@ struct SqpOptions {
   // takes more of them). Other inequalities always use the interior point.
   enum class InputBoxQp { kProjectedNewton, kInteriorPoint } input_box_qp =
       InputBoxQp::kProjectedNewton;
+  // Condense each QP (riccati_qp.h EnableCondensing): eliminate the states
+  // and solve the dense QP in the N kNu inputs, the same step. Its work
+  // grows with the cube of the horizon against the Riccati recursion's
+  // linear growth; it can be faster at short horizons (docs/ocp.md has the
+  // measurements). Default false.
+  bool condensing = false;
   // When a QP with hard state, path or terminal rows fails (the linearised
   // rows are infeasible), it is solved once more with those rows soft at
   // this L1 weight (0: off), so that the step reduces their violation
@@ -173,6 +179,7 @@ class SqpSolver {
         eval_(problem),
         n_(options.horizon),
         qp_(options.horizon) {
+    if (options_.condensing) qp_.EnableCondensing();
     x_.assign(n_ + 1, State::Zero());
     u_.assign(n_, Input::Zero());
     x_trial_ = x_;
