@@ -117,7 +117,7 @@ int main() {
     int horizon;
   };
   const char* names[3] = {"nominal (mpc)", "nominal + exact forward residual", "the true plant"};
-  Eigen::MatrixXd q1(1000, 4);  // t, q1_ref, q1 on the nominal, q1 on the true plant
+  Eigen::MatrixXd q1 = Eigen::MatrixXd::Zero(1000, 4);  // t, q1_ref, q1 (nominal, plant)
   for (const Case& c : {Case{true, 10}, Case{false, 10}, Case{true, 20}, Case{true, 40}}) {
     nmpc::HybridMpcOptions o = s.controllers.mpc;
     o.horizon = c.horizon;

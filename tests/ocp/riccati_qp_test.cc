@@ -354,6 +354,32 @@ TEST(RiccatiQpCondensing, RegularisedQpIsTheRecursionsQp) {
   }
 }
 
+// A condensed engine solved with rows, then without: the second solve's
+// costates are the dense KKT system's (no multiplier of the first is
+// carried over).
+TEST(RiccatiQpCondensing, RowsThenNoRows) {
+  std::mt19937 rng(17);
+  CondensedDynamicQp qp(kN);
+  RandomProblem(&qp, &rng);
+  for (int k = 0; k < kN; ++k) {
+    qp.stage(k).D(0, 0) = 1.0;
+    qp.stage(k).lo[0] = -0.05;
+    qp.stage(k).hi[0] = 0.05;
+  }
+  ASSERT_TRUE(qp.Solve({}).converged);
+  for (int k = 0; k < kN; ++k) {
+    qp.stage(k).lo[0] = -INFINITY;
+    qp.stage(k).hi[0] = INFINITY;
+  }
+  const Eigen::VectorXd sol = SolveDenseKkt(Assemble(qp));
+  ASSERT_TRUE(qp.Solve({}).converged);
+  EXPECT_LT((Primal(qp) - sol.head(kNv)).lpNorm<Eigen::Infinity>(), 1e-9);
+  for (int k = 0; k <= kN; ++k) {
+    EXPECT_LT((qp.pi(k) + sol.segment(kNv + k * kNx, kNx)).lpNorm<Eigen::Infinity>(), 1e-8) << k;
+    EXPECT_EQ(qp.multipliers(k).lpNorm<Eigen::Infinity>(), 0.0) << k;
+  }
+}
+
 }  // namespace
 }  // namespace nmpc
 

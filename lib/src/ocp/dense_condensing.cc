@@ -18,7 +18,7 @@ DenseCondensing::DenseCondensing(int horizon, int nx, int nu, int ng)
       ng_(ng),
       qp_(1, 1, horizon * nu, (horizon + 1) * ng),
       box_(horizon * nu) {
-  const int nU = n_ * nu_, m = (n_ + 1) * ng_;
+  const int nU = n_ * nu_;
   stages_.resize(n_ + 1);
   for (Stage& st : stages_) st.Reset(nx, nu, ng);
   G_.assign(n_ + 1, Eigen::MatrixXd::Zero(nx, nU));
@@ -50,7 +50,6 @@ DenseCondensing::DenseCondensing(int horizon, int nx, int nu, int ng)
   Qr_.setZero(nx, nx);
   QPhi_.setZero(nx, nx);
   llt_.compute(Eigen::MatrixXd::Identity(nU, nU));  // sizes it
-  (void)m;
 }
 
 void DenseCondensing::Condense(double regularization, bool feedback) {
@@ -182,11 +181,12 @@ RiccatiQpInfo DenseCondensing::Solve(const RiccatiQpOptions& o) {
   const RiccatiQpInfo info = qp_.Solve(dense);
   U_ = qp_.u(0);
   for (int k = 0; k <= n_; ++k) {
+    box_lam_[k].setZero();
+    if (!rows) continue;  // (the dense engine keeps a past solve's there)
     lam_[k] = qp_.multipliers(0).middleRows(k * ng_, ng_);
     slack_[k] = qp_.slacks(0).middleRows(k * ng_, ng_);
-    box_lam_[k].setZero();
   }
-  Recover(false, true);
+  Recover(false, rows);
   return info;
 }
 
@@ -195,7 +195,8 @@ RiccatiQpInfo DenseCondensing::SolveInputBox(const RiccatiQpOptions& o, bool war
   // The recursion's projected Newton converges to the unregularised QP's
   // solution (the regularisation only damps its steps): the same here,
   // unless H alone is not positive definite on the free inputs, where the
-  // regularised QP is solved instead.
+  // regularised QP is solved instead (a damped step; its multipliers are
+  // the regularised problem's).
   Condense(0.0, false);
   if (!warm) U_.setZero();
   box_.set_max_iterations(o.max_iterations);
@@ -212,15 +213,30 @@ RiccatiQpInfo DenseCondensing::SolveInputBox(const RiccatiQpOptions& o, bool war
   if (r == BoxQp::Result::kNotPositiveDefinite) {
     info.message = "condensed Hessian not positive definite on the free inputs";
   }
-  // The box's multipliers from the gradient at the solution.
+  // The box's multipliers from the gradient at the solution, and its KKT
+  // conditions: BoxQp also stops where its search found no decrease, which
+  // the recursion reports as not converged (the SQP then takes the
+  // interior point).
   grad_ = g_;
   grad_.noalias() += H_ * U_;
+  double scale = 1.0 + g_.lpNorm<Eigen::Infinity>(), kkt = 0.0;
+  for (int j = 0; j < grad_.size(); ++j) scale = std::max(scale, std::abs(grad_[j] - g_[j]));
   for (int k = 0; k < n_; ++k) {
     for (int i = 0; i < nu_; ++i) {
       const int j = k * nu_ + i;
-      box_lam_[k](i, 0) = U_[j] <= box_lo_[j] ? std::max(0.0, grad_[j]) : 0.0;
-      box_lam_[k](i, 1) = U_[j] >= box_hi_[j] ? std::max(0.0, -grad_[j]) : 0.0;
+      const bool at_lo = U_[j] <= box_lo_[j], at_hi = U_[j] >= box_hi_[j];
+      box_lam_[k](i, 0) = at_lo ? std::max(0.0, grad_[j]) : 0.0;
+      box_lam_[k](i, 1) = at_hi ? std::max(0.0, -grad_[j]) : 0.0;
+      const double wrong = at_lo && at_hi ? 0.0
+                           : at_lo        ? -grad_[j]
+                           : at_hi        ? grad_[j]
+                                          : std::abs(grad_[j]);
+      kkt = std::max(kkt, wrong);
     }
+  }
+  if (info.converged && !(kkt <= 1e-8 * scale)) {
+    info.converged = false;
+    info.message = "input-box QP stopped short of its KKT conditions";
   }
   Recover(false, false);
   return info;

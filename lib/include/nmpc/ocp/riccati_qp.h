@@ -93,7 +93,7 @@ struct DenseCondensingDeleter {
 // The Riccati QP on sizes that are fixed (Nx, Nu, Ng > 0) or all
 // Eigen::Dynamic (then given to the constructor). RiccatiQp below chooses.
 // The member functions are defined out of the class, not inline, so that
-// the explicit instantiation declaration at the end of this file keeps the
+// the explicit instantiation declaration after the class keeps the
 // dynamic engine's code out of the callers' translation units.
 template <int Nx, int Nu, int Ng>
 class RiccatiEngine {
