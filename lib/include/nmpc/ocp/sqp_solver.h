@@ -109,8 +109,8 @@ struct SqpOptions {
   // Condense each QP (riccati_qp.h EnableCondensing): eliminate the states
   // and solve the dense QP in the N kNu inputs, the same step. Its work
   // grows with the cube of the horizon against the Riccati recursion's
-  // linear growth; it can be faster at short horizons (docs/ocp.md has the
-  // measurements). Default false.
+  // linear growth; on the paper's problem it was slower at every horizon
+  // measured but 3 with the torque limits (docs/ocp.md). Default false.
   bool condensing = false;
   // When a QP with hard state, path or terminal rows fails (the linearised
   // rows are infeasible), it is solved once more with those rows soft at
