@@ -2,6 +2,7 @@ include(GNUInstallDirs)
 
 add_library(nmpc
   src/common/status.cc
+  src/control/box_qp.cc
   src/control/error_state.cc
   src/control/gauss_newton_nmpc.cc
   src/control/hybrid_mpc.cc

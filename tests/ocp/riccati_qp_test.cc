@@ -3,6 +3,7 @@
 // of the inequality-constrained QP checked densely on the assembled data.
 #include "nmpc/ocp/riccati_qp.h"
 
+#include <limits>
 #include <random>
 
 #include <Eigen/Dense>
@@ -352,6 +353,48 @@ TEST(RiccatiQpCondensing, RegularisedQpIsTheRecursionsQp) {
       EXPECT_LT((a.pi(k) - b.pi(k)).lpNorm<Eigen::Infinity>(), 1e-8) << k;
     }
   }
+}
+
+// The fixed-size engine's Cholesky (FixedLlt) against Eigen's LLT: the factor's
+// solves with a matrix and a vector right-hand side on random positive
+// definite matrices, and a pivot that is not positive (indefinite, not a
+// number) reported.
+template <int N>
+void CheckFixedLlt(std::mt19937* rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  using Mat = Eigen::Matrix<double, N, N>;
+  for (int trial = 0; trial < 20; ++trial) {
+    Mat m = Mat::NullaryExpr([&](Eigen::Index, Eigen::Index) { return u(*rng); });
+    const Mat a = m * m.transpose() + 0.1 * Mat::Identity();
+    Eigen::Matrix<double, N, 3> b = Eigen::Matrix<double, N, 3>::NullaryExpr(
+        [&](Eigen::Index, Eigen::Index) { return u(*rng); });
+    const Eigen::Matrix<double, N, 3> ref = a.llt().solve(b);
+    internal::FixedLlt<N> chol;
+    chol.compute(a);
+    ASSERT_EQ(chol.info(), Eigen::Success);
+    Eigen::Matrix<double, N, 1> v = b.col(1);
+    chol.solveInPlace(b);
+    chol.solveInPlace(v);
+    EXPECT_LT((b - ref).norm(), 1e-12 * (1.0 + ref.norm())) << N;
+    EXPECT_LT((v - ref.col(1)).norm(), 1e-12 * (1.0 + ref.norm())) << N;
+  }
+  internal::FixedLlt<N> chol;
+  Mat indefinite = Mat::Identity();
+  indefinite(N - 1, N - 1) = -1e-3;
+  chol.compute(indefinite);
+  EXPECT_EQ(chol.info(), Eigen::NumericalIssue) << N;
+  Mat nan = Mat::Identity();
+  nan(0, 0) = std::numeric_limits<double>::quiet_NaN();
+  chol.compute(nan);
+  EXPECT_EQ(chol.info(), Eigen::NumericalIssue) << N;
+}
+
+TEST(RiccatiQpFixedLlt, SolvesAsEigensLlt) {
+  std::mt19937 rng(5);
+  CheckFixedLlt<1>(&rng);
+  CheckFixedLlt<2>(&rng);
+  CheckFixedLlt<3>(&rng);
+  CheckFixedLlt<4>(&rng);
 }
 
 // A condensed engine solved with rows, then without: the second solve's

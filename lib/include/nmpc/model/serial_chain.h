@@ -43,6 +43,7 @@
 #include <Eigen/Geometry>
 
 #include "nmpc/common/scalar.h"
+#include "nmpc/common/small_cholesky.h"
 #include "nmpc/model/manipulator.h"
 
 namespace nmpc {
@@ -167,47 +168,6 @@ EIGEN_ALWAYS_INLINE Vec3<R> Cross(const Eigen::Matrix<A, 3, 1>& a, const Eigen::
   return Vec3<R>(a(1) * b(2) - a(2) * b(1), a(2) * b(0) - a(0) * b(2),
                  a(0) * b(1) - a(1) * b(0));
 }
-
-// M = L L^T for a small symmetric positive definite M in doubles, and
-// M^{-1} applied by substitution: at these sizes Eigen's LLT (blocked code
-// for any size) and its triangular solves cost more than the arithmetic.
-template <int N>
-class SmallCholesky {
- public:
-  // False when M is not positive definite or not finite.
-  bool Factor(const Eigen::Matrix<double, N, N>& M) {
-    for (int j = 0; j < N; ++j) {
-      double d = M(j, j);
-      for (int k = 0; k < j; ++k) d -= L_(j, k) * L_(j, k);
-      if (!(d > 0.0) || !std::isfinite(d)) return false;
-      L_(j, j) = std::sqrt(d);
-      inverse_diagonal_(j) = 1.0 / L_(j, j);
-      for (int i = j + 1; i < N; ++i) {
-        double v = M(i, j);
-        for (int k = 0; k < j; ++k) v -= L_(i, k) * L_(j, k);
-        L_(i, j) = v * inverse_diagonal_(j);
-      }
-    }
-    return true;
-  }
-  // B to M^{-1} B, in place, on whole rows (a vector is one column).
-  template <class Rows>
-  void SolveInPlace(Rows* rows) const {
-    Rows& B = *rows;
-    for (int r = 0; r < N; ++r) {
-      for (int k = 0; k < r; ++k) B.row(r) -= L_(r, k) * B.row(k);
-      B.row(r) *= inverse_diagonal_(r);
-    }
-    for (int r = N - 1; r >= 0; --r) {
-      for (int k = r + 1; k < N; ++k) B.row(r) -= L_(k, r) * B.row(k);
-      B.row(r) *= inverse_diagonal_(r);
-    }
-  }
-
- private:
-  Eigen::Matrix<double, N, N> L_;  // lower triangle
-  Eigen::Matrix<double, N, 1> inverse_diagonal_;
-};
 
 // The RNEA's derivatives carry the tangents by q_k and dq_k together, as the
 // two columns of a 3 x 2 matrix kept as three rows of two: one path, and each

@@ -38,6 +38,7 @@
 #include <memory>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Cholesky>
@@ -45,6 +46,7 @@
 #include <Eigen/LU>  // inverse() of small fixed matrices
 #include <Eigen/StdVector>
 
+#include "nmpc/common/small_cholesky.h"
 #include "nmpc/control/box_qp.h"
 
 namespace nmpc {
@@ -88,6 +90,25 @@ namespace internal {
 class DenseCondensing;
 struct DenseCondensingDeleter {
   void operator()(DenseCondensing* d) const;
+};
+
+// The fixed-size engine factorises Quu by SmallCholesky (common/
+// small_cholesky.h: Eigen's LLT would instantiate its blocked code in
+// every problem's file), through the parts of Eigen::LLT's interface the
+// dynamic engine uses.
+template <int N>
+class FixedLlt {
+ public:
+  void compute(const Eigen::Matrix<double, N, N>& a) { ok_ = chol_.Factor(a); }
+  Eigen::ComputationInfo info() const { return ok_ ? Eigen::Success : Eigen::NumericalIssue; }
+  template <class Derived>
+  void solveInPlace(Eigen::MatrixBase<Derived>& b) const {
+    chol_.SolveInPlace(&b.derived());
+  }
+
+ private:
+  SmallCholesky<N> chol_;
+  bool ok_ = false;
 };
 
 // The Riccati QP on sizes that are fixed (Nx, Nu, Ng > 0) or all
@@ -241,7 +262,7 @@ class RiccatiEngine {
     VecX p;
     MatUX K;
     VecU kff;
-    Eigen::LLT<MatUU> llt;
+    std::conditional_t<kDynamic, Eigen::LLT<MatUU>, FixedLlt<Nu>> llt;
     MatUU Quu_inv;
     bool use_inverse = false;
     // Interior-point quantities per row and side.
