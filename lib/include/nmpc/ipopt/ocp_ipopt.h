@@ -456,6 +456,54 @@ struct ScalarBinaryOpTraits<double, nmpc::SecondOrderJet<N>, BinaryOp> {
 
 namespace nmpc {
 
+namespace internal {
+// The Hessians' accumulations by plain loops (Eigen expressions here
+// instantiated dozens of class templates per problem for no speed: the
+// Hessian's cost is the second-order jets, and Ipopt's factorisation).
+// H += w_h Hess r + w_v grad r grad r'.
+template <int N>
+void AddCurvature(double w_h, double w_v, const SecondOrderJet<N>& r,
+                  Eigen::Matrix<double, N, N>* H) {
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < N; ++i) (*H)(i, j) += w_h * r.h(i, j) + w_v * (r.v[i] * r.v[j]);
+  }
+}
+// H += w Hess r.
+template <int N>
+void AddCurvature(double w, const SecondOrderJet<N>& r, Eigen::Matrix<double, N, N>* H) {
+  for (int j = 0; j < N; ++j) {
+    for (int i = 0; i < N; ++i) (*H)(i, j) += w * r.h(i, j);
+  }
+}
+// The lower triangle of a symmetric H, row by row (Ipopt's Hessian values
+// of one block), to *out; false when an entry is not finite.
+template <int N>
+bool PutLowerTriangle(const Eigen::Matrix<double, N, N>& H, double** out) {
+  bool finite = true;
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      finite = finite && std::isfinite(H(i, j));
+      *(*out)++ = H(i, j);
+    }
+  }
+  return finite;
+}
+// The lower triangle of sigma J'J to *out, J = [J1 J2] (R rows; J1 of N1
+// columns, J2 of N - N1, each column-major).
+template <int R, int N1, int N>
+void PutGaussNewton(double sigma, const double* J1, const double* J2, double** out) {
+  auto column = [&](int c) { return c < N1 ? J1 + c * R : J2 + (c - N1) * R; };
+  for (int i = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j) {
+      const double *a = column(i), *b = column(j);
+      double sum = 0.0;
+      for (int r = 0; r < R; ++r) sum += a[r] * b[r];
+      *(*out)++ = sigma * sum;
+    }
+  }
+}
+}  // namespace internal
+
 struct OcpIpoptOptions {
   // Intervals N of the horizon (the NLP has (N + 1) kNx + N kNu variables
   // plus slacks). 10: a short default; choose it from the problem's time
@@ -1094,19 +1142,14 @@ class OcpIpopt {
     bool GaussNewtonHessian(const double* x, double sigma, double* values) {
       if (!Prepare(x, true)) return false;
       double* out = values;
-      Eigen::Matrix<double, kNr, kNw> J;
-      Eigen::Matrix<double, kNw, kNw> H;
       for (int k = 0; k < N_; ++k) {
-        J << stage_[k].Jx, stage_[k].Ju;
-        H.noalias() = sigma * J.transpose() * J;
-        for (int i = 0; i < kNw; ++i) {
-          for (int j = 0; j <= i; ++j) *out++ = H(i, j);
-        }
+        internal::PutGaussNewton<kNr, kNx, kNw>(sigma, stage_[k].Jx.data(), stage_[k].Ju.data(),
+                                                &out);
       }
-      StateMatrix HN = StateMatrix::Zero();
-      if constexpr (kNrN > 0) HN.noalias() = sigma * JrN_.transpose() * JrN_;
-      for (int i = 0; i < kNx; ++i) {
-        for (int j = 0; j <= i; ++j) *out++ = HN(i, j);
+      if constexpr (kNrN > 0) {
+        internal::PutGaussNewton<kNrN, kNx, kNx>(sigma, JrN_.data(), nullptr, &out);
+      } else {
+        for (int i = 0; i < kNx * (kNx + 1) / 2; ++i) *out++ = 0.0;
       }
       for (const Slack& s : slacks_) {
         if (s.l2 > 0.0) *out++ = sigma * s.l2;
@@ -1130,11 +1173,9 @@ class OcpIpopt {
         const Problem& problem = eval_.problem();
         H.setZero();
         if (!problem.Residual(wx_.data(), wu_.data(), p, r2_.data())) return false;
-        for (int i = 0; i < kNr; ++i) {
-          H += sigma * (r2_[i].a * r2_[i].h + r2_[i].v * r2_[i].v.transpose());
-        }
+        for (int i = 0; i < kNr; ++i) internal::AddCurvature(sigma * r2_[i].a, sigma, r2_[i], &H);
         if (!problem.Dynamics(wx_.data(), wu_.data(), p, f2_.data())) return false;
-        for (int i = 0; i < kNx; ++i) H += lambda[defect_row_[k] + i] * f2_[i].h;
+        for (int i = 0; i < kNx; ++i) internal::AddCurvature(lambda[defect_row_[k] + i], f2_[i], &H);
         if constexpr (kNh > 0) {
           bool evaluated = false;
           for (; row_it != rows_.end() && row_it->stage == k; ++row_it) {
@@ -1143,22 +1184,17 @@ class OcpIpopt {
               if (!problem.PathConstraint(wx_.data(), wu_.data(), p, h2_.data())) return false;
               evaluated = true;
             }
-            H += lambda[row_it->row] * h2_[row_it->index].h;
+            internal::AddCurvature(lambda[row_it->row], h2_[row_it->index], &H);
           }
         }
-        if (!H.allFinite()) return false;
-        for (int i = 0; i < kNw; ++i) {
-          for (int j = 0; j <= i; ++j) *out++ = H(i, j);
-        }
+        if (!internal::PutLowerTriangle(H, &out)) return false;
       }
       StateMatrix HN = StateMatrix::Zero();
       for (int i = 0; i < kNx; ++i) xN2_[i] = TerminalJet2(x[StateColumn(N_) + i], i);
       const double* pN = parameters[N_].data();
       if constexpr (kNrN > 0) {
         if (!eval_.problem().TerminalResidual(xN2_.data(), pN, rN2_.data())) return false;
-        for (int i = 0; i < kNrN; ++i) {
-          HN += sigma * (rN2_[i].a * rN2_[i].h + rN2_[i].v * rN2_[i].v.transpose());
-        }
+        for (int i = 0; i < kNrN; ++i) internal::AddCurvature(sigma * rN2_[i].a, sigma, rN2_[i], &HN);
       }
       if constexpr (kNhN > 0) {
         bool evaluated = false;
@@ -1168,13 +1204,10 @@ class OcpIpopt {
             if (!eval_.problem().TerminalConstraint(xN2_.data(), pN, hN2_.data())) return false;
             evaluated = true;
           }
-          HN += lambda[r.row] * hN2_[r.index].h;
+          internal::AddCurvature(lambda[r.row], hN2_[r.index], &HN);
         }
       }
-      if (!HN.allFinite()) return false;
-      for (int i = 0; i < kNx; ++i) {
-        for (int j = 0; j <= i; ++j) *out++ = HN(i, j);
-      }
+      if (!internal::PutLowerTriangle(HN, &out)) return false;
       for (const Slack& s : slacks_) {
         if (s.l2 > 0.0) *out++ = sigma * s.l2;
       }
