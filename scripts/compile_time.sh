@@ -1,7 +1,8 @@
 #!/usr/bin/env bash
 # Compile time of each example file, alone (g++ -O3 -c, one translation unit),
 # with this tree's headers and with those of an earlier commit, the two
-# alternating so that a machine whose speed drifts affects both alike.
+# one after the other, their order swapped every round, so that a machine
+# whose speed drifts affects both alike (use two rounds or more for that).
 #
 #   scripts/compile_time.sh [REV [ROUNDS]]   (REV: default HEAD~1; ROUNDS: 2)
 #
@@ -29,8 +30,13 @@ printf '%-24s %5s %18s %18s\n' file round "$rev user/wall s" "this user/wall s"
 for e in $examples; do
   [ -f "examples/$e.cc" ] || continue
   for r in $(seq "$rounds"); do
-    a="$(one "$old/lib/include" "examples/$e.cc")"
-    b="$(one lib/include "examples/$e.cc")"
+    if (( r % 2 )); then  # odd rounds the earlier headers first, even rounds last
+      a="$(one "$old/lib/include" "examples/$e.cc")"
+      b="$(one lib/include "examples/$e.cc")"
+    else
+      b="$(one lib/include "examples/$e.cc")"
+      a="$(one "$old/lib/include" "examples/$e.cc")"
+    fi
     printf '%-24s %5d %18s %18s\n' "$e.cc" "$r" "$a" "$b"
   done
 done

@@ -357,8 +357,11 @@ TEST(RiccatiQpCondensing, RegularisedQpIsTheRecursionsQp) {
 
 // The fixed-size engine's Cholesky (FixedLlt) against Eigen's LLT: the factor's
 // solves with a matrix and a vector right-hand side on random positive
-// definite matrices, and a pivot that is not positive (indefinite, not a
-// number) reported.
+// definite matrices given by their lower triangle only (the upper one
+// garbage, as Eigen's LLT ignores it); a pivot that is not positive
+// reported (indefinite, and not a number, which Eigen's LLT would let
+// through); and the same object factorising again after a failure, as the
+// engine's retry with a shifted diagonal does.
 template <int N>
 void CheckFixedLlt(std::mt19937* rng) {
   std::uniform_real_distribution<double> u(-1.0, 1.0);
@@ -369,8 +372,12 @@ void CheckFixedLlt(std::mt19937* rng) {
     Eigen::Matrix<double, N, 3> b = Eigen::Matrix<double, N, 3>::NullaryExpr(
         [&](Eigen::Index, Eigen::Index) { return u(*rng); });
     const Eigen::Matrix<double, N, 3> ref = a.llt().solve(b);
+    Mat lower = a;
+    for (int j = 1; j < N; ++j) {
+      for (int i = 0; i < j; ++i) lower(i, j) = 10.0 * u(*rng);
+    }
     internal::FixedLlt<N> chol;
-    chol.compute(a);
+    chol.compute(lower);
     ASSERT_EQ(chol.info(), Eigen::Success);
     Eigen::Matrix<double, N, 1> v = b.col(1);
     chol.solveInPlace(b);
@@ -387,9 +394,16 @@ void CheckFixedLlt(std::mt19937* rng) {
   nan(0, 0) = std::numeric_limits<double>::quiet_NaN();
   chol.compute(nan);
   EXPECT_EQ(chol.info(), Eigen::NumericalIssue) << N;
+  indefinite(N - 1, N - 1) = 2.0;
+  chol.compute(indefinite);
+  ASSERT_EQ(chol.info(), Eigen::Success) << N;
+  Eigen::Matrix<double, N, 1> e = Eigen::Matrix<double, N, 1>::Ones();
+  chol.solveInPlace(e);
+  EXPECT_NEAR(e[N - 1], 0.5, 1e-15) << N;
+  EXPECT_EQ(e.head(N - 1), Eigen::Matrix<double, N - 1, 1>::Ones()) << N;
 }
 
-TEST(RiccatiQpFixedLlt, SolvesAsEigensLlt) {
+TEST(RiccatiQpFixedLlt, SolvesAsEigensLltAndReportsBadPivots) {
   std::mt19937 rng(5);
   CheckFixedLlt<1>(&rng);
   CheckFixedLlt<2>(&rng);

@@ -3,9 +3,9 @@
 // At these sizes Eigen's LLT costs more than the arithmetic, at run time
 // and at compile time: it instantiates its blocked level-3 code (matrix
 // kernels, triangular solves with a matrix right-hand side) even for a
-// 2 x 2 matrix, in every file that uses it (about 3 s of g++ -O3 for the
-// fixed-size Riccati engine of one problem). Used by the serial chain's
-// mass matrix and the fixed-size Riccati engine (ocp/riccati_qp.h).
+// 2 x 2 matrix, in every file that uses it (docs/ocp.md, "Known limits",
+// has what that cost a problem file). Used by the serial chain's mass
+// matrix and the fixed-size Riccati engine (ocp/riccati_qp.h).
 #ifndef NMPC_COMMON_SMALL_CHOLESKY_H_
 #define NMPC_COMMON_SMALL_CHOLESKY_H_
 

@@ -1142,6 +1142,10 @@ class OcpIpopt {
     bool GaussNewtonHessian(const double* x, double sigma, double* values) {
       if (!Prepare(x, true)) return false;
       double* out = values;
+      static_assert((!Evaluator::ResidualX::IsRowMajor || kNr == 1) &&
+                        (!Evaluator::ResidualU::IsRowMajor || kNr == 1) &&
+                        (!Evaluator::TerminalResidualX::IsRowMajor || Evaluator::kNrNs == 1),
+                    "PutGaussNewton reads the Jacobians column by column");
       for (int k = 0; k < N_; ++k) {
         internal::PutGaussNewton<kNr, kNx, kNw>(sigma, stage_[k].Jx.data(), stage_[k].Ju.data(),
                                                 &out);
