@@ -400,7 +400,7 @@ void CheckFixedLlt(std::mt19937* rng) {
   Eigen::Matrix<double, N, 1> e = Eigen::Matrix<double, N, 1>::Ones();
   chol.solveInPlace(e);
   EXPECT_NEAR(e[N - 1], 0.5, 1e-15) << N;
-  EXPECT_EQ(e.head(N - 1), Eigen::Matrix<double, N - 1, 1>::Ones()) << N;
+  for (int i = 0; i + 1 < N; ++i) EXPECT_EQ(e[i], 1.0) << N;
 }
 
 TEST(RiccatiQpFixedLlt, SolvesAsEigensLltAndReportsBadPivots) {
