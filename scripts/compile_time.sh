@@ -19,9 +19,12 @@ git archive "$rev" lib/include | tar -x -C "$old"
 examples="$(sed -n 's/^foreach(example \(.*\))$/\1/p' examples/CMakeLists.txt) panda_reach"
 flags=(-O3 -DNDEBUG -std=gnu++17 -isystem /usr/include/eigen3 -isystem /usr/include/urdfdom
        -DNMPC_PANDA_URDF=\"\")  # the path panda_reach.cc is built with; unused here
-one() {  # $1 include dir, $2 file; prints "user wall"
-  /usr/bin/time -f "%U %e" -o "$old/time" "${CXX:-c++}" "${flags[@]}" -I"$1" -c "$2" \
-    -o "$old/x.o"
+one() {  # $1 include dir, $2 file; prints "user wall", or stops the script
+  if ! /usr/bin/time -f "%U %e" -o "$old/time" "${CXX:-c++}" "${flags[@]}" -I"$1" -c "$2" \
+      -o "$old/x.o"; then
+    echo "compile_time.sh: $2 does not compile with the headers in $1" >&2
+    return 2
+  fi
   cat "$old/time"
 }
 echo "compile time, one example file alone: this tree against $rev ($(git rev-parse --short "$rev"))"
