@@ -2,6 +2,7 @@
 // QP assembled and solved by Eigen (no inequalities), and the KKT conditions
 // of the inequality-constrained QP checked densely on the assembled data.
 #include "nmpc/ocp/riccati_qp.h"
+#include "nmpc/common/small_products.h"
 
 #include <limits>
 #include <random>
@@ -409,6 +410,54 @@ TEST(RiccatiQpFixedLlt, SolvesAsEigensLltAndReportsBadPivots) {
   CheckFixedLlt<2>(&rng);
   CheckFixedLlt<3>(&rng);
   CheckFixedLlt<4>(&rng);
+}
+
+// The loops of small_products.h (the engine's and the SQP's matrix-vector
+// products) against Eigen's products, for fixed and dynamic sizes, with
+// alpha 1, -1 and 0.5, into a whole vector and into a segment of a longer
+// one (whose other entries must stay as they were); SetAx overwrites
+// whatever y held.
+template <int M, int N>
+void CheckSmallProducts(int m, int n, std::mt19937* rng) {
+  std::uniform_real_distribution<double> u(-1.0, 1.0);
+  auto random = [&](auto* a) {
+    for (Eigen::Index i = 0; i < a->size(); ++i) a->data()[i] = u(*rng);
+  };
+  Eigen::Matrix<double, M, N> A(m, n);
+  Eigen::Matrix<double, N, 1> x(n);
+  Eigen::Matrix<double, M, 1> xt(m), y0(m);
+  random(&A);
+  random(&x);
+  random(&xt);
+  random(&y0);
+  for (const double alpha : {1.0, -1.0, 0.5}) {
+    const Eigen::VectorXd ax = y0 + alpha * (A * x), atx = x + alpha * (A.transpose() * xt);
+    Eigen::Matrix<double, M, 1> y = y0;
+    internal::AddAx(alpha, A, x, y);
+    EXPECT_LT((y - ax).template lpNorm<Eigen::Infinity>(), 1e-14) << m << "x" << n;
+    Eigen::Matrix<double, N, 1> z = x;
+    internal::AddAtx(alpha, A, xt, z);
+    EXPECT_LT((z - atx).template lpNorm<Eigen::Infinity>(), 1e-14) << m << "x" << n;
+    Eigen::VectorXd longer = Eigen::VectorXd::Constant(m + 4, 7.0);
+    longer.segment(2, m) = y0;
+    internal::AddAx(alpha, A, x, longer.segment(2, m));
+    EXPECT_LT((longer.segment(2, m) - ax).template lpNorm<Eigen::Infinity>(), 1e-14);
+    EXPECT_TRUE((longer.head(2).array() == 7.0).all() && (longer.tail(2).array() == 7.0).all());
+  }
+  Eigen::Matrix<double, M, 1> y = Eigen::Matrix<double, M, 1>::Constant(m, 1e300);
+  internal::SetAx(A, x, y);
+  EXPECT_LT((y - A * x).template lpNorm<Eigen::Infinity>(), 1e-14) << m << "x" << n;
+}
+
+TEST(SmallProducts, MatchEigensProducts) {
+  std::mt19937 rng(11);
+  CheckSmallProducts<1, 1>(1, 1, &rng);
+  CheckSmallProducts<3, 2>(3, 2, &rng);
+  CheckSmallProducts<2, 6>(2, 6, &rng);
+  CheckSmallProducts<8, 6>(8, 6, &rng);
+  CheckSmallProducts<14, 7>(14, 7, &rng);
+  CheckSmallProducts<Eigen::Dynamic, Eigen::Dynamic>(5, 4, &rng);
+  CheckSmallProducts<Eigen::Dynamic, Eigen::Dynamic>(0, 3, &rng);
 }
 
 // A condensed engine solved with rows, then without: the second solve's

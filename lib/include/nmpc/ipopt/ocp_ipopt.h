@@ -477,10 +477,12 @@ void AddCurvature(double w, const SecondOrderJet<N>& r, Eigen::Matrix<double, N,
 }
 // The lower triangle of a symmetric H, row by row (Ipopt's Hessian values
 // of one block), to *out; false when an entry is not finite.
-template <int N>
+// Of the leading M x M block (M <= N) with PutLowerTriangle<M>(H, out).
+template <int M, int N>
 bool PutLowerTriangle(const Eigen::Matrix<double, N, N>& H, double** out) {
+  static_assert(M <= N, "PutLowerTriangle: the block must fit in H");
   bool finite = true;
-  for (int i = 0; i < N; ++i) {
+  for (int i = 0; i < M; ++i) {
     for (int j = 0; j <= i; ++j) {
       finite = finite && std::isfinite(H(i, j));
       *(*out)++ = H(i, j);
@@ -707,7 +709,6 @@ class OcpIpopt {
   class Transcription : public SparseNlp {
    public:
     using Jet2 = SecondOrderJet<kNw>;
-    using TerminalJet2 = SecondOrderJet<kNx>;
     enum class Kind { kPath, kInput, kState, kTerminal };
     // A general inequality row (anything but x_0 = x0 and the defects).
     struct Row {
@@ -1191,14 +1192,16 @@ class OcpIpopt {
             internal::AddCurvature(lambda[row_it->row], h2_[row_it->index], &H);
           }
         }
-        if (!internal::PutLowerTriangle(H, &out)) return false;
+        if (!internal::PutLowerTriangle<kNw>(H, &out)) return false;
       }
-      StateMatrix HN = StateMatrix::Zero();
-      for (int i = 0; i < kNx; ++i) xN2_[i] = TerminalJet2(x[StateColumn(N_) + i], i);
+      // The terminal functors on the stages' jets (u's part unseeded: one
+      // instantiation of the user's code serves both), H's leading block.
+      H.setZero();
+      for (int i = 0; i < kNx; ++i) xN2_[i] = Jet2(x[StateColumn(N_) + i], i);
       const double* pN = parameters[N_].data();
       if constexpr (kNrN > 0) {
         if (!eval_.problem().TerminalResidual(xN2_.data(), pN, rN2_.data())) return false;
-        for (int i = 0; i < kNrN; ++i) internal::AddCurvature(sigma * rN2_[i].a, sigma, rN2_[i], &HN);
+        for (int i = 0; i < kNrN; ++i) internal::AddCurvature(sigma * rN2_[i].a, sigma, rN2_[i], &H);
       }
       if constexpr (kNhN > 0) {
         bool evaluated = false;
@@ -1208,10 +1211,10 @@ class OcpIpopt {
             if (!eval_.problem().TerminalConstraint(xN2_.data(), pN, hN2_.data())) return false;
             evaluated = true;
           }
-          internal::AddCurvature(lambda[r.row], hN2_[r.index], &HN);
+          internal::AddCurvature(lambda[r.row], hN2_[r.index], &H);
         }
       }
-      if (!internal::PutLowerTriangle(HN, &out)) return false;
+      if (!internal::PutLowerTriangle<kNx>(H, &out)) return false;
       for (const Slack& s : slacks_) {
         if (s.l2 > 0.0) *out++ = sigma * s.l2;
       }
@@ -1242,9 +1245,9 @@ class OcpIpopt {
     Eigen::Matrix<Jet2, kNu, 1> wu_;
     Eigen::Matrix<Jet2, kNr, 1> r2_;
     Eigen::Matrix<Jet2, Evaluator::kNhs, 1> h2_;
-    Eigen::Matrix<TerminalJet2, kNx, 1> xN2_;
-    Eigen::Matrix<TerminalJet2, Evaluator::kNrNs, 1> rN2_;
-    Eigen::Matrix<TerminalJet2, Evaluator::kNhNs, 1> hN2_;
+    Eigen::Matrix<Jet2, kNx, 1> xN2_;
+    Eigen::Matrix<Jet2, Evaluator::kNrNs, 1> rN2_;
+    Eigen::Matrix<Jet2, Evaluator::kNhNs, 1> hN2_;
   };
 
   void ColdStart(const State& x0) {

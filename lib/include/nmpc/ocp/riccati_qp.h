@@ -47,6 +47,7 @@
 #include <Eigen/StdVector>
 
 #include "nmpc/common/small_cholesky.h"
+#include "nmpc/common/small_products.h"
 #include "nmpc/control/box_qp.h"
 
 namespace nmpc {
@@ -289,7 +290,7 @@ class RiccatiEngine {
     VecG g, dg, gamma, wsum, mult;
     VecX v, qx, gx, e;
     VecU qu, ru, sx, gu;
-    MatXX closed, Pc, SK, Pt;
+    MatXX closed, Pc, SK;
     MatXU PB;
     MatUU Quu;
     MatUX Qux, RK;
@@ -498,7 +499,7 @@ RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
   for (VecG* v : {&s_.g, &s_.dg, &s_.gamma, &s_.wsum, &s_.mult}) v->setZero(ng);
   for (VecX* v : {&s_.v, &s_.qx, &s_.gx, &s_.e}) v->setZero(nx);
   for (VecU* v : {&s_.qu, &s_.ru, &s_.sx, &s_.gu}) v->setZero(nu);
-  for (MatXX* m : {&s_.closed, &s_.Pc, &s_.SK, &s_.Pt}) m->setZero(nx, nx);
+  for (MatXX* m : {&s_.closed, &s_.Pc, &s_.SK}) m->setZero(nx, nx);
   s_.PB.setZero(nx, nu);
   s_.Quu.setZero(nu, nu);
   s_.Qux.setZero(nu, nx);
@@ -748,8 +749,8 @@ double RiccatiEngine<Nx, Nu, Ng>::DataScale() const {
 // g = C x + D u at the current iterate (rows of stage k).
 template <int Nx, int Nu, int Ng>
 void RiccatiEngine<Nx, Nu, Ng>::RowValues(int k, VecG* g) const {
-  g->noalias() = stages_[k].C * x_[k];
-  if (k < n_) g->noalias() += stages_[k].D * u_[k];
+  SetAx(stages_[k].C, x_[k], *g);
+  if (k < n_) AddAx(1.0, stages_[k].D, u_[k], *g);
 }
 
 // Zero start, interior slacks and multipliers. Returns the number of
@@ -898,18 +899,18 @@ void RiccatiEngine<Nx, Nu, Ng>::UpdateGradients() {
     const Stage& st = stages_[k];
     VecG& gamma = s_.gamma;
     gamma = -(w.lam.col(0) - w.et.col(0)) + (w.lam.col(1) - w.et.col(1));
-    w.qt.noalias() = st.Q * x_[k];
-    w.qt += st.q;
-    w.qt.noalias() += st.C.transpose() * gamma;
+    w.qt = st.q;
+    AddAx(1.0, st.Q, x_[k], w.qt);
+    AddAtx(1.0, st.C, gamma, w.qt);
     if (k < n_) {
-      w.qt.noalias() += st.S.transpose() * u_[k];
-      w.rt.noalias() = st.R * u_[k];
-      w.rt += st.r;
-      w.rt.noalias() += st.S * x_[k];
-      w.rt.noalias() += st.D.transpose() * gamma;
-      w.be.noalias() = st.A * x_[k];
-      w.be.noalias() += st.B * u_[k];
-      w.be += st.b - x_[k + 1];
+      AddAtx(1.0, st.S, u_[k], w.qt);
+      w.rt = st.r;
+      AddAx(1.0, st.R, u_[k], w.rt);
+      AddAx(1.0, st.S, x_[k], w.rt);
+      AddAtx(1.0, st.D, gamma, w.rt);
+      w.be = st.b - x_[k + 1];
+      AddAx(1.0, st.A, x_[k], w.be);
+      AddAx(1.0, st.B, u_[k], w.be);
     }
   }
   xbar0_work_ = xbar0_ - x_[0];
@@ -937,22 +938,25 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     Work& w = work_[k];
     const Stage& st = stages_[k];
     w.Qt = st.Q;
-    if (o.regularization > 0.0) w.Qt.diagonal().array() += o.regularization;
+    for (int i = 0; i < nx(); ++i) w.Qt(i, i) += o.regularization;
     if (k < n_) {
       w.St = st.S;
       w.Rt = st.R;
       w.Bw = st.B;
-      if (o.regularization > 0.0) w.Rt.diagonal().array() += o.regularization;
+      for (int i = 0; i < nu(); ++i) w.Rt(i, i) += o.regularization;
       if (masked) {
         // Held inputs leave the LQ problem: identity rows of R, zero rows
-        // of S and of the gradient, zero columns of B.
-        const auto f = w.free.array();
-        w.Rt.array().colwise() *= f;
-        w.Rt.array().rowwise() *= f.transpose();
-        w.Rt.diagonal().array() += 1.0 - f;
-        w.St.array().colwise() *= f;
-        w.Bw.array().rowwise() *= f.transpose();
-        w.rt.array() *= f;
+        // of S and of the gradient, zero columns of B (free: 1 or 0).
+        for (int j = 0; j < nu(); ++j) {
+          const double fj = w.free[j];
+          for (int i = 0; i < nu(); ++i) w.Rt(i, j) *= w.free[i] * fj;
+          w.Rt(j, j) += 1.0 - fj;
+          for (int i = 0; i < nx(); ++i) {
+            w.St(j, i) *= fj;
+            w.Bw(i, j) *= fj;
+          }
+          w.rt[j] *= fj;
+        }
       }
     }
     if (barrier && w.has.any()) {
@@ -987,7 +991,9 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     w.llt.compute(Quu);
     if (w.llt.info() != Eigen::Success) {
       // Rounding near a singular Quu: a relative shift, once.
-      Quu.diagonal().array() += 1e-12 * (1.0 + Quu.diagonal().cwiseAbs().maxCoeff());
+      double largest = 0.0;
+      for (int i = 0; i < nu(); ++i) largest = std::max(largest, std::abs(Quu(i, i)));
+      for (int i = 0; i < nu(); ++i) Quu(i, i) += 1e-12 * (1.0 + largest);
       w.llt.compute(Quu);
       if (w.llt.info() != Eigen::Success) return false;
     }
@@ -1014,11 +1020,19 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     s.SK.noalias() = w.St.transpose() * w.K;
     w.P = w.Qt;
     w.P.noalias() += w.K.transpose() * s.RK;
-    w.P += s.SK + s.SK.transpose();
     w.P.noalias() += s.closed.transpose().lazyProduct(s.Pc);
-    s.Pt = w.P.transpose();
-    w.P = 0.5 * (w.P + s.Pt);
-    if (!w.P.allFinite()) return false;
+    // + SK + SK', and symmetrised: P = (P + P') / 2.
+    bool finite = true;
+    for (int j = 0; j < nx(); ++j) {
+      for (int i = 0; i < j; ++i) {
+        const double v = 0.5 * (w.P(i, j) + w.P(j, i)) + (s.SK(i, j) + s.SK(j, i));
+        w.P(i, j) = w.P(j, i) = v;
+        finite = finite && std::isfinite(v);
+      }
+      w.P(j, j) += 2.0 * s.SK(j, j);
+      finite = finite && std::isfinite(w.P(j, j));
+    }
+    if (!finite) return false;
   }
   return true;
 }
@@ -1032,17 +1046,17 @@ double RiccatiEngine<Nx, Nu, Ng>::SimulateAndGradient(bool with_gradient) {
   double cost = 0.0;
   for (int k = 0; k <= n_; ++k) {
     const Stage& st = stages_[k];
-    s.qx.noalias() = st.Q * x_[k];
+    SetAx(st.Q, x_[k], s.qx);
     if (k < n_) {
-      s.ru.noalias() = st.R * u_[k];
-      s.sx.noalias() = st.S * x_[k];
+      SetAx(st.R, u_[k], s.ru);
+      SetAx(st.S, x_[k], s.sx);
       cost += 0.5 * (x_[k].dot(s.qx) + u_[k].dot(s.ru)) + u_[k].dot(s.sx) + st.q.dot(x_[k]) +
               st.r.dot(u_[k]);
-      s.qx.noalias() += st.S.transpose() * u_[k];
+      AddAtx(1.0, st.S, u_[k], s.qx);
       s.ru += s.sx;
-      x_[k + 1].noalias() = st.A * x_[k];
-      x_[k + 1].noalias() += st.B * u_[k];
-      x_[k + 1] += st.b;
+      x_[k + 1] = st.b;
+      AddAx(1.0, st.A, x_[k], x_[k + 1]);
+      AddAx(1.0, st.B, u_[k], x_[k + 1]);
       work_[k].rt = s.ru + st.r;
     } else {
       cost += 0.5 * x_[k].dot(s.qx) + st.q.dot(x_[k]);
@@ -1054,9 +1068,9 @@ double RiccatiEngine<Nx, Nu, Ng>::SimulateAndGradient(bool with_gradient) {
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     w.gu = w.rt;
-    w.gu.noalias() += stages_[k].B.transpose() * pi_[k + 1];
+    AddAtx(1.0, stages_[k].B, pi_[k + 1], w.gu);
     pi_[k] = w.qt;
-    pi_[k].noalias() += stages_[k].A.transpose() * pi_[k + 1];
+    AddAtx(1.0, stages_[k].A, pi_[k + 1], pi_[k]);
   }
   return cost;
 }
@@ -1071,19 +1085,20 @@ void RiccatiEngine<Nx, Nu, Ng>::VectorPass() {
     const Stage& st = stages_[k];
     const Work& nx = work_[k + 1];
     s.v = nx.p;
-    s.v.noalias() += nx.P * w.be;
+    AddAx(1.0, nx.P, w.be, s.v);
     s.qu = w.rt;
-    s.qu.noalias() += w.Bw.transpose() * s.v;
+    AddAtx(1.0, w.Bw, s.v, s.qu);
     s.qx = w.qt;
-    s.qx.noalias() += st.A.transpose() * s.v;
+    AddAtx(1.0, st.A, s.v, s.qx);
     if (w.use_inverse) {
-      w.kff.noalias() = -(w.Quu_inv * s.qu);
+      w.kff.setZero();
+      AddAx(-1.0, w.Quu_inv, s.qu, w.kff);
     } else {
       w.kff = -s.qu;
       w.llt.solveInPlace(w.kff);
     }
     w.p = s.qx;
-    w.p.noalias() += w.K.transpose() * s.qu;
+    AddAtx(1.0, w.K, s.qu, w.p);
   }
 }
 
@@ -1095,16 +1110,16 @@ void RiccatiEngine<Nx, Nu, Ng>::ForwardPass(bool delta) {
   work_[0].dx = xbar0_work_;
   for (int k = 0; k <= n_; ++k) {
     Work& w = work_[k];
-    w.pi_new.noalias() = w.P * w.dx;
-    w.pi_new += w.p;
+    w.pi_new = w.p;
+    AddAx(1.0, w.P, w.dx, w.pi_new);
     if (k == n_) break;
     const Stage& st = stages_[k];
-    w.du.noalias() = w.K * w.dx;
-    w.du += w.kff;
+    w.du = w.kff;
+    AddAx(1.0, w.K, w.dx, w.du);
     VecX& next = work_[k + 1].dx;
     next = w.be;
-    next.noalias() += st.A * w.dx;
-    next.noalias() += st.B * w.du;
+    AddAx(1.0, st.A, w.dx, next);
+    AddAx(1.0, st.B, w.du, next);
   }
   if (!delta) {
     for (int k = 0; k <= n_; ++k) {
@@ -1122,8 +1137,8 @@ void RiccatiEngine<Nx, Nu, Ng>::RecoverInequalitySteps() {
   for (int k = 0; k <= n_; ++k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
-    dg.noalias() = st.C * w.dx;
-    if (k < n_) dg.noalias() += st.D * w.du;
+    SetAx(st.C, w.dx, dg);
+    if (k < n_) AddAx(1.0, st.D, w.du, dg);
     RowValues(k, &g);
     for (int i = 0; i < ng(); ++i) {
       for (int side = 0; side < 2; ++side) {
@@ -1196,22 +1211,21 @@ void RiccatiEngine<Nx, Nu, Ng>::Residuals(RiccatiQpInfo* info) const {
     const Stage& st = stages_[k];
     const Work& w = work_[k];
     s.mult = w.lam.col(0) - w.lam.col(1);  // d/dg of -sum lam sign (g - b)
-    s.gx.noalias() = st.Q * x_[k];
-    s.gx += st.q;
-    s.gx.noalias() -= st.C.transpose() * s.mult;
-    s.gx -= pi_[k];
+    s.gx = st.q - pi_[k];
+    AddAx(1.0, st.Q, x_[k], s.gx);
+    AddAtx(-1.0, st.C, s.mult, s.gx);
     if (k < n_) {
-      s.gx.noalias() += st.S.transpose() * u_[k];
-      s.gx.noalias() += st.A.transpose() * pi_[k + 1];
-      s.gu.noalias() = st.R * u_[k];
-      s.gu.noalias() += st.S * x_[k];
-      s.gu += st.r;
-      s.gu.noalias() -= st.D.transpose() * s.mult;
-      s.gu.noalias() += st.B.transpose() * pi_[k + 1];
+      AddAtx(1.0, st.S, u_[k], s.gx);
+      AddAtx(1.0, st.A, pi_[k + 1], s.gx);
+      s.gu = st.r;
+      AddAx(1.0, st.R, u_[k], s.gu);
+      AddAx(1.0, st.S, x_[k], s.gu);
+      AddAtx(-1.0, st.D, s.mult, s.gu);
+      AddAtx(1.0, st.B, pi_[k + 1], s.gu);
       stat = std::max(stat, s.gu.template lpNorm<Eigen::Infinity>());
-      s.e.noalias() = st.A * x_[k];
-      s.e.noalias() += st.B * u_[k];
-      s.e += st.b - x_[k + 1];
+      s.e = st.b - x_[k + 1];
+      AddAx(1.0, st.A, x_[k], s.e);
+      AddAx(1.0, st.B, u_[k], s.e);
       eq = std::max(eq, s.e.template lpNorm<Eigen::Infinity>());
     }
     stat = std::max(stat, s.gx.template lpNorm<Eigen::Infinity>());

@@ -52,6 +52,7 @@
 #include <Eigen/Core>
 #include <Eigen/StdVector>
 
+#include "nmpc/common/small_products.h"
 #include "nmpc/ocp/constraints.h"
 #include "nmpc/ocp/problem.h"
 #include "nmpc/ocp/riccati_qp.h"
@@ -661,12 +662,12 @@ class SqpSolver {
       const Linearization& l = lin[k];
       if (k < n_) {
         typename Evaluator::Residual r = l.r;
-        r.noalias() += l.Jx * qp_.x(k);
-        r.noalias() += l.Ju * qp_.u(k);
+        internal::AddAx(1.0, l.Jx, qp_.x(k), r);
+        internal::AddAx(1.0, l.Ju, qp_.u(k), r);
         v += 0.5 * r.squaredNorm();
       } else if (kNrN > 0) {
         typename Evaluator::TerminalResidual r = l.rN;
-        r.noalias() += l.JxN * qp_.x(k);
+        internal::AddAx(1.0, l.JxN, qp_.x(k), r);
         v += 0.5 * r.squaredNorm();
       }
       const typename Qp::Stage& st = qp_.stage(k);
@@ -695,8 +696,10 @@ class SqpSolver {
         st.Q.noalias() = l.Jx.transpose().lazyProduct(l.Jx);
         st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
         st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
-        st.q.noalias() = l.Jx.transpose() * l.r;
-        st.r.noalias() = l.Ju.transpose() * l.r;
+        st.q.setZero();
+        internal::AddAtx(1.0, l.Jx, l.r, st.q);
+        st.r.setZero();
+        internal::AddAtx(1.0, l.Ju, l.r, st.r);
         for (int i = 0; i < kNh; ++i) {
           st.C.row(kRowH + i) = l.Hx.row(i);
           st.D.row(kRowH + i) = l.Hu.row(i);
@@ -704,7 +707,8 @@ class SqpSolver {
       } else {
         if constexpr (kNrN > 0) {
           st.Q.noalias() = l.JxN.transpose().lazyProduct(l.JxN);
-          st.q.noalias() = l.JxN.transpose() * l.rN;
+          st.q.setZero();
+          internal::AddAtx(1.0, l.JxN, l.rN, st.q);
         } else {
           st.Q.setZero();
           st.q.setZero();
@@ -797,17 +801,21 @@ class SqpSolver {
       const typename Qp::Stage& st = qp_.stage(k);
       const Eigen::Matrix<double, kNg, 1> mult = lam_[k].col(0) - lam_[k].col(1);
       if (k < n_) {
-        State gx = l.Jx.transpose() * l.r + l.A.transpose() * pi_[k + 1] - pi_[k];
-        Input gu = l.Ju.transpose() * l.r + l.B.transpose() * pi_[k + 1];
-        gx.noalias() -= st.C.transpose() * mult;
-        gu.noalias() -= st.D.transpose() * mult;
+        State gx = -pi_[k];
+        internal::AddAtx(1.0, l.Jx, l.r, gx);
+        internal::AddAtx(1.0, l.A, pi_[k + 1], gx);
+        internal::AddAtx(-1.0, st.C, mult, gx);
+        Input gu = Input::Zero();
+        internal::AddAtx(1.0, l.Ju, l.r, gu);
+        internal::AddAtx(1.0, l.B, pi_[k + 1], gu);
+        internal::AddAtx(-1.0, st.D, mult, gu);
         if (k > 0) stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
         stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
         eq = std::max(eq, (l.f - x_[k + 1]).template lpNorm<Eigen::Infinity>());
       } else {
         State gx = -pi_[k];
-        if constexpr (kNrN > 0) gx.noalias() += l.JxN.transpose() * l.rN;
-        gx.noalias() -= st.C.transpose() * mult;
+        if constexpr (kNrN > 0) internal::AddAtx(1.0, l.JxN, l.rN, gx);
+        internal::AddAtx(-1.0, st.C, mult, gx);
         stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
       }
       ForEachRow(l, x_, u_, k, [&](int row, double g, const InequalityBound& b) {

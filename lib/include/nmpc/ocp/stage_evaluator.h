@@ -4,7 +4,10 @@
 //   x_next = f(x, u, p),  A = df/dx,  B = df/du
 //   r      = r(x, u, p),  Jx, Ju
 //   h      = h(x, u, p),  Hx, Hu                  (if kNh > 0)
-// and at the terminal stage (Jets of width kNx) r_N, h_N and their dx.
+// and at the terminal stage r_N, h_N and their dx (on the same Jets, u's
+// part of the seed left out: one instantiation of a user's helpers, say a
+// forward kinematics shared by r and r_N, serves both; a Jet of width kNx
+// for the terminal took the Panda file 2 s more to compile).
 // A problem's own DynamicsJacobian replaces the Jets for f. Without
 // Jacobians (null pointers) every functor runs on doubles. Each call returns
 // false when a functor does or a value or derivative is not finite.
@@ -46,7 +49,6 @@ class StageEvaluator {
   using Terminal = Eigen::Matrix<double, kNhNs, 1>;
   using TerminalX = Eigen::Matrix<double, kNhNs, kNx>;
   using Jet = ceres::Jet<double, kNx + kNu>;
-  using TerminalJet = ceres::Jet<double, kNx>;
 
   explicit StageEvaluator(const Problem& problem) : problem_(problem) {}
   const Problem& problem() const { return problem_; }
@@ -105,7 +107,7 @@ class StageEvaluator {
       }
       return true;
     }
-    for (int i = 0; i < kNx; ++i) xt_[i] = TerminalJet(x[i], i);
+    for (int i = 0; i < kNx; ++i) xt_[i] = Jet(x[i], i);
     if constexpr (kNrN > 0) {
       if (!problem_.TerminalResidual(xt_.data(), p, rt_.data())) return false;
       if (!UnpackTerminal(rt_, r, Jx)) return false;
@@ -123,8 +125,8 @@ class StageEvaluator {
     if (!AllFinite(jets)) return false;
     for (int i = 0; i < jets.size(); ++i) {
       (*v)[i] = jets[i].a;
-      dx->row(i) = jets[i].v.template head<kNx>().transpose();
-      du->row(i) = jets[i].v.template tail<kNu>().transpose();
+      for (int j = 0; j < kNx; ++j) (*dx)(i, j) = jets[i].v[j];
+      for (int j = 0; j < kNu; ++j) (*du)(i, j) = jets[i].v[kNx + j];
     }
     return true;
   }
@@ -133,7 +135,8 @@ class StageEvaluator {
     if (!AllFinite(jets)) return false;
     for (int i = 0; i < jets.size(); ++i) {
       (*v)[i] = jets[i].a;
-      if (dx != nullptr) dx->row(i) = jets[i].v.transpose();
+      if (dx == nullptr) continue;
+      for (int j = 0; j < kNx; ++j) (*dx)(i, j) = jets[i].v[j];
     }
     return true;
   }
@@ -143,9 +146,9 @@ class StageEvaluator {
   Eigen::Matrix<Jet, kNu, 1> uj_;
   Eigen::Matrix<Jet, kNr, 1> rj_;
   Eigen::Matrix<Jet, kNhs, 1> hj_;
-  Eigen::Matrix<TerminalJet, kNx, 1> xt_;
-  Eigen::Matrix<TerminalJet, kNrNs, 1> rt_;
-  Eigen::Matrix<TerminalJet, kNhNs, 1> ht_;
+  Eigen::Matrix<Jet, kNx, 1> xt_;
+  Eigen::Matrix<Jet, kNrNs, 1> rt_;
+  Eigen::Matrix<Jet, kNhNs, 1> ht_;
 };
 
 }  // namespace nmpc
