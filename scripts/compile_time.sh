@@ -14,7 +14,8 @@
 # garbage-collected heap allocated (-ftime-report's TOTAL, in MB), which
 # does not drift with the machine's speed: a check of a change's size on a
 # machine too noisy to time it (it follows the front end's work, the
-# templates instantiated, more than the optimiser's).
+# templates instantiated, more than the optimiser's). One round then: the
+# figure is the same every time. g++ only (clang has no such total).
 set -euo pipefail
 cd "$(dirname "$0")/.."
 memory=0
@@ -28,20 +29,27 @@ examples="$(sed -n 's/^foreach(example \(.*\))$/\1/p' examples/CMakeLists.txt) p
 flags=(-O3 -DNDEBUG -std=gnu++17 -isystem /usr/include/eigen3 -isystem /usr/include/urdfdom
        -DNMPC_PANDA_URDF=\"\")  # the path panda_reach.cc is built with; unused here
 one() {  # $1 include dir, $2 file; prints "user wall" (or "MB"), or stops the script
-  local report=()
-  (( memory )) && report=(-ftime-report)
-  if ! /usr/bin/time -f "%U %e" -o "$old/time" "${CXX:-c++}" "${flags[@]}" "${report[@]}" \
-      -I"$1" -c "$2" -o "$old/x.o" 2> "$old/report"; then
+  local extra=()
+  if (( memory )); then extra=(-ftime-report); fi
+  if ! /usr/bin/time -f "%U %e" -o "$old/time" "${CXX:-c++}" "${flags[@]}" \
+      ${extra[@]+"${extra[@]}"} -I"$1" -c "$2" -o "$old/x.o" 2> "$old/report"; then
     cat "$old/report" >&2
     echo "compile_time.sh: $2 does not compile with the headers in $1" >&2
     return 2
   fi
   if (( memory )); then
     # " TOTAL : usr sys wall 1289M": the last field, in M (or k, G).
-    awk '$1 == "TOTAL" { v = $NF; u = substr(v, length(v)); v += 0;
-                         if (u == "k") v /= 1024; if (u == "G") v *= 1024; printf "%.0f MB\n", v }' \
-        "$old/report"
+    local mb
+    mb="$(awk '$1 == "TOTAL" { v = $NF; u = substr(v, length(v)); v += 0;
+                               if (u == "k") v /= 1024; if (u == "G") v *= 1024;
+                               printf "%.0f MB", v }' "$old/report")"
+    if [ -z "$mb" ]; then
+      echo "compile_time.sh: no memory total in ${CXX:-c++}'s -ftime-report (g++ only)" >&2
+      return 2
+    fi
+    echo "$mb"
   else
+    cat "$old/report" >&2  # the compiler's warnings, if any
     cat "$old/time"
   fi
 }

@@ -438,15 +438,26 @@ void CheckSmallProducts(int m, int n, std::mt19937* rng) {
     Eigen::Matrix<double, N, 1> z = x;
     internal::AddAtx(alpha, A, xt, z);
     EXPECT_LT((z - atx).template lpNorm<Eigen::Infinity>(), 1e-14) << m << "x" << n;
+    // Into segments of longer vectors: the entries around them untouched.
     Eigen::VectorXd longer = Eigen::VectorXd::Constant(m + 4, 7.0);
     longer.segment(2, m) = y0;
     internal::AddAx(alpha, A, x, longer.segment(2, m));
     EXPECT_LT((longer.segment(2, m) - ax).template lpNorm<Eigen::Infinity>(), 1e-14);
     EXPECT_TRUE((longer.head(2).array() == 7.0).all() && (longer.tail(2).array() == 7.0).all());
+    Eigen::VectorXd longer_t = Eigen::VectorXd::Constant(n + 4, 7.0);
+    longer_t.segment(2, n) = x;
+    internal::AddAtx(alpha, A, xt, longer_t.segment(2, n));
+    EXPECT_LT((longer_t.segment(2, n) - atx).template lpNorm<Eigen::Infinity>(), 1e-14);
+    EXPECT_TRUE((longer_t.head(2).array() == 7.0).all() &&
+                (longer_t.tail(2).array() == 7.0).all());
   }
   Eigen::Matrix<double, M, 1> y = Eigen::Matrix<double, M, 1>::Constant(m, 1e300);
   internal::SetAx(A, x, y);
   EXPECT_LT((y - A * x).template lpNorm<Eigen::Infinity>(), 1e-14) << m << "x" << n;
+  Eigen::VectorXd longer = Eigen::VectorXd::Constant(m + 4, 7.0);
+  internal::SetAx(A, x, longer.segment(2, m));
+  EXPECT_LT((longer.segment(2, m) - A * x).template lpNorm<Eigen::Infinity>(), 1e-14);
+  EXPECT_TRUE((longer.head(2).array() == 7.0).all() && (longer.tail(2).array() == 7.0).all());
 }
 
 TEST(SmallProducts, MatchEigensProducts) {

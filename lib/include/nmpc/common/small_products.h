@@ -5,9 +5,11 @@
 // its shape and its variant (transposed, assigned, added, subtracted), a
 // few milliseconds of compile time apiece in every file that holds a
 // problem; these are one function template per pair of types. With sizes
-// fixed at compile time g++ unrolls and vectorises the loops at -O3
-// (instructions against Eigen's products: docs/ocp.md). The matrix-matrix
-// products of the recursion stay Eigen's, which are faster there.
+// fixed at compile time g++ unrolls the loops at -O3 and vectorises
+// AddAx's column updates; AddAtx's sums stay in order (no reassociation
+// without -ffast-math), so it is slower than Eigen's A'x where the
+// columns are long (instructions: docs/ocp.md). The matrix-matrix products
+// of the recursion stay Eigen's, which are faster there.
 #ifndef NMPC_COMMON_SMALL_PRODUCTS_H_
 #define NMPC_COMMON_SMALL_PRODUCTS_H_
 

@@ -6,9 +6,7 @@
 //   h      = h(x, u, p),  Hx, Hu                  (if kNh > 0)
 // and at the terminal stage r_N, h_N and their dx (on the same Jets, u's
 // part of the seed left out: one instantiation of a user's helpers, say a
-// forward kinematics shared by r and r_N, serves both: with Jets of width
-// kNx for the terminal, g++ allocated 8 % more memory compiling the Panda
-// example, scripts/compile_time.sh --memory).
+// forward kinematics shared by r and r_N, serves both).
 // A problem's own DynamicsJacobian replaces the Jets for f. Without
 // Jacobians (null pointers) every functor runs on doubles. Each call returns
 // false when a functor does or a value or derivative is not finite.
