@@ -1197,10 +1197,10 @@ class OcpIpopt {
       // The terminal functors on the stages' jets (u's part unseeded: one
       // instantiation of the user's code serves both), H's leading block.
       H.setZero();
-      for (int i = 0; i < kNx; ++i) xN2_[i] = Jet2(x[StateColumn(N_) + i], i);
+      for (int i = 0; i < kNx; ++i) wx_[i] = Jet2(x[StateColumn(N_) + i], i);
       const double* pN = parameters[N_].data();
       if constexpr (kNrN > 0) {
-        if (!eval_.problem().TerminalResidual(xN2_.data(), pN, rN2_.data())) return false;
+        if (!eval_.problem().TerminalResidual(wx_.data(), pN, rN2_.data())) return false;
         for (int i = 0; i < kNrN; ++i) internal::AddCurvature(sigma * rN2_[i].a, sigma, rN2_[i], &H);
       }
       if constexpr (kNhN > 0) {
@@ -1208,7 +1208,7 @@ class OcpIpopt {
         for (const Row& r : rows_) {
           if (r.kind != Kind::kTerminal) continue;
           if (!evaluated) {
-            if (!eval_.problem().TerminalConstraint(xN2_.data(), pN, hN2_.data())) return false;
+            if (!eval_.problem().TerminalConstraint(wx_.data(), pN, hN2_.data())) return false;
             evaluated = true;
           }
           internal::AddCurvature(lambda[r.row], hN2_[r.index], &H);
@@ -1245,7 +1245,6 @@ class OcpIpopt {
     Eigen::Matrix<Jet2, kNu, 1> wu_;
     Eigen::Matrix<Jet2, kNr, 1> r2_;
     Eigen::Matrix<Jet2, Evaluator::kNhs, 1> h2_;
-    Eigen::Matrix<Jet2, kNx, 1> xN2_;
     Eigen::Matrix<Jet2, Evaluator::kNrNs, 1> rN2_;
     Eigen::Matrix<Jet2, Evaluator::kNhNs, 1> hN2_;
   };

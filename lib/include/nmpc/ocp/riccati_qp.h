@@ -317,6 +317,7 @@ class RiccatiEngine {
 
   double DataScale() const;
   void RowValues(int k, VecG* g) const;
+  void RowProduct(int k, const VecX& x, const VecU& u, VecG* g) const;
   int Initialize();
   double Complementarity() const;
   double ComplementarityAfter(double a) const;
@@ -749,8 +750,14 @@ double RiccatiEngine<Nx, Nu, Ng>::DataScale() const {
 // g = C x + D u at the current iterate (rows of stage k).
 template <int Nx, int Nu, int Ng>
 void RiccatiEngine<Nx, Nu, Ng>::RowValues(int k, VecG* g) const {
-  SetAx(stages_[k].C, x_[k], *g);
-  if (k < n_) AddAx(1.0, stages_[k].D, u_[k], *g);
+  RowProduct(k, x_[k], u_[k], g);
+}
+
+// g = C_k x + D_k u (u unused at the terminal stage k = N).
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::RowProduct(int k, const VecX& x, const VecU& u, VecG* g) const {
+  SetAx(stages_[k].C, x, *g);
+  if (k < n_) AddAx(1.0, stages_[k].D, u, *g);
 }
 
 // Zero start, interior slacks and multipliers. Returns the number of
@@ -1137,8 +1144,7 @@ void RiccatiEngine<Nx, Nu, Ng>::RecoverInequalitySteps() {
   for (int k = 0; k <= n_; ++k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
-    SetAx(st.C, w.dx, dg);
-    if (k < n_) AddAx(1.0, st.D, w.du, dg);
+    RowProduct(k, w.dx, w.du, &dg);
     RowValues(k, &g);
     for (int i = 0; i < ng(); ++i) {
       for (int side = 0; side < 2; ++side) {

@@ -106,13 +106,13 @@ class StageEvaluator {
       }
       return true;
     }
-    for (int i = 0; i < kNx; ++i) xt_[i] = Jet(x[i], i);
+    for (int i = 0; i < kNx; ++i) xj_[i] = Jet(x[i], i);
     if constexpr (kNrN > 0) {
-      if (!problem_.TerminalResidual(xt_.data(), p, rt_.data())) return false;
+      if (!problem_.TerminalResidual(xj_.data(), p, rt_.data())) return false;
       if (!UnpackTerminal(rt_, r, Jx)) return false;
     }
     if constexpr (kNhN > 0) {
-      if (!problem_.TerminalConstraint(xt_.data(), p, ht_.data())) return false;
+      if (!problem_.TerminalConstraint(xj_.data(), p, ht_.data())) return false;
       if (!UnpackTerminal(ht_, h, Hx)) return false;
     }
     return true;
@@ -145,7 +145,6 @@ class StageEvaluator {
   Eigen::Matrix<Jet, kNu, 1> uj_;
   Eigen::Matrix<Jet, kNr, 1> rj_;
   Eigen::Matrix<Jet, kNhs, 1> hj_;
-  Eigen::Matrix<Jet, kNx, 1> xt_;
   Eigen::Matrix<Jet, kNrNs, 1> rt_;
   Eigen::Matrix<Jet, kNhNs, 1> ht_;
 };
