@@ -668,8 +668,13 @@ TEST(OcpIpoptDerivatives, SecondOrderJetMatchesDifferencesOfFirstOrderJets) {
     b[i] -= h;
     fd.col(i) = (gradient(a).second - gradient(b).second) / (2 * h);
   }
-  EXPECT_LT((y.h - fd).cwiseAbs().maxCoeff(), 1e-8) << y.h << "\n" << fd;
-  EXPECT_LT((y.h - y.h.transpose()).norm(), 1e-14);
+  const Eigen::Matrix2d H = y.hessian();
+  EXPECT_LT((H - fd).cwiseAbs().maxCoeff(), 1e-8) << H << "\n" << fd;
+  // The packing: the lower triangle row by row.
+  EXPECT_EQ(y.h.size(), 3);
+  EXPECT_EQ(y.h[0], H(0, 0));
+  EXPECT_EQ(y.h[1], H(1, 0));
+  EXPECT_EQ(y.h[2], H(1, 1));
 }
 
 // ---------------------------------------------------------------------------

@@ -71,12 +71,15 @@
 namespace nmpc {
 
 // ---------------------------------------------------------------------------
-// A second-order forward-mode scalar: value a, gradient v and Hessian h
+// A second-order forward-mode scalar: value a, gradient v and Hessian H
 // with respect to N seeded inputs. Products propagate
 //   (a, v, H)(b, w, K) = (ab, a w + b v, a K + b H + v w' + w v'),
 // functions by the chain rule phi(a), phi' v, phi' H + phi'' v v'.
 // Exact to rounding, as a nested Jet would be, at about the same cost
-// (O(N^2) a operation).
+// (O(N^2) a operation). H is symmetric and kept as its lower triangle, row
+// by row (h[i (i + 1) / 2 + j] = H(i, j), j <= i: Ipopt's order of a
+// Hessian block), which does N (N + 1) / 2 of the N^2 entries' work;
+// hessian() gives the whole matrix.
 template <int N>
 struct SecondOrderJet;
 
@@ -98,16 +101,26 @@ EIGEN_DONT_INLINE void Scale(const SecondOrderJet<N>& x, double s, SecondOrderJe
 
 template <int N>
 struct SecondOrderJet {
+  static constexpr int kPacked = N * (N + 1) / 2;
   using Gradient = Eigen::Matrix<double, N, 1>;
   using Hessian = Eigen::Matrix<double, N, N>;
+  using PackedHessian = Eigen::Matrix<double, kPacked, 1>;
   double a = 0.0;
   Gradient v = Gradient::Zero();
-  Hessian h = Hessian::Zero();
+  PackedHessian h = PackedHessian::Zero();  // the lower triangle, row by row
 
   SecondOrderJet() = default;
   explicit SecondOrderJet(double value) : a(value) {}
   SecondOrderJet(double value, int k) : a(value) { v[k] = 1.0; }  // the k-th input
-  SecondOrderJet(double value, const Gradient& g, const Hessian& H) : a(value), v(g), h(H) {}
+
+  // The whole symmetric Hessian.
+  Hessian hessian() const {
+    Hessian H;
+    for (int i = 0, p = 0; i < N; ++i) {
+      for (int j = 0; j <= i; ++j, ++p) H(i, j) = H(j, i) = h[p];
+    }
+    return H;
+  }
 
   SecondOrderJet& operator+=(const SecondOrderJet& y) {
     ocp_ipopt_detail::Axpby(1.0, *this, 1.0, y, this);
@@ -145,7 +158,7 @@ EIGEN_DONT_INLINE void Axpby(double alpha, const SecondOrderJet<N>& x, double be
   for (int i = 0; i < N; ++i) out->v[i] = alpha * x.v[i] + beta * y.v[i];
   const double *xh = x.h.data(), *yh = y.h.data();
   double* oh = out->h.data();
-  for (int i = 0; i < N * N; ++i) oh[i] = alpha * xh[i] + beta * yh[i];
+  for (int p = 0; p < SecondOrderJet<N>::kPacked; ++p) oh[p] = alpha * xh[p] + beta * yh[p];
 }
 template <int N>
 EIGEN_DONT_INLINE void Scale(const SecondOrderJet<N>& x, double s, SecondOrderJet<N>* out) {
@@ -153,7 +166,7 @@ EIGEN_DONT_INLINE void Scale(const SecondOrderJet<N>& x, double s, SecondOrderJe
   for (int i = 0; i < N; ++i) out->v[i] = s * x.v[i];
   const double* xh = x.h.data();
   double* oh = out->h.data();
-  for (int i = 0; i < N * N; ++i) oh[i] = s * xh[i];
+  for (int p = 0; p < SecondOrderJet<N>::kPacked; ++p) oh[p] = s * xh[p];
 }
 template <int N>
 EIGEN_DONT_INLINE void Product(const SecondOrderJet<N>& x, const SecondOrderJet<N>& y,
@@ -166,9 +179,9 @@ EIGEN_DONT_INLINE void Product(const SecondOrderJet<N>& x, const SecondOrderJet<
   }
   const double *xh = x.h.data(), *yh = y.h.data();
   double* oh = out->h.data();
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < N; ++i) {
-      oh[i + N * j] = xa * yh[i + N * j] + ya * xh[i + N * j] + xv[i] * yv[j] + yv[i] * xv[j];
+  for (int i = 0, p = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j, ++p) {
+      oh[p] = xa * yh[p] + ya * xh[p] + xv[i] * yv[j] + yv[i] * xv[j];
     }
   }
   for (int i = 0; i < N; ++i) out->v[i] = xa * yv[i] + ya * xv[i];
@@ -181,8 +194,8 @@ EIGEN_DONT_INLINE SecondOrderJet<N> Chain(const SecondOrderJet<N>& x, double f, 
   SecondOrderJet<N> out;
   out.a = f;
   for (int i = 0; i < N; ++i) out.v[i] = df * x.v[i];
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < N; ++i) out.h(i, j) = df * x.h(i, j) + d2f * x.v[i] * x.v[j];
+  for (int i = 0, p = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j, ++p) out.h[p] = df * x.h[p] + d2f * x.v[i] * x.v[j];
   }
   return out;
 }
@@ -194,10 +207,10 @@ EIGEN_DONT_INLINE SecondOrderJet<N> Chain2(const SecondOrderJet<N>& x, const Sec
   SecondOrderJet<N> out;
   out.a = f;
   for (int i = 0; i < N; ++i) out.v[i] = fx * x.v[i] + fy * y.v[i];
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < N; ++i) {
-      out.h(i, j) = fx * x.h(i, j) + fy * y.h(i, j) + fxx * x.v[i] * x.v[j] +
-                    fyy * y.v[i] * y.v[j] + fxy * (x.v[i] * y.v[j] + y.v[i] * x.v[j]);
+  for (int i = 0, p = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j, ++p) {
+      out.h[p] = fx * x.h[p] + fy * y.h[p] + fxx * x.v[i] * x.v[j] + fyy * y.v[i] * y.v[j] +
+                 fxy * (x.v[i] * y.v[j] + y.v[i] * x.v[j]);
     }
   }
   return out;
@@ -460,33 +473,31 @@ namespace internal {
 // The Hessians' accumulations by plain loops (Eigen expressions here
 // instantiated dozens of class templates per problem for no speed: the
 // Hessian's cost is the second-order jets, and Ipopt's factorisation).
+// Each H below is a symmetric matrix packed as SecondOrderJet's h is.
 // H += w_h Hess r + w_v grad r grad r'.
 template <int N>
 void AddCurvature(double w_h, double w_v, const SecondOrderJet<N>& r,
-                  Eigen::Matrix<double, N, N>* H) {
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < N; ++i) (*H)(i, j) += w_h * r.h(i, j) + w_v * (r.v[i] * r.v[j]);
+                  typename SecondOrderJet<N>::PackedHessian* H) {
+  for (int i = 0, p = 0; i < N; ++i) {
+    for (int j = 0; j <= i; ++j, ++p) (*H)[p] += w_h * r.h[p] + w_v * (r.v[i] * r.v[j]);
   }
 }
 // H += w Hess r.
 template <int N>
-void AddCurvature(double w, const SecondOrderJet<N>& r, Eigen::Matrix<double, N, N>* H) {
-  for (int j = 0; j < N; ++j) {
-    for (int i = 0; i < N; ++i) (*H)(i, j) += w * r.h(i, j);
-  }
+void AddCurvature(double w, const SecondOrderJet<N>& r,
+                  typename SecondOrderJet<N>::PackedHessian* H) {
+  for (int p = 0; p < SecondOrderJet<N>::kPacked; ++p) (*H)[p] += w * r.h[p];
 }
-// The lower triangle of a symmetric H, row by row (Ipopt's Hessian values
-// of one block), to *out; false when an entry is not finite.
-// Of the leading M x M block (M <= N) with PutLowerTriangle<M>(H, out).
-template <int M, int N>
-bool PutLowerTriangle(const Eigen::Matrix<double, N, N>& H, double** out) {
-  static_assert(M <= N, "PutLowerTriangle: the block must fit in H");
+// The lower triangle of H's leading M x M block, row by row (Ipopt's
+// Hessian values of one block: the packing's first M (M + 1) / 2 entries),
+// to *out; false when an entry is not finite.
+template <int M, int P>
+bool PutLowerTriangle(const Eigen::Matrix<double, P, 1>& H, double** out) {
+  static_assert(M * (M + 1) / 2 <= P, "PutLowerTriangle: the block must fit in H");
   bool finite = true;
-  for (int i = 0; i < M; ++i) {
-    for (int j = 0; j <= i; ++j) {
-      finite = finite && std::isfinite(H(i, j));
-      *(*out)++ = H(i, j);
-    }
+  for (int p = 0; p < M * (M + 1) / 2; ++p) {
+    finite = finite && std::isfinite(H[p]);
+    *(*out)++ = H[p];
   }
   return finite;
 }
@@ -1168,7 +1179,7 @@ class OcpIpopt {
     // is then sigma sum_i (r_i Hess r_i + grad r_i grad r_i') + ...
     bool ExactHessian(const double* x, double sigma, const double* lambda, double* values) {
       double* out = values;
-      Eigen::Matrix<double, kNw, kNw> H;
+      typename Jet2::PackedHessian H;
       auto row_it = rows_.begin();
       ++evaluations;
       for (int k = 0; k < N_; ++k) {
