@@ -68,7 +68,8 @@ controllers:
     max_cpu_time: 1.0     # s per solve
     print_level: 0
     linear_solver: mumps
-    hessian: gauss-newton # or limited-memory
+    hessian: gauss-newton # or limited-memory; exact with multiple_shooting
+    transcription: condensed  # IpoptNmpc; multiple_shooting: OcpIpoptNmpc (docs/ocp.md)
     warm_start: true
     # options: {acceptable_iter: 3}   # any further Ipopt option by name
 

@@ -6,7 +6,9 @@
 # steps of the paper scenario at 20 % mismatch (the transient included),
 # per controller, with and without the torque limits. For the real-time
 # iterations it also counts the feedback phase alone; for ipopt_nmpc the
-# share of the instructions inside MUMPS' own code. Instruction counts
+# share of the instructions inside MUMPS' own code, and ipopt_nmpc again
+# transcribed by multiple shooting (OcpIpoptNmpc, Gauss-Newton and exact
+# Hessians, through a scenario file written on the fly). Instruction counts
 # repeat from run to run where wall-clock times on a shared machine do not:
 # they are what the docs compare designs by (docs/performance.md).
 #
@@ -74,9 +76,33 @@ if [[ $help == *ipopt_nmpc* ]]; then
     whole=$(instructions ipopt_nmpc "$scenario" '*::Step(*')
     inclusive=$(callgrind_annotate --inclusive=yes --threshold=100 "$work/cg.out" 2>/dev/null)
     share() {  # the inclusive percentage of the function named $1
-      echo "$inclusive" | awk -v f="$1" '$0 ~ (":" f " ") { gsub(/[(%)]/, "", $2); print $2; exit }'
+      awk -v f="$1" '$0 ~ (":" f " ") { gsub(/[(%)]/, "", $2); print $2; exit }' <<<"$inclusive"
     }
     printf '%-12s %-16s %14s   MUMPS %s %%, save/restore %s %%\n' ipopt_nmpc "$scenario" \
       "$whole" "$(share dmumps_c)" "$(share __dmumps_save_restore_MOD_dmumps_save_restore_structure)"
+  done
+  # The same problem on the optimal-control layer (OcpIpoptNmpc, by a
+  # scenario file's controllers.ipopt_nmpc.transcription; docs/ocp.md).
+  echo "== ipopt_nmpc transcribed by multiple shooting (OcpIpoptNmpc): instructions per"
+  echo "   step with the Gauss-Newton and the exact Hessian, and the exact one's share"
+  echo "   inside its Hessian (the second-order jets) and inside MUMPS"
+  printf '%-12s %-16s %14s\n' hessian scenario "whole step"
+  for scenario in paper torque_limited; do
+    limit=""
+    [ "$scenario" = torque_limited ] && limit="torque_limit: [25, 7]"
+    for hessian in gauss-newton exact; do
+      file="$work/${scenario}_ms_${hessian}.yaml"
+      printf 'name: %s_ms\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: multiple_shooting, hessian: %s}\n' \
+        "$scenario" "$limit" "$hessian" >"$file"
+      whole=$(instructions ipopt_nmpc "$file" '*::Step(*')
+      if [ "$hessian" = exact ]; then
+        inclusive=$(callgrind_annotate --inclusive=yes --threshold=100 "$work/cg.out" 2>/dev/null)
+        hess=$(awk '/Transcription::EvalHessian\(/ { gsub(/[(%)]/, "", $2); print $2; exit }' <<<"$inclusive")
+        printf '%-12s %-16s %14s   Hessian %s %%, MUMPS %s %%\n' "$hessian" "$scenario" "$whole" \
+          "$hess" "$(share dmumps_c)"
+      else
+        printf '%-12s %-16s %14s\n' "$hessian" "$scenario" "$whole"
+      fi
+    done
   done
 fi

@@ -144,6 +144,20 @@ if(NMPC_BUILD_APPS)
                    "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep_scenario.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep_scenario_limited.yaml"
                    "-DCONTROLLERS=${sweep_controllers}"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.cmake)
+  if(NMPC_WITH_IPOPT)
+    # ipopt_nmpc's two transcriptions in nmpc_compare; the whole 10 s (the
+    # pinned figures) in the Release build, 1 s under the sanitizers.
+    if(NMPC_SANITIZE)
+      set(transcription_args -DDURATION=1 -DPINNED=OFF)
+    else()
+      set(transcription_args -DDURATION=10 -DPINNED=ON)
+    endif()
+    add_test(NAME app.compare.ipopt_transcriptions
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/ipopt_transcriptions ${transcription_args}
+                     "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting_limited.yaml"
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_transcriptions.cmake)
+  endif()
   add_test(NAME readme.scenario_example
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DREADME=${PROJECT_SOURCE_DIR}/docs/scenarios_and_sweeps.md

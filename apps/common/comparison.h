@@ -23,6 +23,7 @@
 #include <map>
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -30,6 +31,7 @@
 #include "nmpc/sim/closed_loop.h"
 #ifdef NMPC_HAVE_IPOPT
 #include "nmpc/ipopt/ipopt_nmpc.h"
+#include "nmpc/ipopt/ocp_ipopt_nmpc.h"
 #endif
 
 namespace nmpc::apps {
@@ -55,6 +57,20 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
       if (gps == nullptr) throw std::invalid_argument("controller '" + name + "' needs GP models");
       o.ipopt.integer_options.emplace("acceptable_iter", 1);
       forward = gps->template ForwardCorrection<Model>();
+    }
+    if constexpr (std::is_same_v<Model, TwoLinkArm>) {
+      if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting) {
+        auto c = std::make_unique<OcpIpoptNmpc<Model>>(
+            nominal, o,
+            o.exact_hessian ? OcpIpoptOptions::Hessian::kExact
+                            : OcpIpoptOptions::Hessian::kGaussNewton,
+            forward);
+        c->set_name(name);
+        return c;
+      }
+    } else if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
+      throw std::invalid_argument("controller '" + name +
+                                  "': multiple shooting only for the two-link arm");
     }
     auto c = std::make_unique<IpoptNmpc<Model>>(nominal, o, forward);
     c->set_name(name);

@@ -84,6 +84,8 @@ TEST_P(ShippedScenario, EqualsTheBuiltInScenario) {
   EXPECT_EQ(fi.print_level, bi.print_level);
   EXPECT_EQ(fi.linear_solver, bi.linear_solver);
   EXPECT_EQ(fi.hessian, bi.hessian);
+  EXPECT_EQ(f.ipopt_nmpc.transcription, b.ipopt_nmpc.transcription);
+  EXPECT_EQ(f.ipopt_nmpc.exact_hessian, b.ipopt_nmpc.exact_hessian);
   EXPECT_EQ(fi.warm_start, bi.warm_start);
   EXPECT_EQ(fi.warm_start_push, bi.warm_start_push);
   EXPECT_EQ(fi.warm_start_mu, bi.warm_start_mu);
@@ -261,8 +263,13 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"controllers: {lqr: {}}", "controllers.lqr: unknown key"},
         Malformed{"controllers: {mpc: {inverse_in_prediction: maybe}}",
                   "controllers.mpc.inverse_in_prediction: expected true or false"},
+        Malformed{"controllers: {ipopt_nmpc: {hessian: newton}}",
+                  "controllers.ipopt_nmpc.hessian: 'newton' is not one of"},
         Malformed{"controllers: {ipopt_nmpc: {hessian: exact}}",
-                  "controllers.ipopt_nmpc.hessian: 'exact' is not one of"},
+                  "controllers.ipopt_nmpc.hessian: 'exact' needs transcription: "
+                  "multiple_shooting"},
+        Malformed{"controllers: {ipopt_nmpc: {transcription: direct}}",
+                  "controllers.ipopt_nmpc.transcription: 'direct' is not one of"},
         Malformed{"mismatch: [{delta: 0.1, factors: {m1: 2}}]",
                   "mismatch[0]: give exactly one of delta, factors, random"},
         Malformed{"mismatch: [{factors: {g: 2}}]", "mismatch[0].factors.g: unknown key"},
@@ -288,6 +295,38 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"[1, 2", "YAML: "},
         Malformed{"- 1\n- 2", "(top level): expected a map of keys"},
         Malformed{"controllers: {nmpc: {armijo: 0.7}}", "controllers.nmpc.armijo: 0.7 is out"}));
+
+// ipopt_nmpc's transcription and Hessian: multiple shooting takes the exact
+// Hessian (Ipopt's own setting then stays Gauss-Newton's "exact" mode), the
+// condensed one the other two.
+TEST(ScenarioFile, IpoptTranscriptionAndHessian) {
+  using T = IpoptNmpcOptions::Transcription;
+  const ArmScenario d = ParseArmScenario("name: d\n", "d.yaml");
+  EXPECT_EQ(d.ipopt_nmpc.transcription, T::kCondensed);
+  EXPECT_FALSE(d.ipopt_nmpc.exact_hessian);
+  const ArmScenario e = ParseArmScenario(
+      "controllers: {ipopt_nmpc: {transcription: multiple_shooting, hessian: exact}}\n", "e.yaml");
+  EXPECT_EQ(e.ipopt_nmpc.transcription, T::kMultipleShooting);
+  EXPECT_TRUE(e.ipopt_nmpc.exact_hessian);
+  EXPECT_EQ(e.ipopt_nmpc.ipopt.hessian, "gauss-newton");
+  const ArmScenario l = ParseArmScenario(
+      "controllers: {ipopt_nmpc: {transcription: multiple_shooting, hessian: limited-memory}}\n",
+      "l.yaml");
+  EXPECT_FALSE(l.ipopt_nmpc.exact_hessian);
+  EXPECT_EQ(l.ipopt_nmpc.ipopt.hessian, "limited-memory");
+#ifdef NMPC_HAVE_IPOPT  // IsValid is in nmpc::ipopt
+  std::string why;
+  EXPECT_TRUE(e.ipopt_nmpc.IsValid(2, &why)) << why;
+  IpoptNmpcOptions bad = e.ipopt_nmpc;
+  bad.transcription = T::kCondensed;
+  EXPECT_FALSE(bad.IsValid(2, &why));
+  EXPECT_NE(why.find("needs transcription multiple_shooting"), std::string::npos) << why;
+  bad = e.ipopt_nmpc;
+  bad.ipopt.hessian = "limited-memory";
+  EXPECT_FALSE(bad.IsValid(2, &why));
+  EXPECT_NE(why.find("exclude each other"), std::string::npos) << why;
+#endif
+}
 
 // The GPs learn on the scenario's plant (its substeps, from its start)
 // against the GP controllers' prediction map (controllers.nmpc.substeps).
@@ -438,6 +477,9 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{NMPC_ROBOT "gp: {excitation: {scale: [1, -1, 1]}}",
                   "gp.excitation.scale[1]: -1 is out of range"},
         Malformed{NMPC_ROBOT "start: {q: [0, 0]}", "start.q: expected a list of 3 numbers"},
+        Malformed{NMPC_ROBOT "controllers: {ipopt_nmpc: {transcription: multiple_shooting}}",
+                  "controllers.ipopt_nmpc.transcription: 'multiple_shooting' is not one of "
+                  "condensed"},
         Malformed{NMPC_ROBOT "duration: 0.001", "duration: must hold 1 to 1e8 periods of dt"},
         Malformed{NMPC_ROBOT "gp: {excitation: {scale: [1, .inf, 1]}}",
                   "gp.excitation.scale[1]: .inf is out of range"},

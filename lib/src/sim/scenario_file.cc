@@ -469,7 +469,9 @@ void ReadPrediction(Map& m, PredictionOptions* o, int joints) {
   m.Numbers("R", &o->weights.input, joints, kPositive);
 }
 
-void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints) {
+// `arm`: the two-link arm's scenario, whose ipopt_nmpc may also be
+// transcribed by multiple shooting (IpoptNmpcOptions::transcription).
+void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints, bool arm) {
   ReadPrediction(m, o, joints);
   IpoptOptions& i = o->ipopt;
   m.Real("tolerance", &i.tolerance, kPositive);
@@ -477,7 +479,22 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints) {
   m.Real("max_cpu_time", &i.max_cpu_time, kPositive);
   m.Integer("print_level", &i.print_level, 0, 12);
   m.Word("linear_solver", &i.linear_solver, {});
-  m.Word("hessian", &i.hessian, {"gauss-newton", "limited-memory"});
+  using T = IpoptNmpcOptions::Transcription;
+  std::string transcription = o->transcription == T::kCondensed ? "condensed" : "multiple_shooting";
+  if (arm) {
+    m.Word("transcription", &transcription, {"condensed", "multiple_shooting"});
+  } else {
+    m.Word("transcription", &transcription, {"condensed"});  // the chains': IpoptNmpc only
+  }
+  o->transcription = transcription == "condensed" ? T::kCondensed : T::kMultipleShooting;
+  std::string hessian = o->exact_hessian ? "exact" : i.hessian;
+  if (m.Word("hessian", &hessian, {"gauss-newton", "limited-memory", "exact"}) &&
+      hessian == "exact" && o->transcription != T::kMultipleShooting) {
+    Fail(m.where(), m.Get("hessian").Mark(), m.Key("hessian"),
+         "'exact' needs transcription: multiple_shooting");
+  }
+  o->exact_hessian = hessian == "exact" && o->transcription == T::kMultipleShooting;
+  i.hessian = o->exact_hessian ? "gauss-newton" : hessian;
   m.Bool("warm_start", &i.warm_start);
   m.Real("warm_start_push", &i.warm_start_push, kPositive);
   m.Real("warm_start_mu", &i.warm_start_mu, kPositive);
@@ -509,7 +526,7 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints) {
 }
 
 void ReadControllers(Map& m, ArmControllerOptions* controllers, IpoptNmpcOptions* ipopt,
-                     int joints) {
+                     int joints, bool arm) {
   YAML::Node n;
   if (SubMap(m, "pd_id", &n)) {
     Map c(m.where(), n, m.Key("pd_id"));
@@ -543,7 +560,7 @@ void ReadControllers(Map& m, ArmControllerOptions* controllers, IpoptNmpcOptions
   }
   if (SubMap(m, "ipopt_nmpc", &n)) {
     Map c(m.where(), n, m.Key("ipopt_nmpc"));
-    ReadIpopt(c, ipopt, joints);
+    ReadIpopt(c, ipopt, joints, arm);
   }
   m.Finish();
 }
@@ -685,7 +702,7 @@ ArmScenario ParseArmScenario(const std::string& yaml, const std::string& source)
   if (SubMap(top, "controllers", &n)) {
     controllers_mark = n.Mark();
     Map m(w, n, "controllers");
-    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, 2);
+    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, 2, true);
   }
   if (SubMap(top, "gp", &n)) {
     Map m(w, n, "gp");
@@ -830,7 +847,7 @@ ChainScenario ParseChainScenario(const std::string& yaml, const std::string& sou
   if (SubMap(top, "controllers", &n)) {
     controllers_mark = n.Mark();
     Map m(w, n, "controllers");
-    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, nq);
+    ReadControllers(m, &s.controllers, &s.ipopt_nmpc, nq, false);
   }
   s.excitation_centre = s.offset;
   s.excitation_scale = Eigen::VectorXd::Constant(nq, 0.5);

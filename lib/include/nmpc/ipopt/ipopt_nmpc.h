@@ -55,6 +55,15 @@ struct IpoptNmpcOptions : PredictionOptions {
   // The paper's NMPC tuning, as GaussNewtonNmpcOptions; torque_limit: bounds.
   IpoptNmpcOptions() { weights = GaussNewtonNmpcOptions{}.weights; }
   IpoptOptions ipopt;
+  // How nmpc_compare builds ipopt_nmpc and gp_ipopt_nmpc for the two-link
+  // arm (apps/common/comparison.h; these two fields are read nowhere else):
+  // kCondensed (default) is IpoptNmpc below (single shooting: the torques
+  // only, dense); kMultipleShooting is OcpIpoptNmpc (ocp_ipopt_nmpc.h: the
+  // optimal-control layer's transcription, sparse), with the exact Hessian
+  // of the Lagrangian when exact_hessian. The two reach the same optimum.
+  enum class Transcription { kCondensed, kMultipleShooting };
+  Transcription transcription = Transcription::kCondensed;
+  bool exact_hessian = false;  // needs kMultipleShooting and ipopt.hessian "gauss-newton"
 
   bool IsValid(int joints, std::string* why) const;
 };
