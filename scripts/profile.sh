@@ -99,7 +99,7 @@ if [[ $help == *ipopt_nmpc* ]]; then
         inclusive=$(callgrind_annotate --inclusive=yes --threshold=100 "$work/cg.out" 2>/dev/null)
         hess=$(awk '/Transcription::EvalHessian\(/ { gsub(/[(%)]/, "", $2); print $2; exit }' <<<"$inclusive")
         printf '%-12s %-16s %14s   Hessian %s %%, MUMPS %s %%\n' "$hessian" "$scenario" "$whole" \
-          "$hess" "$(share dmumps_c)"
+          "${hess:-?}" "$(share dmumps_c)"
       else
         printf '%-12s %-16s %14s\n' "$hessian" "$scenario" "$whole"
       fi

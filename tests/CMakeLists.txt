@@ -146,7 +146,7 @@ if(NMPC_BUILD_APPS)
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.cmake)
   if(NMPC_WITH_IPOPT)
     # ipopt_nmpc's two transcriptions in nmpc_compare; the whole 10 s (the
-    # pinned figures) in the Release build, 1 s under the sanitizers.
+    # pinned figures) without the sanitizers, 1 s with them.
     if(NMPC_SANITIZE)
       set(transcription_args -DDURATION=1 -DPINNED=OFF)
     else()

@@ -60,11 +60,7 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
     }
     if constexpr (std::is_same_v<Model, TwoLinkArm>) {
       if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting) {
-        auto c = std::make_unique<OcpIpoptNmpc<Model>>(
-            nominal, o,
-            o.exact_hessian ? OcpIpoptOptions::Hessian::kExact
-                            : OcpIpoptOptions::Hessian::kGaussNewton,
-            forward);
+        auto c = std::make_unique<OcpIpoptNmpc<Model>>(nominal, o, forward);
         c->set_name(name);
         return c;
       }

@@ -72,10 +72,8 @@ std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name,
     // The same problem on the OCP layer (multiple shooting, sparse).
     nmpc::IpoptNmpcOptions o;
     o.torque_limit = limit;
-    return std::make_unique<nmpc::OcpIpoptNmpc<TwoLinkArm>>(
-        Nominal(), o,
-        name == "ipopt_nmpc_ocp" ? nmpc::OcpIpoptOptions::Hessian::kGaussNewton
-                                 : nmpc::OcpIpoptOptions::Hessian::kExact);
+    o.exact_hessian = name == "ipopt_nmpc_ocp_exact";
+    return std::make_unique<nmpc::OcpIpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
 #endif
   const bool gps = nmpc::NeedsGps(name);

@@ -13,20 +13,19 @@
 namespace nmpc {
 namespace {
 
-using Hessian = OcpIpoptOptions::Hessian;
-
-void ExpectIndependentFigures(Hessian h, const char* label) {
+void ExpectIndependentFigures(bool exact_hessian, const char* label) {
   testing::ExpectIndependentFigures(
-      [h](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+      [exact_hessian](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
         IpoptNmpcOptions o;
         o.torque_limit = limit;
-        return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o, h);
+        o.exact_hessian = exact_hessian;
+        return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o);
       },
       label);
 }
 
 TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
-  ExpectIndependentFigures(Hessian::kExact, "exact Hessian");
+  ExpectIndependentFigures(true, "exact Hessian");
 }
 
 // The same with the Gauss-Newton Hessian, in the Release build only: under
@@ -34,7 +33,7 @@ TEST(OcpIpoptNmpc, ClosedLoopMatchesTwoIndependentSolvers) {
 // the Gauss-Newton transcription with IpoptNmpc step by step, below).
 #if !defined(__SANITIZE_ADDRESS__)
 TEST(OcpIpoptNmpc, GaussNewtonClosedLoopMatchesTwoIndependentSolvers) {
-  ExpectIndependentFigures(Hessian::kGaussNewton, "Gauss-Newton Hessian");
+  ExpectIndependentFigures(false, "Gauss-Newton Hessian");
 }
 #endif
 
@@ -46,7 +45,7 @@ TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
     IpoptNmpcOptions o;
     o.torque_limit = ScenarioTorqueLimit(scenario);
     const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
-    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, Hessian::kGaussNewton);
+    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o);  // Gauss-Newton Hessian
     IpoptNmpc<TwoLinkArm> dense(nominal, o);
     EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp");
     const auto a = testing::RunScenarioLoop(&ocp, scenario, 300);
@@ -81,6 +80,33 @@ TEST(OcpIpoptNmpc, BadInputGivesAStatusAndAFallbackWithinLimits) {
   IpoptNmpcOptions bad;
   bad.horizon = 0;
   EXPECT_THROW(OcpIpoptNmpc<TwoLinkArm>(TwoLinkArm(), bad), std::invalid_argument);
+}
+
+// The exact Hessian is OcpIpoptNmpc's: IpoptNmpc refuses it and the
+// multiple-shooting transcription, naming the class to use; the exact
+// Hessian and Ipopt's limited-memory one exclude each other.
+TEST(OcpIpoptNmpc, OptionsNameTheClassThatHasThem) {
+  auto message = [](const IpoptNmpcOptions& o) {
+    try {
+      IpoptNmpc<TwoLinkArm> c(TwoLinkArm(), o);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("(nothing thrown)");
+  };
+  IpoptNmpcOptions exact;
+  exact.exact_hessian = true;
+  EXPECT_NE(message(exact).find("no exact Hessian; OcpIpoptNmpc has"), std::string::npos)
+      << message(exact);
+  IpoptNmpcOptions shooting;
+  shooting.transcription = IpoptNmpcOptions::Transcription::kMultipleShooting;
+  EXPECT_NE(message(shooting).find("multiple shooting is OcpIpoptNmpc"), std::string::npos)
+      << message(shooting);
+  OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(), exact);
+  EXPECT_EQ(c.name(), "ipopt_nmpc_ocp_exact");
+  IpoptNmpcOptions both = exact;
+  both.ipopt.hessian = "limited-memory";
+  EXPECT_THROW(OcpIpoptNmpc<TwoLinkArm>(TwoLinkArm(), both), std::invalid_argument);
 }
 
 }  // namespace

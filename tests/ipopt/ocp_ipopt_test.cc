@@ -670,11 +670,40 @@ TEST(OcpIpoptDerivatives, SecondOrderJetMatchesDifferencesOfFirstOrderJets) {
   }
   const Eigen::Matrix2d H = y.hessian();
   EXPECT_LT((H - fd).cwiseAbs().maxCoeff(), 1e-8) << H << "\n" << fd;
-  // The packing: the lower triangle row by row.
-  EXPECT_EQ(y.h.size(), 3);
-  EXPECT_EQ(y.h[0], H(0, 0));
-  EXPECT_EQ(y.h[1], H(1, 0));
-  EXPECT_EQ(y.h[2], H(1, 1));
+}
+
+// The packed Hessian is the lower triangle row by row (the order of
+// Ipopt's Hessian values, which ExactHessian copies as it is): with three
+// inputs, entry by entry against central differences of ceres::Jet
+// gradients. (Column by column would put (2, 0) second.)
+TEST(OcpIpoptDerivatives, SecondOrderJetPacksTheLowerTriangleRowByRow) {
+  auto f = [](const auto* x) {
+    using std::exp;
+    using std::sin;
+    return sin(x[0]) * x[2] * x[2] + x[1] * x[2] * exp(0.5 * x[0]) + x[0] * x[1] * x[1];
+  };
+  const Eigen::Vector3d x(0.4, -0.7, 1.3);
+  SecondOrderJet<3> xs[3] = {SecondOrderJet<3>(x[0], 0), SecondOrderJet<3>(x[1], 1),
+                             SecondOrderJet<3>(x[2], 2)};
+  const SecondOrderJet<3> y = f(xs);
+  auto gradient = [&f](const Eigen::Vector3d& at) {
+    using J = ceres::Jet<double, 3>;
+    J xj[3] = {J(at[0], 0), J(at[1], 1), J(at[2], 2)};
+    return Eigen::Vector3d(f(xj).v);
+  };
+  Eigen::Matrix3d fd;
+  const double step = 1e-6;
+  for (int i = 0; i < 3; ++i) {
+    Eigen::Vector3d a = x, b = x;
+    a[i] += step;
+    b[i] -= step;
+    fd.col(i) = (gradient(a) - gradient(b)) / (2 * step);
+  }
+  const int rows[6] = {0, 1, 1, 2, 2, 2}, cols[6] = {0, 0, 1, 0, 1, 2};
+  ASSERT_EQ(y.h.size(), 6);
+  for (int p = 0; p < 6; ++p) {
+    EXPECT_NEAR(y.h[p], fd(rows[p], cols[p]), 1e-8) << "packed entry " << p;
+  }
 }
 
 // ---------------------------------------------------------------------------

@@ -266,7 +266,7 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"controllers: {ipopt_nmpc: {hessian: newton}}",
                   "controllers.ipopt_nmpc.hessian: 'newton' is not one of"},
         Malformed{"controllers: {ipopt_nmpc: {hessian: exact}}",
-                  "controllers.ipopt_nmpc.hessian: 'exact' needs transcription: "
+                  "controllers.ipopt_nmpc.hessian: the exact Hessian needs transcription: "
                   "multiple_shooting"},
         Malformed{"controllers: {ipopt_nmpc: {transcription: direct}}",
                   "controllers.ipopt_nmpc.transcription: 'direct' is not one of"},
@@ -318,10 +318,6 @@ TEST(ScenarioFile, IpoptTranscriptionAndHessian) {
   std::string why;
   EXPECT_TRUE(e.ipopt_nmpc.IsValid(2, &why)) << why;
   IpoptNmpcOptions bad = e.ipopt_nmpc;
-  bad.transcription = T::kCondensed;
-  EXPECT_FALSE(bad.IsValid(2, &why));
-  EXPECT_NE(why.find("needs transcription multiple_shooting"), std::string::npos) << why;
-  bad = e.ipopt_nmpc;
   bad.ipopt.hessian = "limited-memory";
   EXPECT_FALSE(bad.IsValid(2, &why));
   EXPECT_NE(why.find("exclude each other"), std::string::npos) << why;
@@ -480,6 +476,8 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{NMPC_ROBOT "controllers: {ipopt_nmpc: {transcription: multiple_shooting}}",
                   "controllers.ipopt_nmpc.transcription: 'multiple_shooting' is not one of "
                   "condensed"},
+        Malformed{NMPC_ROBOT "controllers: {ipopt_nmpc: {hessian: exact}}",
+                  "controllers.ipopt_nmpc.hessian: 'exact' is not one of gauss-newton"},
         Malformed{NMPC_ROBOT "duration: 0.001", "duration: must hold 1 to 1e8 periods of dt"},
         Malformed{NMPC_ROBOT "gp: {excitation: {scale: [1, .inf, 1]}}",
                   "gp.excitation.scale[1]: .inf is out of range"},

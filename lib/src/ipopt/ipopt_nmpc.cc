@@ -11,10 +11,6 @@ bool IpoptNmpcOptions::IsValid(int joints, std::string* why) const {
     if (why) *why = "transcription must be kCondensed or kMultipleShooting";
     return false;
   }
-  if (exact_hessian && transcription != Transcription::kMultipleShooting) {
-    if (why) *why = "the exact Hessian needs transcription multiple_shooting";
-    return false;
-  }
   if (exact_hessian && ipopt.hessian != "gauss-newton") {
     if (why) *why = "the exact Hessian and hessian = '" + ipopt.hessian + "' exclude each other";
     return false;

@@ -487,14 +487,19 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints, bool arm) {
     m.Word("transcription", &transcription, {"condensed"});  // the chains': IpoptNmpc only
   }
   o->transcription = transcription == "condensed" ? T::kCondensed : T::kMultipleShooting;
-  std::string hessian = o->exact_hessian ? "exact" : i.hessian;
-  if (m.Word("hessian", &hessian, {"gauss-newton", "limited-memory", "exact"}) &&
-      hessian == "exact" && o->transcription != T::kMultipleShooting) {
-    Fail(m.where(), m.Get("hessian").Mark(), m.Key("hessian"),
-         "'exact' needs transcription: multiple_shooting");
+  // hessian: Ipopt's own two, or (multiple shooting) OcpIpoptNmpc's exact one.
+  std::string hessian = i.hessian;
+  if (m.Word("hessian", &hessian,
+             arm ? std::vector<std::string>{"gauss-newton", "limited-memory", "exact"}
+                 : std::vector<std::string>{"gauss-newton", "limited-memory"})) {
+    o->exact_hessian = hessian == "exact";
+    if (!o->exact_hessian) i.hessian = hessian;
   }
-  o->exact_hessian = hessian == "exact" && o->transcription == T::kMultipleShooting;
-  i.hessian = o->exact_hessian ? "gauss-newton" : hessian;
+  if (o->exact_hessian && o->transcription != T::kMultipleShooting) {
+    const std::string key = m.Get("hessian").IsDefined() ? "hessian" : "transcription";
+    Fail(m.where(), m.Get(key).IsDefined() ? m.Get(key).Mark() : m.mark(), m.Key(key),
+         "the exact Hessian needs transcription: multiple_shooting");
+  }
   m.Bool("warm_start", &i.warm_start);
   m.Real("warm_start_push", &i.warm_start_push, kPositive);
   m.Real("warm_start_mu", &i.warm_start_mu, kPositive);

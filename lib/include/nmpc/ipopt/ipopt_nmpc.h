@@ -55,15 +55,18 @@ struct IpoptNmpcOptions : PredictionOptions {
   // The paper's NMPC tuning, as GaussNewtonNmpcOptions; torque_limit: bounds.
   IpoptNmpcOptions() { weights = GaussNewtonNmpcOptions{}.weights; }
   IpoptOptions ipopt;
-  // How nmpc_compare builds ipopt_nmpc and gp_ipopt_nmpc for the two-link
-  // arm (apps/common/comparison.h; these two fields are read nowhere else):
-  // kCondensed (default) is IpoptNmpc below (single shooting: the torques
-  // only, dense); kMultipleShooting is OcpIpoptNmpc (ocp_ipopt_nmpc.h: the
-  // optimal-control layer's transcription, sparse), with the exact Hessian
-  // of the Lagrangian when exact_hessian. The two reach the same optimum.
+  // Which class nmpc_compare builds for ipopt_nmpc and gp_ipopt_nmpc on the
+  // two-link arm (apps/common/comparison.h; read nowhere else): kCondensed
+  // (default) is IpoptNmpc below (single shooting: the torques only,
+  // dense), which refuses kMultipleShooting; kMultipleShooting is
+  // OcpIpoptNmpc (ocp_ipopt_nmpc.h: the optimal-control layer's
+  // transcription, sparse). The two reach the same optimum.
   enum class Transcription { kCondensed, kMultipleShooting };
   Transcription transcription = Transcription::kCondensed;
-  bool exact_hessian = false;  // needs kMultipleShooting and ipopt.hessian "gauss-newton"
+  // OcpIpoptNmpc's Hessian: the Lagrangian's when true, else Gauss-Newton's.
+  // IpoptNmpc refuses true; IsValid refuses it with ipopt.hessian
+  // "limited-memory" (Ipopt's own approximation instead).
+  bool exact_hessian = false;
 
   bool IsValid(int joints, std::string* why) const;
 };
@@ -271,6 +274,15 @@ class IpoptNmpc : public Controller<Model> {
   static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
     std::string why;
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
+    if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
+      throw std::invalid_argument(
+          "IpoptNmpcOptions: IpoptNmpc is the condensed transcription; multiple shooting is "
+          "OcpIpoptNmpc (ocp_ipopt_nmpc.h)");
+    }
+    if (o.exact_hessian) {
+      throw std::invalid_argument(
+          "IpoptNmpcOptions: IpoptNmpc has no exact Hessian; OcpIpoptNmpc has");
+    }
     return o;
   }
 

@@ -112,6 +112,8 @@ struct SecondOrderJet {
   SecondOrderJet() = default;
   explicit SecondOrderJet(double value) : a(value) {}
   SecondOrderJet(double value, int k) : a(value) { v[k] = 1.0; }  // the k-th input
+  SecondOrderJet(double value, const Gradient& g, const PackedHessian& packed)
+      : a(value), v(g), h(packed) {}
 
   // The whole symmetric Hessian.
   Hessian hessian() const {

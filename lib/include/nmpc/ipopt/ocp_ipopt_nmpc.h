@@ -6,7 +6,8 @@
 // the manipulator Controller interface.
 //
 //   nmpc::IpoptNmpcOptions o;                                   // the paper's tuning
-//   nmpc::OcpIpoptNmpc<nmpc::TwoLinkArm> c(nominal_arm, o, nmpc::OcpIpoptOptions::Hessian::kExact);
+//   o.exact_hessian = true;                                     // else Gauss-Newton
+//   nmpc::OcpIpoptNmpc<nmpc::TwoLinkArm> c(nominal_arm, o);
 //   const nmpc::StepSummary s = c.Step(x, preview, &tau);
 //
 // IpoptNmpc (ipopt_nmpc.h) solves the same optimum by single shooting (the
@@ -45,16 +46,17 @@ class OcpIpoptNmpc : public Controller<Model> {
   using Solver = OcpIpopt<Problem>;
   using Hessian = OcpIpoptOptions::Hessian;
 
-  // Throws std::invalid_argument naming a bad option.
+  // The Hessian: options.exact_hessian (the Lagrangian's) or the
+  // Gauss-Newton one; options.transcription is not read (this class is the
+  // multiple shooting). Throws std::invalid_argument naming a bad option.
   OcpIpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
-               Hessian hessian = Hessian::kGaussNewton,
                std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
       : nominal_(nominal),
         options_(Validated(options)),
         solver_(Problem(nominal, options.discretization, options.weights, forward),
-                TrackingTorqueBounds<Model>(options.torque_limit), SolverOptions(options, hessian)) {
+                TrackingTorqueBounds<Model>(options.torque_limit), SolverOptions(options)) {
     this->set_name(std::string(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc") + "_ocp" +
-                   (hessian == Hessian::kExact ? "_exact" : ""));
+                   (options.exact_hessian ? "_exact" : ""));
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
     Reset();
   }
@@ -108,11 +110,11 @@ class OcpIpoptNmpc : public Controller<Model> {
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
     return o;
   }
-  static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o, Hessian hessian) {
+  static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o) {
     OcpIpoptOptions s;
     s.horizon = o.horizon;
     s.ipopt = o.ipopt;
-    s.hessian = hessian;
+    s.hessian = o.exact_hessian ? Hessian::kExact : Hessian::kGaussNewton;
     return s;
   }
 
