@@ -647,27 +647,37 @@ T MixedFunction(const T* x) {
          pow(2.0 + x[0], 1.7) - tanh(x[0] - x[1]) + T(2.0) / (3.0 - x[0]);
 }
 
+// The Hessian of f at x by central differences of its ceres::Jet gradient.
+template <int N, class F>
+Eigen::Matrix<double, N, N> DifferencedJetHessian(F f, const Eigen::Matrix<double, N, 1>& x) {
+  using J = ceres::Jet<double, N>;
+  auto gradient = [&f](const Eigen::Matrix<double, N, 1>& at) {
+    J xj[N];
+    for (int i = 0; i < N; ++i) xj[i] = J(at[i], i);
+    return Eigen::Matrix<double, N, 1>(f(static_cast<const J*>(xj)).v);
+  };
+  Eigen::Matrix<double, N, N> fd;
+  const double step = 1e-6;
+  for (int i = 0; i < N; ++i) {
+    Eigen::Matrix<double, N, 1> a = x, b = x;
+    a[i] += step;
+    b[i] -= step;
+    fd.col(i) = (gradient(a) - gradient(b)) / (2 * step);
+  }
+  return fd;
+}
+
 TEST(OcpIpoptDerivatives, SecondOrderJetMatchesDifferencesOfFirstOrderJets) {
   const Eigen::Vector2d x(0.3, -0.4);
   SecondOrderJet<2> xs[2] = {SecondOrderJet<2>(x[0], 0), SecondOrderJet<2>(x[1], 1)};
   const SecondOrderJet<2> y = MixedFunction(xs);
-  auto gradient = [](const Eigen::Vector2d& at) {
-    using J = ceres::Jet<double, 2>;
-    J xj[2] = {J(at[0], 0), J(at[1], 1)};
-    const J yj = MixedFunction(xj);
-    return std::pair<double, Eigen::Vector2d>(yj.a, yj.v);
-  };
-  const auto [value, grad] = gradient(x);
-  EXPECT_NEAR(y.a, value, 1e-14);
-  EXPECT_LT((y.v - grad).norm(), 1e-13);
-  Eigen::Matrix2d fd;
-  const double h = 1e-6;
-  for (int i = 0; i < 2; ++i) {
-    Eigen::Vector2d a = x, b = x;
-    a[i] += h;
-    b[i] -= h;
-    fd.col(i) = (gradient(a).second - gradient(b).second) / (2 * h);
-  }
+  using J = ceres::Jet<double, 2>;
+  J xj[2] = {J(x[0], 0), J(x[1], 1)};
+  const J yj = MixedFunction(xj);
+  EXPECT_NEAR(y.a, yj.a, 1e-14);
+  EXPECT_LT((y.v - yj.v).norm(), 1e-13);
+  const Eigen::Matrix2d fd =
+      DifferencedJetHessian<2>([](const auto* at) { return MixedFunction(at); }, x);
   const Eigen::Matrix2d H = y.hessian();
   EXPECT_LT((H - fd).cwiseAbs().maxCoeff(), 1e-8) << H << "\n" << fd;
 }
@@ -685,20 +695,8 @@ TEST(OcpIpoptDerivatives, SecondOrderJetPacksTheLowerTriangleRowByRow) {
   const Eigen::Vector3d x(0.4, -0.7, 1.3);
   SecondOrderJet<3> xs[3] = {SecondOrderJet<3>(x[0], 0), SecondOrderJet<3>(x[1], 1),
                              SecondOrderJet<3>(x[2], 2)};
-  const SecondOrderJet<3> y = f(xs);
-  auto gradient = [&f](const Eigen::Vector3d& at) {
-    using J = ceres::Jet<double, 3>;
-    J xj[3] = {J(at[0], 0), J(at[1], 1), J(at[2], 2)};
-    return Eigen::Vector3d(f(xj).v);
-  };
-  Eigen::Matrix3d fd;
-  const double step = 1e-6;
-  for (int i = 0; i < 3; ++i) {
-    Eigen::Vector3d a = x, b = x;
-    a[i] += step;
-    b[i] -= step;
-    fd.col(i) = (gradient(a) - gradient(b)) / (2 * step);
-  }
+  const SecondOrderJet<3> y = f(static_cast<const SecondOrderJet<3>*>(xs));
+  const Eigen::Matrix3d fd = DifferencedJetHessian<3>(f, x);
   const int rows[6] = {0, 1, 1, 2, 2, 2}, cols[6] = {0, 0, 1, 0, 1, 2};
   ASSERT_EQ(y.h.size(), 6);
   for (int p = 0; p < 6; ++p) {
