@@ -58,15 +58,14 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
       o.ipopt.integer_options.emplace("acceptable_iter", 1);
       forward = gps->template ForwardCorrection<Model>();
     }
+    // Multiple shooting for the arm only (a chain's would compile
+    // SecondOrderJets of 4 nq inputs, 28 for the Panda); IpoptNmpc refuses it.
     if constexpr (std::is_same_v<Model, TwoLinkArm>) {
       if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting) {
         auto c = std::make_unique<OcpIpoptNmpc<Model>>(nominal, o, forward);
         c->set_name(name);
         return c;
       }
-    } else if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
-      throw std::invalid_argument("controller '" + name +
-                                  "': multiple shooting only for the two-link arm");
     }
     auto c = std::make_unique<IpoptNmpc<Model>>(nominal, o, forward);
     c->set_name(name);

@@ -494,11 +494,10 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints, bool arm) {
                  : std::vector<std::string>{"gauss-newton", "limited-memory"})) {
     o->exact_hessian = hessian == "exact";
     if (!o->exact_hessian) i.hessian = hessian;
-  }
-  if (o->exact_hessian && o->transcription != T::kMultipleShooting) {
-    const std::string key = m.Get("hessian").IsDefined() ? "hessian" : "transcription";
-    Fail(m.where(), m.Get(key).IsDefined() ? m.Get(key).Mark() : m.mark(), m.Key(key),
-         "the exact Hessian needs transcription: multiple_shooting");
+    if (o->exact_hessian && o->transcription != T::kMultipleShooting) {
+      Fail(m.where(), m.Get("hessian").Mark(), m.Key("hessian"),
+           "the exact Hessian needs transcription: multiple_shooting");
+    }
   }
   m.Bool("warm_start", &i.warm_start);
   m.Real("warm_start_push", &i.warm_start_push, kPositive);
