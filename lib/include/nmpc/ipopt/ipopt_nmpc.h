@@ -56,9 +56,9 @@ struct IpoptNmpcOptions : PredictionOptions {
   IpoptNmpcOptions() { weights = GaussNewtonNmpcOptions{}.weights; }
   IpoptOptions ipopt;
   // Which class nmpc_compare builds for ipopt_nmpc and gp_ipopt_nmpc on the
-  // two-link arm (apps/common/comparison.h; read nowhere else): kCondensed
-  // (default) is IpoptNmpc below (single shooting: the torques only,
-  // dense), which refuses kMultipleShooting; kMultipleShooting is
+  // two-link arm (read by apps/common/comparison.h; IpoptNmpc refuses
+  // kMultipleShooting): kCondensed (default) is IpoptNmpc below (single
+  // shooting: the torques only, dense); kMultipleShooting is
   // OcpIpoptNmpc (ocp_ipopt_nmpc.h: the optimal-control layer's
   // transcription, sparse). The two reach the same optimum.
   enum class Transcription { kCondensed, kMultipleShooting };

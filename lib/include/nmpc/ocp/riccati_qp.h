@@ -978,10 +978,13 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     }
   }
   // Backward: P_N = Qt_N, and for k < N the gain K = -Quu^-1 Qux and
+  //   P_k = Qt + A' P_{k+1} A + Qux' K            (= Qxx - K'Quu K)
+  // without barrier weights, and with them
   //   P_k = Qt + K'Rt K + St'K + K'St + (A + B K)' P_{k+1} (A + B K),
-  // which equals Qxx - K'Quu K but stays positive semidefinite in rounding
-  // when the barrier weights of nearly active rows grow large (the short
-  // form loses definiteness there and the next Cholesky fails).
+  // the same matrix, which stays positive semidefinite in rounding when the
+  // barrier weights of nearly active rows grow large (the short form loses
+  // definiteness there and the next Cholesky fails). The short form has a
+  // fifth fewer products (the paper's arm: 6 states, 2 inputs).
   work_[n_].P = work_[n_].Qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
@@ -994,7 +997,12 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     Quu.noalias() += B.transpose() * s.PB;
     MatUX& Qux = s.Qux;
     Qux = w.St;
-    Qux.noalias() += s.PB.transpose() * st.A;
+    if (barrier) {
+      Qux.noalias() += s.PB.transpose() * st.A;
+    } else {
+      s.Pc.noalias() = Pn.lazyProduct(st.A);  // P_{k+1} A
+      Qux.noalias() += B.transpose() * s.Pc;
+    }
     w.llt.compute(Quu);
     if (w.llt.info() != Eigen::Success) {
       // Rounding near a singular Quu: a relative shift, once.
@@ -1020,12 +1028,23 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
       w.K = -Qux;
       w.llt.solveInPlace(w.K);
     }
+    w.P = w.Qt;
+    if (!barrier) {
+      w.P.noalias() += st.A.transpose().lazyProduct(s.Pc);
+      w.P.noalias() += Qux.transpose() * w.K;
+      bool finite = true;  // symmetrised: P = (P + P') / 2
+      for (int j = 0; j < nx(); ++j) {
+        for (int i = 0; i < j; ++i) w.P(i, j) = w.P(j, i) = 0.5 * (w.P(i, j) + w.P(j, i));
+        finite = finite && w.P.col(j).allFinite();
+      }
+      if (!finite) return false;
+      continue;
+    }
     s.closed = st.A;
     s.closed.noalias() += B * w.K;
     s.Pc.noalias() = Pn.lazyProduct(s.closed);
     s.RK.noalias() = w.Rt * w.K;
     s.SK.noalias() = w.St.transpose() * w.K;
-    w.P = w.Qt;
     w.P.noalias() += w.K.transpose() * s.RK;
     w.P.noalias() += s.closed.transpose().lazyProduct(s.Pc);
     // + SK + SK', and symmetrised: P = (P + P') / 2.
