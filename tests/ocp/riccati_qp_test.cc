@@ -312,6 +312,35 @@ TYPED_TEST(RiccatiQpTest, FactorizeThenFeedbackEqualsFullSolve) {
   EXPECT_LT((Primal(qp) - sol.head(kNv)).template lpNorm<Eigen::Infinity>(), 1e-9);
 }
 
+// An input without cost or effect (its rows and columns of R and S, its
+// column of B and its gradient zero; no regularisation) makes Quu, and the
+// condensed Hessian, singular. Each engine's factorisation then shifts the
+// diagonal once and gives the solution of the dense KKT system of the same
+// QP with that input given a cost of its own (which decouples it: u = 0).
+TYPED_TEST(RiccatiQpTest, InputWithoutEffectIsFactorisedAfterAShift) {
+  using Qp = TypeParam;
+  std::mt19937 rng(21);
+  Qp qp(kN), ref(kN);
+  RandomProblem(&qp, &rng);
+  for (int k = 0; k < kN; ++k) {
+    typename Qp::Stage& st = qp.stage(k);
+    st.R.row(1).setZero();
+    st.R.col(1).setZero();
+    st.S.row(1).setZero();
+    st.B.col(1).setZero();
+    st.r[1] = 0.0;
+  }
+  for (int k = 0; k <= kN; ++k) ref.stage(k) = qp.stage(k);
+  for (int k = 0; k < kN; ++k) ref.stage(k).R(1, 1) = 1.0;
+  ref.initial_state() = qp.initial_state();
+  const Eigen::VectorXd sol = SolveDenseKkt(Assemble(ref));
+  const auto x0 = qp.initial_state();
+  ASSERT_TRUE(qp.Factorize({}));
+  qp.Expand(x0);
+  EXPECT_LT((Primal(qp) - sol.head(kNv)).template lpNorm<Eigen::Infinity>(), 1e-9);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(qp.u(k)[1], 0.0) << k;
+}
+
 // With a regularisation (the typed tests use none), condensing adds it to
 // the same Q and R as the Riccati recursion: the same solution and pi, with
 // rows and in the real-time split.

@@ -245,7 +245,14 @@ RiccatiQpInfo DenseCondensing::SolveInputBox(const RiccatiQpOptions& o, bool war
 bool DenseCondensing::Factorize(const RiccatiQpOptions& o) {
   Condense(o.regularization, true);
   llt_.compute(H_);
-  if (llt_.info() != Eigen::Success) return false;
+  if (llt_.info() != Eigen::Success) {
+    // Rounding near a singular H: a relative shift, once, as the recursion
+    // shifts its Quu (an input without cost or effect makes both singular).
+    const double largest = H_.diagonal().cwiseAbs().maxCoeff();
+    H_.diagonal().array() += 1e-12 * (1.0 + largest);
+    llt_.compute(H_);
+    if (llt_.info() != Eigen::Success) return false;
+  }
   U0_ = -g_;
   llt_.solveInPlace(U0_);
   KU_ = -F_;
