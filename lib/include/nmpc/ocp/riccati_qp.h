@@ -1030,11 +1030,13 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     }
     w.P = w.Qt;
     if (!barrier) {
-      w.P.noalias() += st.A.transpose().lazyProduct(s.Pc);
-      w.P.noalias() += Qux.transpose() * w.K;
-      bool finite = true;  // symmetrised: P = (P + P') / 2
+      // The lower triangle of A'(P A) + Qux'K, mirrored (P symmetric).
+      bool finite = true;
       for (int j = 0; j < nx(); ++j) {
-        for (int i = 0; i < j; ++i) w.P(i, j) = w.P(j, i) = 0.5 * (w.P(i, j) + w.P(j, i));
+        for (int i = j; i < nx(); ++i) {
+          const double v = w.P(i, j) + st.A.col(i).dot(s.Pc.col(j)) + Qux.col(i).dot(w.K.col(j));
+          w.P(i, j) = w.P(j, i) = v;
+        }
         finite = finite && w.P.col(j).allFinite();
       }
       if (!finite) return false;

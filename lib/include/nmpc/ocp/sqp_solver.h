@@ -682,6 +682,14 @@ class SqpSolver {
     return v;
   }
 
+  // *G = J'J from its lower triangle (column dot products), mirrored.
+  template <class Jacobian, class Gram>
+  static void SetGram(const Jacobian& J, Gram* G) {
+    for (int j = 0; j < J.cols(); ++j) {
+      for (int i = j; i < J.cols(); ++i) (*G)(i, j) = (*G)(j, i) = J.col(i).dot(J.col(j));
+    }
+  }
+
   // The QP of the step at the linearisation, dx_0 = x0 - x_0.
   void BuildQp(const Linearizations& lin, const State& x0) {
     qp_.initial_state() = x0 - x_[0];
@@ -692,8 +700,9 @@ class SqpSolver {
         st.A = l.A;
         st.B = l.B;
         st.b = l.f - x_[k + 1];
-        // Lazy (coefficient-based) products: fixed small sizes, no GEMM set-up.
-        st.Q.noalias() = l.Jx.transpose().lazyProduct(l.Jx);
+        // Lazy (coefficient-based) products: fixed small sizes, no GEMM
+        // set-up; Q's lower triangle, mirrored.
+        SetGram(l.Jx, &st.Q);
         st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
         st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
         st.q.setZero();
@@ -706,7 +715,7 @@ class SqpSolver {
         }
       } else {
         if constexpr (kNrN > 0) {
-          st.Q.noalias() = l.JxN.transpose().lazyProduct(l.JxN);
+          SetGram(l.JxN, &st.Q);
           st.q.setZero();
           internal::AddAtx(1.0, l.JxN, l.rN, st.q);
         } else {
