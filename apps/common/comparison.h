@@ -51,7 +51,8 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
     // its tol of 1e-8 for many iterations: stop at the first iterate within
     // Ipopt's acceptable_tol (1e-6) instead, unless the scenario says
     // otherwise. Measured: 35 ms -> 4 ms a step, the closed loop unchanged
-    // to 6 digits (and equal to gp_nmpc's).
+    // to 6 digits (and equal to gp_nmpc's). Where even that is out of reach,
+    // IpoptNmpcOptions' cost_resolution stops the backtracking.
     std::shared_ptr<const VelocityCorrection<Model>> forward;
     if (name == "gp_ipopt_nmpc") {
       if (gps == nullptr) throw std::invalid_argument("controller '" + name + "' needs GP models");

@@ -198,9 +198,14 @@ TEST(IpoptNmpc, IterationCapGivesMaxIterationsAndAUsableTorque) {
 }
 
 TEST(IpoptNmpc, TinyCpuTimeGivesAStatusAndABoundedTorqueInTheLoop) {
-  // A CPU-time cap no solve can meet, through a whole closed loop: every
-  // step reports the cap (or a failure) and still commands a finite torque
-  // within the limits, and the loop runs to the end.
+  // A CPU-time cap of 1 ns through a whole closed loop: the steps report
+  // the cap (or a failure), and every step, whatever its status, commands a
+  // finite torque within the limits; the loop runs to the end. Ipopt reads
+  // the process's CPU time, whose clock is coarse (the kernel's tick): a
+  // solve that ends before it ticks never sees the cap and may converge.
+  // Measured: 7 of 200 runs of this loop had one such step (when the test
+  // required all 50 capped, it failed so); 100 runs gave 50 capped 97 times,
+  // 49 three times. So most steps, not all, must report it.
   IpoptNmpcOptions o;
   o.ipopt.max_cpu_time = 1e-9;
   o.torque_limit = TorqueLimits();
@@ -211,12 +216,14 @@ TEST(IpoptNmpc, TinyCpuTimeGivesAStatusAndABoundedTorqueInTheLoop) {
   const auto& run = loop.Run(&c);
   ASSERT_EQ(run.steps.size(), 50u);
   EXPECT_FALSE(run.plant_diverged);
+  int capped = 0;
   for (const auto& s : run.steps) {
-    EXPECT_NE(s.summary.status, Status::kConverged) << s.summary.message;
+    if (s.summary.status != Status::kConverged) ++capped;
     EXPECT_TRUE(s.tau.allFinite());
     EXPECT_LE(std::abs(s.tau[0]), 25.0);
     EXPECT_LE(std::abs(s.tau[1]), 7.0);
   }
+  EXPECT_GE(capped, 45);
 }
 
 TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
@@ -237,6 +244,61 @@ TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3);
 }
 
+// IpoptOptions::cost_resolution on f = F0 + sum (a_i e_i^2 / 2 + e_i^4 / 4)
+// (e = U - c) plus a deterministic wiggle of relative size 1e-12 that the
+// gradient does not see (a GP mean's rounding noise, in kind), with the
+// Hessian 2 diag(a) given (twice the curvature at c: every full step halves
+// e, so the iteration is long). Once the wiggle hides the decrease, Ipopt's
+// line search backtracks to tiny steps: with the option the solve stops
+// there, converged, within the wiggle's floor of c (a e^2 / 2 = 1e-8 at
+// e = 2e-4 for the smallest a); without it, it takes more iterations
+// (measured: 14 against 93, Ipopt's acceptable level). The same cost without the wiggle converges by full steps, so
+// the option changes nothing there.
+TEST(IpoptSolverCostResolution, StopsWhereTheCostsNoiseHidesTheDecrease) {
+  class Noisy : public BoxConstrainedProblem {
+   public:
+    explicit Noisy(double wiggle) : wiggle_(wiggle) {}
+    bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
+                  Eigen::MatrixXd* H) override {
+      const Eigen::VectorXd e = U - c_;
+      const double f0 = 1e4;
+      *f = f0 + 0.5 * e.dot(a_.cwiseProduct(e)) + 0.25 * e.array().pow(4).sum() +
+           wiggle_ * f0 * std::sin(1e7 * U.sum());
+      if (g) *g = a_.cwiseProduct(e) + e.array().pow(3).matrix();
+      if (H) *H = (2.0 * a_).asDiagonal();
+      return true;
+    }
+    Eigen::Vector4d c_{0.3, -0.2, 0.1, 0.5}, a_{1.0, 2.0, 0.5, 1.5};
+    double wiggle_;
+  };
+  const Eigen::VectorXd lo = Eigen::VectorXd::Constant(4, -INFINITY);
+  const Eigen::VectorXd hi = Eigen::VectorXd::Constant(4, INFINITY);
+  auto solve = [&](double wiggle, double resolution, Eigen::VectorXd* U) {
+    IpoptOptions o;
+    o.cost_resolution = resolution;
+    IpoptSolver solver(4, o);
+    Noisy problem(wiggle);
+    *U = Eigen::VectorXd::Zero(4);
+    return solver.Solve(&problem, lo, hi, U);
+  };
+  const Eigen::Vector4d c = Noisy(0.0).c_;
+  Eigen::VectorXd plain, stopped;
+  const IpoptSolver::Result r_plain = solve(1e-12, 0.0, &plain);
+  const IpoptSolver::Result r_stop = solve(1e-12, 1e-10, &stopped);
+  EXPECT_EQ(r_stop.status, Status::kConverged);
+  EXPECT_STREQ(r_stop.message, "Ipopt: stopped at the cost's resolution");
+  EXPECT_LT((stopped - c).cwiseAbs().maxCoeff(), 2e-4);
+  EXPECT_LT(r_stop.iterations, r_plain.iterations)
+      << "without: " << r_plain.message << ", " << r_plain.iterations << " iterations";
+  Eigen::VectorXd smooth, smooth_option;
+  const IpoptSolver::Result s0 = solve(0.0, 0.0, &smooth);
+  const IpoptSolver::Result s1 = solve(0.0, 1e-10, &smooth_option);
+  EXPECT_EQ(s0.status, Status::kConverged);
+  EXPECT_EQ(s1.iterations, s0.iterations);
+  EXPECT_EQ(smooth_option, smooth);
+  EXPECT_LT((smooth - c).cwiseAbs().maxCoeff(), 1e-7);
+}
+
 TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
   auto message = [](const IpoptNmpcOptions& o) {
     std::string why;
@@ -251,6 +313,9 @@ TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
   o = IpoptNmpcOptions{};
   o.ipopt.tolerance = 0;
   EXPECT_NE(message(o).find("tolerance"), std::string::npos);
+  o = IpoptNmpcOptions{};
+  o.ipopt.cost_resolution = -1e-10;
+  EXPECT_NE(message(o).find("cost_resolution"), std::string::npos);
   o = IpoptNmpcOptions{};
   o.ipopt.linear_solver = "ma27";  // HSL: not in Debian's Ipopt
   // Ipopt checks the linear solver when it solves: a solver failure, a

@@ -89,6 +89,7 @@ TEST_P(ShippedScenario, EqualsTheBuiltInScenario) {
   EXPECT_EQ(fi.warm_start, bi.warm_start);
   EXPECT_EQ(fi.warm_start_push, bi.warm_start_push);
   EXPECT_EQ(fi.warm_start_mu, bi.warm_start_mu);
+  EXPECT_EQ(fi.cost_resolution, bi.cost_resolution);
   EXPECT_TRUE(fi.integer_options.empty() && fi.numeric_options.empty() &&
               fi.string_options.empty());
   EXPECT_EQ(f.excitation.seed, b.excitation.seed);

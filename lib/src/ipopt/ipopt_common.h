@@ -8,6 +8,7 @@
 #include <mutex>
 
 #include <IpIpoptApplication.hpp>
+#include <IpIpoptCalculatedQuantities.hpp>
 #include <IpTNLP.hpp>
 
 #include "nmpc/ipopt/ipopt_solver.h"
@@ -36,10 +37,20 @@ Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::Ip
                                                  const Ipopt::SmartPtr<Ipopt::TNLP>& tnlp,
                                                  const IpoptOptions& o, bool warm);
 
+// IpoptOptions::cost_resolution's rule at an iterate, from what Ipopt's
+// intermediate callback is given (the iteration, the primal infeasibility,
+// the line search's trials, Ipopt's quantities): true when the solve should
+// stop there. Never at iteration 0, whose trials are the previous solve's.
+// The first-order change is Ipopt's own, the barrier objective's gradient
+// times the step's direction, against its (scaled) objective.
+bool StopAtCostResolution(const IpoptOptions& o, int iteration, double inf_pr, int ls_trials,
+                          Ipopt::IpoptCalculatedQuantities* cq);
+
 // MapIpoptStatus, except that a solve whose problem failed to evaluate and
-// that did not converge is kModelFailure.
+// that did not converge is kModelFailure, and one that the intermediate
+// callback stopped by StopAtCostResolution is kConverged.
 Status StatusOfSolve(Ipopt::ApplicationReturnStatus s, bool evaluation_failed,
-                     const char** message);
+                     bool stopped_at_resolution, const char** message);
 
 }  // namespace nmpc
 

@@ -57,6 +57,8 @@ class BoxTnlp : public Ipopt::TNLP {
   bool use_multipliers = false;
   bool have_multipliers = false;
   int iterations = 0;
+  const IpoptOptions* options = nullptr;
+  bool stopped_at_resolution = false;  // the intermediate callback stopped it
 
   bool get_nlp_info(Index& n, Index& m, Index& nnz_jac_g, Index& nnz_h_lag,
                     IndexStyleEnum& index_style) override {
@@ -157,11 +159,12 @@ class BoxTnlp : public Ipopt::TNLP {
     have_multipliers = z_lower_.allFinite() && z_upper_.allFinite() && lambda_.allFinite();
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number,
+                             Number, Number, Number, Number, Number, Index ls_trials,
+                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities* cq) override {
     iterations = iter;
-    return true;
+    stopped_at_resolution = StopAtCostResolution(*options, iter, inf_pr, ls_trials, cq);
+    return !stopped_at_resolution;
   }
 
   void ForgetMultipliers() { have_multipliers = false; }
@@ -232,6 +235,9 @@ bool IpoptOptions::IsValid(std::string* why) const {
     return fail("warm_start_mu must be > 0");
   }
   if (min_refinement_steps < 0) return fail("min_refinement_steps must be >= 0");
+  if (!(cost_resolution >= 0.0) || !std::isfinite(cost_resolution)) {
+    return fail("cost_resolution must be >= 0");
+  }
   if (hessian != "gauss-newton" && hessian != "limited-memory") {
     return fail("hessian = '" + hessian + "' must be 'gauss-newton' or 'limited-memory'");
   }
@@ -374,8 +380,26 @@ Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::Ip
   }
 }
 
+bool StopAtCostResolution(const IpoptOptions& o, int iteration, double inf_pr, int ls_trials,
+                          Ipopt::IpoptCalculatedQuantities* cq) {
+  if (!(o.cost_resolution > 0.0) || iteration < 1 || ls_trials <= 1 || !(inf_pr <= o.tolerance) ||
+      cq == nullptr) {
+    return false;
+  }
+  try {
+    const double change = cq->curr_gradBarrTDelta(), f = cq->curr_f();
+    return std::isfinite(change) && std::abs(change) <= o.cost_resolution * std::abs(f);
+  } catch (...) {
+    return false;
+  }
+}
+
 Status StatusOfSolve(Ipopt::ApplicationReturnStatus s, bool evaluation_failed,
-                     const char** message) {
+                     bool stopped_at_resolution, const char** message) {
+  if (s == Ipopt::User_Requested_Stop && stopped_at_resolution && !evaluation_failed) {
+    *message = "Ipopt: stopped at the cost's resolution";
+    return Status::kConverged;
+  }
   const Status status = MapIpoptStatus(s, message);
   if (evaluation_failed && status != Status::kConverged) {
     *message = "the problem could not be evaluated";
@@ -423,12 +447,14 @@ IpoptSolver::Result IpoptSolver::Solve(BoxConstrainedProblem* problem,
   t.evaluation_failed = false;
   t.iterations = 0;
   t.solution.resize(0);
+  t.options = &impl_->options;
+  t.stopped_at_resolution = false;
   const bool warm = impl_->options.warm_start && t.have_multipliers;
   const Ipopt::ApplicationReturnStatus s =
       OptimizeUnderLock(impl_->app, impl_->tnlp, impl_->options, warm);
   r.ipopt_status = static_cast<int>(s);
   r.iterations = t.iterations;
-  r.status = StatusOfSolve(s, t.evaluation_failed, &r.message);
+  r.status = StatusOfSolve(s, t.evaluation_failed, t.stopped_at_resolution, &r.message);
   const bool have = t.solution.size() == U->size() && t.solution.allFinite();
   if (have && (r.status == Status::kConverged || r.status == Status::kMaxIterations)) {
     *U = t.solution;

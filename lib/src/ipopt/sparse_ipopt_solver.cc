@@ -32,6 +32,8 @@ class SparseTnlp : public Ipopt::TNLP {
   bool evaluation_failed = false;
   bool use_multipliers = false;  // start from `multipliers`
   int iterations = 0;
+  const IpoptOptions* options = nullptr;
+  bool stopped_at_resolution = false;  // the intermediate callback stopped it
   double dual_infeasibility = 0.0, constraint_violation = 0.0, complementarity = 0.0;
   SparseIpoptSolver::Multipliers multipliers;  // in: warm start; out: the solve's
   bool have_solution_multipliers = false;
@@ -144,11 +146,12 @@ class SparseTnlp : public Ipopt::TNLP {
     }
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number, Number, Number,
-                             Number, Number, Number, Number, Index, const Ipopt::IpoptData*,
-                             Ipopt::IpoptCalculatedQuantities*) override {
+  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number,
+                             Number, Number, Number, Number, Number, Index ls_trials,
+                             const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities* cq) override {
     iterations = iter;
-    return true;
+    stopped_at_resolution = StopAtCostResolution(*options, iter, inf_pr, ls_trials, cq);
+    return !stopped_at_resolution;
   }
 
  private:
@@ -266,6 +269,8 @@ SparseIpoptSolver::Result SparseIpoptSolver::Solve(SparseNlp* nlp, Eigen::Vector
   t.iterations = 0;
   t.solution.resize(0);
   t.have_solution_multipliers = false;
+  t.options = &impl_->options;
+  t.stopped_at_resolution = false;
   const Multipliers& mult = impl_->multipliers;
   const bool warm = impl_->options.warm_start && impl_->have_multipliers &&
                     mult.lambda.size() == s.m() && mult.z_lower.size() == s.n();
@@ -275,7 +280,7 @@ SparseIpoptSolver::Result SparseIpoptSolver::Solve(SparseNlp* nlp, Eigen::Vector
       OptimizeUnderLock(impl_->app, impl_->tnlp, impl_->options, warm);
   r.ipopt_status = static_cast<int>(st);
   r.iterations = t.iterations;
-  r.status = StatusOfSolve(st, t.evaluation_failed, &r.message);
+  r.status = StatusOfSolve(st, t.evaluation_failed, t.stopped_at_resolution, &r.message);
   const bool have = t.solution.size() == x->size() && t.solution.allFinite();
   if (have && (r.status == Status::kConverged || r.status == Status::kMaxIterations)) {
     *x = t.solution;

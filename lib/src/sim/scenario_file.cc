@@ -503,6 +503,7 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints, bool arm) {
   m.Real("warm_start_push", &i.warm_start_push, kPositive);
   m.Real("warm_start_mu", &i.warm_start_mu, kPositive);
   m.Integer("min_refinement_steps", &i.min_refinement_steps, 0, 100);
+  m.Real("cost_resolution", &i.cost_resolution, kNonNegative);
   YAML::Node more;
   if (SubMap(m, "options", &more)) {  // any Ipopt option by its name
     Map extra(m.where(), more, m.Key("options"));

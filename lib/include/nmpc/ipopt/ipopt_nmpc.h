@@ -53,7 +53,13 @@ namespace nmpc {
 
 struct IpoptNmpcOptions : PredictionOptions {
   // The paper's NMPC tuning, as GaussNewtonNmpcOptions; torque_limit: bounds.
-  IpoptNmpcOptions() { weights = GaussNewtonNmpcOptions{}.weights; }
+  // Its stop at the cost's resolution too (IpoptOptions::cost_resolution,
+  // 1e-10): a GP mean's rounding noise otherwise kept Ipopt backtracking to
+  // tiny steps for 10 and more iterations a step (docs/ipopt.md).
+  IpoptNmpcOptions() {
+    weights = GaussNewtonNmpcOptions{}.weights;
+    ipopt.cost_resolution = GaussNewtonNmpcOptions{}.cost_resolution;
+  }
   IpoptOptions ipopt;
   // Which class nmpc_compare builds for ipopt_nmpc and gp_ipopt_nmpc on the
   // two-link arm (read by apps/common/comparison.h; IpoptNmpc refuses
