@@ -71,7 +71,7 @@ controllers:
     hessian: gauss-newton # or limited-memory; exact with multiple_shooting
     transcription: condensed  # IpoptNmpc; multiple_shooting: OcpIpoptNmpc (docs/ocp.md)
     warm_start: true
-    cost_resolution: 1e-10  # stop where a shortened step's change is below this x the cost (0: off)
+    cost_resolution: 1e-10  # stop after > 10 halvings if the change is below this x the cost (0: off)
     # options: {acceptable_iter: 3}   # any further Ipopt option by name
 
 # The four GPs: data from one excitation run on the true plant (docs/gp.md).

@@ -203,11 +203,13 @@ TEST(IpoptNmpc, TinyCpuTimeGivesAStatusAndABoundedTorqueInTheLoop) {
   // finite torque within the limits; the loop runs to the end. Ipopt reads
   // the process's CPU time, whose clock is coarse (the kernel's tick): a
   // solve that ends before it ticks never sees the cap and may converge.
-  // Measured: 7 of 200 runs of this loop had one such step (when the test
-  // required all 50 capped, it failed so); 100 runs gave 50 capped 97 times,
-  // 49 three times. So most steps, not all, must report it.
+  // Measured before IpoptOptions::cost_resolution existed: 7 of 200 runs of
+  // this loop had one such step (when the test required all 50 capped, it
+  // failed so). So most steps, not all, must report it. The stop at the
+  // cost's resolution is off: Ipopt's own stops only.
   IpoptNmpcOptions o;
   o.ipopt.max_cpu_time = 1e-9;
+  o.ipopt.cost_resolution = 0.0;
   o.torque_limit = TorqueLimits();
   IpoptNmpc<TwoLinkArm> c(kNominal, o);
   ClosedLoopOptions<TwoLinkArm> lo = ScenarioLoopOptions("torque_limited");
@@ -252,51 +254,91 @@ TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
 // line search backtracks to tiny steps: with the option the solve stops
 // there, converged, within the wiggle's floor of c (a e^2 / 2 = 1e-8 at
 // e = 2e-4 for the smallest a); without it, it takes more iterations
-// (measured: 14 against 93, Ipopt's acceptable level). The same cost without the wiggle converges by full steps, so
-// the option changes nothing there.
+// (measured: 14 against 93, Ipopt's acceptable level). A trial point that
+// fails to evaluate (the first one here) does not make that stop a failure.
 TEST(IpoptSolverCostResolution, StopsWhereTheCostsNoiseHidesTheDecrease) {
   class Noisy : public BoxConstrainedProblem {
    public:
-    explicit Noisy(double wiggle) : wiggle_(wiggle) {}
+    explicit Noisy(bool fail_first_trial) : fail_first_trial_(fail_first_trial) {}
     bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
                   Eigen::MatrixXd* H) override {
+      if (g == nullptr && fail_first_trial_) {
+        fail_first_trial_ = false;
+        return false;
+      }
       const Eigen::VectorXd e = U - c_;
       const double f0 = 1e4;
       *f = f0 + 0.5 * e.dot(a_.cwiseProduct(e)) + 0.25 * e.array().pow(4).sum() +
-           wiggle_ * f0 * std::sin(1e7 * U.sum());
+           1e-12 * f0 * std::sin(1e7 * U.sum());
       if (g) *g = a_.cwiseProduct(e) + e.array().pow(3).matrix();
       if (H) *H = (2.0 * a_).asDiagonal();
       return true;
     }
     Eigen::Vector4d c_{0.3, -0.2, 0.1, 0.5}, a_{1.0, 2.0, 0.5, 1.5};
-    double wiggle_;
+    bool fail_first_trial_;
   };
   const Eigen::VectorXd lo = Eigen::VectorXd::Constant(4, -INFINITY);
   const Eigen::VectorXd hi = Eigen::VectorXd::Constant(4, INFINITY);
-  auto solve = [&](double wiggle, double resolution, Eigen::VectorXd* U) {
+  auto solve = [&](bool fail_first_trial, double resolution, Eigen::VectorXd* U) {
     IpoptOptions o;
     o.cost_resolution = resolution;
     IpoptSolver solver(4, o);
-    Noisy problem(wiggle);
+    Noisy problem(fail_first_trial);
     *U = Eigen::VectorXd::Zero(4);
     return solver.Solve(&problem, lo, hi, U);
   };
-  const Eigen::Vector4d c = Noisy(0.0).c_;
-  Eigen::VectorXd plain, stopped;
-  const IpoptSolver::Result r_plain = solve(1e-12, 0.0, &plain);
-  const IpoptSolver::Result r_stop = solve(1e-12, 1e-10, &stopped);
+  const Eigen::Vector4d c = Noisy(false).c_;
+  Eigen::VectorXd plain, stopped, after_failure;
+  const IpoptSolver::Result r_plain = solve(false, 0.0, &plain);
+  const IpoptSolver::Result r_stop = solve(false, 1e-10, &stopped);
   EXPECT_EQ(r_stop.status, Status::kConverged);
   EXPECT_STREQ(r_stop.message, "Ipopt: stopped at the cost's resolution");
   EXPECT_LT((stopped - c).cwiseAbs().maxCoeff(), 2e-4);
   EXPECT_LT(r_stop.iterations, r_plain.iterations)
       << "without: " << r_plain.message << ", " << r_plain.iterations << " iterations";
-  Eigen::VectorXd smooth, smooth_option;
-  const IpoptSolver::Result s0 = solve(0.0, 0.0, &smooth);
-  const IpoptSolver::Result s1 = solve(0.0, 1e-10, &smooth_option);
-  EXPECT_EQ(s0.status, Status::kConverged);
-  EXPECT_EQ(s1.iterations, s0.iterations);
-  EXPECT_EQ(smooth_option, smooth);
-  EXPECT_LT((smooth - c).cwiseAbs().maxCoeff(), 1e-7);
+  const IpoptSolver::Result r_fail = solve(true, 1e-10, &after_failure);
+  EXPECT_EQ(r_fail.status, Status::kConverged) << r_fail.message;
+  EXPECT_STREQ(r_fail.message, "Ipopt: stopped at the cost's resolution");
+  EXPECT_LT((after_failure - c).cwiseAbs().maxCoeff(), 2e-4);
+}
+
+// A smooth quadratic whose Hessian underestimates the curvature of e_1 by 4:
+// from e = (1, 1) with a = (1, 8) the full step ends where the cost started,
+// the half step is accepted, and there the derivative along the step is
+// exactly 0 (a stand-in for a predicted decrease that is not one). The stop
+// must not fire on such a shortened step: the solve reaches c, with the
+// option's iterates those of the solve without it.
+TEST(IpoptSolverCostResolution, DoesNotStopAfterAFewHalvingsOfASmoothCost) {
+  class Underestimated : public BoxConstrainedProblem {
+   public:
+    bool Evaluate(const Eigen::VectorXd& U, double* f, Eigen::VectorXd* g,
+                  Eigen::MatrixXd* H) override {
+      const Eigen::Vector2d e = U - c_;
+      *f = 1e4 + 0.5 * e.dot(a_.cwiseProduct(e));
+      if (g) *g = a_.cwiseProduct(e);
+      if (H) *H = Eigen::Vector2d(a_[0] / 4.0, a_[1]).asDiagonal();
+      return true;
+    }
+    Eigen::Vector2d c_{0.2, -0.4}, a_{1.0, 8.0};
+  };
+  const Eigen::VectorXd lo = Eigen::VectorXd::Constant(2, -INFINITY);
+  const Eigen::VectorXd hi = Eigen::VectorXd::Constant(2, INFINITY);
+  auto solve = [&](double resolution, Eigen::VectorXd* U) {
+    IpoptOptions o;
+    o.cost_resolution = resolution;
+    IpoptSolver solver(2, o);
+    Underestimated problem;
+    *U = problem.c_ + Eigen::Vector2d::Ones();
+    return solver.Solve(&problem, lo, hi, U);
+  };
+  Eigen::VectorXd plain, with_option;
+  const IpoptSolver::Result r0 = solve(0.0, &plain);
+  const IpoptSolver::Result r1 = solve(1e-10, &with_option);
+  EXPECT_EQ(r1.status, Status::kConverged);
+  EXPECT_STRNE(r1.message, "Ipopt: stopped at the cost's resolution");
+  EXPECT_EQ(r1.iterations, r0.iterations);
+  EXPECT_EQ(with_option, plain);
+  EXPECT_LT((with_option - Underestimated().c_).cwiseAbs().maxCoeff(), 1e-7);
 }
 
 TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
@@ -315,6 +357,8 @@ TEST(IpoptNmpcOptions, BadOptionsAreNamed) {
   EXPECT_NE(message(o).find("tolerance"), std::string::npos);
   o = IpoptNmpcOptions{};
   o.ipopt.cost_resolution = -1e-10;
+  EXPECT_NE(message(o).find("cost_resolution"), std::string::npos);
+  o.ipopt.cost_resolution = 1e-3;  // would stop at almost any shortened step
   EXPECT_NE(message(o).find("cost_resolution"), std::string::npos);
   o = IpoptNmpcOptions{};
   o.ipopt.linear_solver = "ma27";  // HSL: not in Debian's Ipopt

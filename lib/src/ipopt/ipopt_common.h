@@ -38,12 +38,21 @@ Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::Ip
                                                  const IpoptOptions& o, bool warm);
 
 // IpoptOptions::cost_resolution's rule at an iterate, from what Ipopt's
-// intermediate callback is given (the iteration, the primal infeasibility,
-// the line search's trials, Ipopt's quantities): true when the solve should
-// stop there. Never at iteration 0, whose trials are the previous solve's.
-// The first-order change is Ipopt's own, the barrier objective's gradient
-// times the step's direction, against its (scaled) objective.
-bool StopAtCostResolution(const IpoptOptions& o, int iteration, double inf_pr, int ls_trials,
+// intermediate callback is given: true when the solve should stop there.
+// Only in Ipopt's regular mode (the restoration phase's quantities are its
+// own problem's, and a stop there returns the iterate before it), never at
+// iteration 0 (whose trials are the previous solve's), and only after a
+// line search of more than kCostResolutionHalvings halvings: then the
+// accepted point is as good as the one the direction started from, and
+// Ipopt's first-order change along that direction (the barrier objective's
+// gradient times it) at the new iterate is the change it predicted there.
+// That change at most cost_resolution |f| (scaled objective), the primal
+// infeasibility at most `tolerance`, the complementarity at most
+// kCostResolutionComplementarity (Ipopt's acceptable_compl_inf_tol default).
+constexpr int kCostResolutionHalvings = 10;
+constexpr double kCostResolutionComplementarity = 1e-2;
+bool StopAtCostResolution(const IpoptOptions& o, Ipopt::AlgorithmMode mode, int iteration,
+                          double inf_pr, double alpha_pr, int ls_trials,
                           Ipopt::IpoptCalculatedQuantities* cq);
 
 // MapIpoptStatus, except that a solve whose problem failed to evaluate and

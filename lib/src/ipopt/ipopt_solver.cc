@@ -159,11 +159,12 @@ class BoxTnlp : public Ipopt::TNLP {
     have_multipliers = z_lower_.allFinite() && z_upper_.allFinite() && lambda_.allFinite();
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number,
-                             Number, Number, Number, Number, Number, Index ls_trials,
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Index iter, Number, Number inf_pr, Number,
+                             Number, Number, Number, Number, Number alpha_pr, Index ls_trials,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities* cq) override {
     iterations = iter;
-    stopped_at_resolution = StopAtCostResolution(*options, iter, inf_pr, ls_trials, cq);
+    stopped_at_resolution =
+        StopAtCostResolution(*options, mode, iter, inf_pr, alpha_pr, ls_trials, cq);
     return !stopped_at_resolution;
   }
 
@@ -235,8 +236,8 @@ bool IpoptOptions::IsValid(std::string* why) const {
     return fail("warm_start_mu must be > 0");
   }
   if (min_refinement_steps < 0) return fail("min_refinement_steps must be >= 0");
-  if (!(cost_resolution >= 0.0) || !std::isfinite(cost_resolution)) {
-    return fail("cost_resolution must be >= 0");
+  if (!(cost_resolution >= 0.0 && cost_resolution < 1e-3)) {
+    return fail("cost_resolution must be in [0, 1e-3)");
   }
   if (hessian != "gauss-newton" && hessian != "limited-memory") {
     return fail("hessian = '" + hessian + "' must be 'gauss-newton' or 'limited-memory'");
@@ -380,15 +381,20 @@ Ipopt::ApplicationReturnStatus OptimizeUnderLock(const Ipopt::SmartPtr<Ipopt::Ip
   }
 }
 
-bool StopAtCostResolution(const IpoptOptions& o, int iteration, double inf_pr, int ls_trials,
+bool StopAtCostResolution(const IpoptOptions& o, Ipopt::AlgorithmMode mode, int iteration,
+                          double inf_pr, double alpha_pr, int ls_trials,
                           Ipopt::IpoptCalculatedQuantities* cq) {
-  if (!(o.cost_resolution > 0.0) || iteration < 1 || ls_trials <= 1 || !(inf_pr <= o.tolerance) ||
-      cq == nullptr) {
+  const double shortest = std::ldexp(1.0, -kCostResolutionHalvings);
+  if (!(o.cost_resolution > 0.0) || mode != Ipopt::RegularMode || iteration < 1 ||
+      ls_trials <= kCostResolutionHalvings || !(alpha_pr <= shortest) ||
+      !(inf_pr <= o.tolerance) || cq == nullptr) {
     return false;
   }
   try {
     const double change = cq->curr_gradBarrTDelta(), f = cq->curr_f();
-    return std::isfinite(change) && std::abs(change) <= o.cost_resolution * std::abs(f);
+    const double compl_inf = cq->unscaled_curr_complementarity(0.0, Ipopt::NORM_MAX);
+    return std::isfinite(change) && std::abs(change) <= o.cost_resolution * std::abs(f) &&
+           compl_inf <= kCostResolutionComplementarity;
   } catch (...) {
     return false;
   }
@@ -396,7 +402,9 @@ bool StopAtCostResolution(const IpoptOptions& o, int iteration, double inf_pr, i
 
 Status StatusOfSolve(Ipopt::ApplicationReturnStatus s, bool evaluation_failed,
                      bool stopped_at_resolution, const char** message) {
-  if (s == Ipopt::User_Requested_Stop && stopped_at_resolution && !evaluation_failed) {
+  // The stop fires only at an accepted iterate, evaluated and finite: a
+  // trial that failed to evaluate earlier in the solve does not matter.
+  if (s == Ipopt::User_Requested_Stop && stopped_at_resolution) {
     *message = "Ipopt: stopped at the cost's resolution";
     return Status::kConverged;
   }

@@ -146,11 +146,12 @@ class SparseTnlp : public Ipopt::TNLP {
     }
   }
 
-  bool intermediate_callback(Ipopt::AlgorithmMode, Index iter, Number, Number inf_pr, Number,
-                             Number, Number, Number, Number, Number, Index ls_trials,
+  bool intermediate_callback(Ipopt::AlgorithmMode mode, Index iter, Number, Number inf_pr, Number,
+                             Number, Number, Number, Number, Number alpha_pr, Index ls_trials,
                              const Ipopt::IpoptData*, Ipopt::IpoptCalculatedQuantities* cq) override {
     iterations = iter;
-    stopped_at_resolution = StopAtCostResolution(*options, iter, inf_pr, ls_trials, cq);
+    stopped_at_resolution =
+        StopAtCostResolution(*options, mode, iter, inf_pr, alpha_pr, ls_trials, cq);
     return !stopped_at_resolution;
   }
 

@@ -41,13 +41,14 @@ struct IpoptOptions {
   // each linear solve only when its residual asks for it. Each MUMPS call
   // costs about 0.1 ms here; measured 13 % faster, same solutions.
   int min_refinement_steps = 0;
-  // Stop, converged, at an iterate that Ipopt's line search reached by a
-  // shortened step (the full one rejected) where the first-order change
-  // along the step's direction (Ipopt's barrier gradient times it) is at
-  // most cost_resolution |f|, its constraints holding to `tolerance`: a
-  // cost whose rounding noise (a GP mean's) hides any further decrease,
-  // where Ipopt would backtrack to tiny steps until its watchdog. The rule
-  // of GaussNewtonNmpcOptions::cost_resolution. 0 (default): off.
+  // Stop, converged, at an iterate that Ipopt's line search reached after
+  // more than 10 halvings of the step, where the first-order change along
+  // the step's direction (Ipopt's barrier gradient times it) is at most
+  // cost_resolution |f|, the constraints holding to `tolerance`: a cost
+  // whose rounding noise (a GP mean's) hides any further decrease, where
+  // Ipopt would backtrack to tiny steps until its watchdog. In the spirit
+  // of GaussNewtonNmpcOptions::cost_resolution (which tests the predicted
+  // decrease before its line search). In [0, 1e-3); 0 (default): off.
   double cost_resolution = 0.0;
   // Any further Ipopt option by its name (Ipopt's documentation), applied
   // after the ones above; an unknown name or a bad value makes the

@@ -145,9 +145,9 @@ class RiccatiEngine {
     MatXX A;
     MatXU B;
     VecX b;
-    MatXX Q;
+    MatXX Q;  // symmetric (without rows only its lower triangle is read)
     MatUX S;
-    MatUU R;
+    MatUU R;  // symmetric
     VecX q;
     VecU r;
     MatGX C;
