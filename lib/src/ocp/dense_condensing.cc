@@ -246,10 +246,9 @@ bool DenseCondensing::Factorize(const RiccatiQpOptions& o) {
   Condense(o.regularization, true);
   llt_.compute(H_);
   if (llt_.info() != Eigen::Success) {
-    // Rounding near a singular H: a relative shift, once, as the recursion
-    // shifts its Quu (an input without cost or effect makes both singular).
-    const double largest = H_.diagonal().cwiseAbs().maxCoeff();
-    H_.diagonal().array() += 1e-12 * (1.0 + largest);
+    // Rounding near a singular H, as the recursion's Quu (an input without
+    // cost or effect makes both singular): once.
+    ShiftDiagonalForRounding(&H_);
     llt_.compute(H_);
     if (llt_.info() != Eigen::Success) return false;
   }

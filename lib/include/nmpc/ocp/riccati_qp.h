@@ -88,6 +88,14 @@ struct RiccatiQpInfo {
 
 namespace internal {
 
+// The one retry after a Cholesky that failed in rounding near a singular
+// matrix (the recursion's Quu, the condensed H): its diagonal shifted by
+// 1e-12 (1 + the largest |diagonal entry|).
+template <class Mat>
+void ShiftDiagonalForRounding(Mat* m) {
+  m->diagonal().array() += 1e-12 * (1.0 + m->diagonal().cwiseAbs().maxCoeff());
+}
+
 class DenseCondensing;
 struct DenseCondensingDeleter {
   void operator()(DenseCondensing* d) const;
@@ -1005,10 +1013,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     }
     w.llt.compute(Quu);
     if (w.llt.info() != Eigen::Success) {
-      // Rounding near a singular Quu: a relative shift, once.
-      double largest = 0.0;
-      for (int i = 0; i < nu(); ++i) largest = std::max(largest, std::abs(Quu(i, i)));
-      for (int i = 0; i < nu(); ++i) Quu(i, i) += 1e-12 * (1.0 + largest);
+      ShiftDiagonalForRounding(&Quu);  // rounding near a singular Quu: once
       w.llt.compute(Quu);
       if (w.llt.info() != Eigen::Success) return false;
     }
