@@ -47,19 +47,12 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
 #ifdef NMPC_HAVE_IPOPT
   if (name == "ipopt_nmpc" || name == "gp_ipopt_nmpc") {
     IpoptNmpcOptions o = ipopt;
-    // The GP mean's rounding noise (about 1e-11 relative) keeps Ipopt from
-    // its tol of 1e-8 for many iterations: stop at the first iterate within
-    // Ipopt's acceptable_tol (1e-6) instead, unless the scenario says
-    // otherwise. Measured: 35 ms -> 4 ms a step, the closed loop unchanged
-    // to 6 digits (and equal to gp_nmpc's).
+    // With the GP forward correction both classes add Ipopt's
+    // acceptable_iter 1 and watchdog_shortened_iter_trigger 1 themselves,
+    // unless the scenario names them (IpoptOptionsForPrediction).
     std::shared_ptr<const VelocityCorrection<Model>> forward;
     if (name == "gp_ipopt_nmpc") {
       if (gps == nullptr) throw std::invalid_argument("controller '" + name + "' needs GP models");
-      o.ipopt.integer_options.emplace("acceptable_iter", 1);
-      // And where that noise hides every decrease from the line search (34-40
-      // halvings an iteration), Ipopt's watchdog after one such iteration
-      // instead of ten: measured 6.7 -> 3.4 iterations a step (docs/ipopt.md).
-      o.ipopt.integer_options.emplace("watchdog_shortened_iter_trigger", 1);
       forward = gps->template ForwardCorrection<Model>();
     }
     // Multiple shooting for the arm only (a chain's would compile

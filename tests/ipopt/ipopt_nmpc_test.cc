@@ -8,6 +8,7 @@
 
 #include "common/quadratic_problem.h"
 #include "nmpc/control/gauss_newton_nmpc.h"
+#include "nmpc/sim/gp_training.h"
 #include "nmpc/sim/paper_scenario.h"
 
 namespace nmpc {
@@ -244,6 +245,37 @@ TEST(IpoptNmpc, LimitedMemoryHessianAlsoConverges) {
   std::printf("L-BFGS: %d Ipopt iterations\n", s.ipopt_iterations);
   gn.Step(x, Preview(1.5), &b);
   EXPECT_LT((a - b).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+// With a GP forward correction IpoptNmpc adds Ipopt's acceptable_iter 1 and
+// watchdog_shortened_iter_trigger 1 itself (IpoptOptionsForPrediction), so
+// that a library user gets what nmpc_compare's gp_ipopt_nmpc gets. Checked
+// by what they do: against the same controller with Ipopt's own defaults
+// for the two named (15 and 10, which the user's options then keep), fewer
+// Ipopt iterations and the same closed loop.
+TEST(IpoptNmpc, AForwardCorrectionGetsTheNoiseTuningUnlessTheOptionsNameIt) {
+  ExcitationOptions e;
+  e.steps = 300;
+  const ArmGpModels gps =
+      TrainArmGps(CollectArmTrainingData(TwoLinkArm(), kNominal, e), PaperGpOptions());
+  IpoptNmpcOptions tuned;
+  IpoptNmpcOptions untuned;
+  untuned.ipopt.integer_options["acceptable_iter"] = 15;
+  untuned.ipopt.integer_options["watchdog_shortened_iter_trigger"] = 10;
+  IpoptNmpc<TwoLinkArm> a(kNominal, tuned, gps.ForwardCorrection());
+  IpoptNmpc<TwoLinkArm> b(kNominal, untuned, gps.ForwardCorrection());
+  ClosedLoopOptions<TwoLinkArm> lo = PaperLoopOptions();
+  lo.steps = 300;
+  ClosedLoop<TwoLinkArm> loop_a(TwoLinkArm(), PaperReference(), lo);
+  ClosedLoop<TwoLinkArm> loop_b(TwoLinkArm(), PaperReference(), lo);
+  const auto& ra = loop_a.Run(&a);
+  const auto& rb = loop_b.Run(&b);
+  std::printf("Ipopt iterations a step: %.3f tuned, %.3f with Ipopt's defaults\n",
+              ra.ipopt_iterations_mean, rb.ipopt_iterations_mean);
+  EXPECT_EQ(ra.failures, 0);
+  EXPECT_EQ(rb.failures, 0);
+  EXPECT_LT(ra.ipopt_iterations_mean, 0.8 * rb.ipopt_iterations_mean);
+  EXPECT_LT((ra.rmse - rb.rmse).cwiseAbs().maxCoeff(), 1e-6);
 }
 
 // IpoptOptions::cost_resolution on f = F0 + sum (a_i e_i^2 / 2 + e_i^4 / 4)

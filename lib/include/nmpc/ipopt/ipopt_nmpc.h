@@ -77,6 +77,24 @@ struct IpoptNmpcOptions : PredictionOptions {
   bool IsValid(int joints, std::string* why) const;
 };
 
+// The Ipopt options IpoptNmpc and OcpIpoptNmpc solve with: `options`, and
+// with a forward correction (a GP mean, whose rounding noise of about 1e-11
+// relative hides the last decreases from Ipopt's line search) two more,
+// unless `options.integer_options` already names them:
+//   acceptable_iter 1: stop at the first iterate within acceptable_tol
+//     (Ipopt's 1e-6) rather than going on towards tol;
+//   watchdog_shortened_iter_trigger 1: Ipopt's watchdog after one iteration
+//     of 34-40 halvings instead of ten.
+// Measured on gp_ipopt_nmpc (docs/ipopt.md): 6.7-7.5 -> 3.4-4.1 Ipopt
+// iterations a step, p99 39-44 -> 4.5-5.3 ms, the closed loop within 3e-8.
+inline IpoptOptions IpoptOptionsForPrediction(IpoptOptions options, bool forward_correction) {
+  if (forward_correction) {
+    options.integer_options.emplace("acceptable_iter", 1);
+    options.integer_options.emplace("watchdog_shortened_iter_trigger", 1);
+  }
+  return options;
+}
+
 template <class Model>
 class IpoptNmpc : public Controller<Model> {
  public:
@@ -89,7 +107,7 @@ class IpoptNmpc : public Controller<Model> {
       : nominal_(nominal),
         options_(Validated(options)),
         problem_(nominal, options.horizon, options.discretization, options.weights, forward),
-        solver_(kNq * options.horizon, options.ipopt) {
+        solver_(kNq * options.horizon, IpoptOptionsForPrediction(options.ipopt, forward != nullptr)) {
     this->set_name(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc");
     p_ = options.horizon;
     const int nu = kNq * p_;

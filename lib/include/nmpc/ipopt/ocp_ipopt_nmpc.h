@@ -54,7 +54,8 @@ class OcpIpoptNmpc : public Controller<Model> {
       : nominal_(nominal),
         options_(Validated(options)),
         solver_(Problem(nominal, options.discretization, options.weights, forward),
-                TrackingTorqueBounds<Model>(options.torque_limit), SolverOptions(options)) {
+                TrackingTorqueBounds<Model>(options.torque_limit),
+                SolverOptions(options, forward != nullptr)) {
     this->set_name(std::string(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc") + "_ocp" +
                    (options.exact_hessian ? "_exact" : ""));
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
@@ -110,10 +111,10 @@ class OcpIpoptNmpc : public Controller<Model> {
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
     return o;
   }
-  static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o) {
+  static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o, bool forward_correction) {
     OcpIpoptOptions s;
     s.horizon = o.horizon;
-    s.ipopt = o.ipopt;
+    s.ipopt = IpoptOptionsForPrediction(o.ipopt, forward_correction);
     s.hessian = o.exact_hessian ? Hessian::kExact : Hessian::kGaussNewton;
     return s;
   }
