@@ -83,13 +83,18 @@ if [[ $help == *ipopt_nmpc* ]]; then
   done
   # The same problem on the optimal-control layer (OcpIpoptNmpc, by a
   # scenario file's controllers.ipopt_nmpc.transcription; docs/ocp.md).
-  echo "== ipopt_nmpc transcribed by multiple shooting (OcpIpoptNmpc): instructions per"
-  echo "   step with the Gauss-Newton and the exact Hessian, and the exact one's share"
-  echo "   inside its Hessian (the second-order jets) and inside MUMPS"
-  printf '%-12s %-16s %14s\n' hessian scenario "whole step"
+  echo "== ipopt_nmpc on the optimal-control layer (OcpIpoptNmpc): instructions per step"
+  echo "   by OcpIpopt's condensed transcription, and by multiple shooting with the"
+  echo "   Gauss-Newton and the exact Hessian (the exact one's share inside its"
+  echo "   Hessian, the second-order jets, and inside MUMPS)"
+  printf '%-18s %-16s %14s\n' transcription scenario "whole step"
   for scenario in paper torque_limited; do
     limit=""
     [ "$scenario" = torque_limited ] && limit="torque_limit: [25, 7]"
+    file="$work/${scenario}_ocp_condensed.yaml"
+    printf 'name: %s_ocpc\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: ocp_condensed}\n' \
+      "$scenario" "$limit" >"$file"
+    printf '%-18s %-16s %14s\n' ocp_condensed "$scenario" "$(instructions ipopt_nmpc "$file" '*::Step(*')"
     for hessian in gauss-newton exact; do
       file="$work/${scenario}_ms_${hessian}.yaml"
       printf 'name: %s_ms\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: multiple_shooting, hessian: %s}\n' \
@@ -97,11 +102,11 @@ if [[ $help == *ipopt_nmpc* ]]; then
       whole=$(instructions ipopt_nmpc "$file" '*::Step(*')
       if [ "$hessian" = exact ]; then
         inclusive=$(callgrind_annotate --inclusive=yes --threshold=100 "$work/cg.out" 2>/dev/null)
-        hess=$(awk '/Transcription::EvalHessian\(/ { gsub(/[(%)]/, "", $2); print $2; exit }' <<<"$inclusive")
-        printf '%-12s %-16s %14s   Hessian %s %%, MUMPS %s %%\n' "$hessian" "$scenario" "$whole" \
+        hess=$(awk '/MultipleShooting::EvalHessian\(/ { gsub(/[(%)]/, "", $2); print $2; exit }' <<<"$inclusive")
+        printf '%-18s %-16s %14s   Hessian %s %%, MUMPS %s %%\n' "ms, $hessian" "$scenario" "$whole" \
           "${hess:-?}" "$(share dmumps_c)"
       else
-        printf '%-12s %-16s %14s\n' "$hessian" "$scenario" "$whole"
+        printf '%-18s %-16s %14s\n' "ms, $hessian" "$scenario" "$whole"
       fi
     done
   done

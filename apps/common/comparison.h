@@ -55,10 +55,11 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
       if (gps == nullptr) throw std::invalid_argument("controller '" + name + "' needs GP models");
       forward = gps->template ForwardCorrection<Model>();
     }
-    // Multiple shooting for the arm only (a chain's would compile
-    // SecondOrderJets of 4 nq inputs, 28 for the Panda); IpoptNmpc refuses it.
+    // OcpIpoptNmpc for the arm only (a chain's would compile SecondOrderJets
+    // of 4 nq inputs, 28 for the Panda); IpoptNmpc refuses its two.
     if constexpr (std::is_same_v<Model, TwoLinkArm>) {
-      if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting) {
+      if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting ||
+          o.transcription == IpoptNmpcOptions::Transcription::kOcpCondensed) {
         auto c = std::make_unique<OcpIpoptNmpc<Model>>(nominal, o, forward);
         c->set_name(name);
         return c;

@@ -1,7 +1,8 @@
-# nmpc_compare's ipopt_nmpc by both transcriptions of a scenario file
+# nmpc_compare's ipopt_nmpc by each transcription of a scenario file
 # (controllers.ipopt_nmpc.transcription): the condensed IpoptNmpc on the
-# shipped paper and torque_limited scenarios, the multiple-shooting
-# OcpIpoptNmpc (exact Hessian) on the same scenarios through SCENARIOS.
+# shipped paper and torque_limited scenarios; through SCENARIOS, on the same
+# scenarios, OcpIpoptNmpc by multiple shooting (exact Hessian) and by
+# OcpIpopt's condensed transcription (Gauss-Newton).
 # Each pair's RMSE agree within 5e-8 rad (10x below the 6 digits printed;
 # measured: 6e-9 torque-limited), no step fails, and their Ipopt
 # iteration counts differ (so that the second one did run the other
@@ -61,7 +62,9 @@ foreach(line IN LISTS lines)
   endif()
 endforeach()
 foreach(pair "paper;paper_ms;111353000;33535000"
-             "torque_limited;torque_limited_ms;327344000;105896000")
+             "torque_limited;torque_limited_ms;327344000;105896000"
+             "paper;paper_ocp_condensed;111353000;33535000"
+             "torque_limited;torque_limited_ocp_condensed;327344000;105896000")
   list(GET pair 0 condensed)
   list(GET pair 1 shooting)
   if(NOT DEFINED q1_${condensed} OR NOT DEFINED q1_${shooting})

@@ -68,11 +68,16 @@ std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name,
     o.torque_limit = limit;
     return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
-  if (name == "ipopt_nmpc_ocp" || name == "ipopt_nmpc_ocp_exact") {
-    // The same problem on the OCP layer (multiple shooting, sparse).
+  if (name == "ipopt_nmpc_ocp" || name == "ipopt_nmpc_ocp_exact" ||
+      name == "ipopt_nmpc_ocp_condensed") {
+    // The same problem on the OCP layer: multiple shooting (sparse), or
+    // OcpIpopt's condensed transcription.
     nmpc::IpoptNmpcOptions o;
     o.torque_limit = limit;
     o.exact_hessian = name == "ipopt_nmpc_ocp_exact";
+    o.transcription = name == "ipopt_nmpc_ocp_condensed"
+                          ? nmpc::IpoptNmpcOptions::Transcription::kCondensed
+                          : nmpc::IpoptNmpcOptions::Transcription::kMultipleShooting;
     return std::make_unique<nmpc::OcpIpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
 #endif
@@ -87,6 +92,7 @@ std::vector<std::string> Names() {
   names.push_back("ipopt_nmpc");
   names.push_back("ipopt_nmpc_ocp");
   names.push_back("ipopt_nmpc_ocp_exact");
+  names.push_back("ipopt_nmpc_ocp_condensed");
 #endif
   return names;
 }

@@ -19,6 +19,7 @@ void ExpectIndependentFigures(bool exact_hessian, const char* label) {
         IpoptNmpcOptions o;
         o.torque_limit = limit;
         o.exact_hessian = exact_hessian;
+        o.transcription = IpoptNmpcOptions::Transcription::kMultipleShooting;
         return std::make_unique<OcpIpoptNmpc<TwoLinkArm>>(nominal, o);
       },
       label);
@@ -37,17 +38,25 @@ TEST(OcpIpoptNmpc, GaussNewtonClosedLoopMatchesTwoIndependentSolvers) {
 }
 #endif
 
-// The two transcriptions of one problem give the same torque every step
-// (each converged to Ipopt's tolerance), in both scenarios; here with the
-// Gauss-Newton Hessian.
+// The OCP layer's two transcriptions of the problem and IpoptNmpc's own
+// single shooting give the same torque every step (each converged to
+// Ipopt's tolerance), in both scenarios; here with the Gauss-Newton
+// Hessian.
 TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
-  for (const char* scenario : {"paper", "torque_limited"}) {
+  using T = IpoptNmpcOptions::Transcription;
+  for (const auto& [scenario, transcription] :
+       {std::pair("paper", T::kMultipleShooting), std::pair("torque_limited", T::kMultipleShooting),
+        std::pair("paper", T::kCondensed), std::pair("torque_limited", T::kCondensed)}) {
+    SCOPED_TRACE(scenario);
     IpoptNmpcOptions o;
     o.torque_limit = ScenarioTorqueLimit(scenario);
+    o.transcription = transcription;
     const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
     OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o);  // Gauss-Newton Hessian
+    o.transcription = T::kCondensed;
     IpoptNmpc<TwoLinkArm> dense(nominal, o);
-    EXPECT_EQ(ocp.name(), "ipopt_nmpc_ocp");
+    EXPECT_EQ(ocp.name(), transcription == T::kCondensed ? "ipopt_nmpc_ocp_condensed"
+                                                         : "ipopt_nmpc_ocp");
     const auto a = testing::RunScenarioLoop(&ocp, scenario, 300);
     const auto b = testing::RunScenarioLoop(&dense, scenario, 300);
     ASSERT_EQ(a.steps.size(), b.steps.size());
@@ -100,8 +109,25 @@ TEST(OcpIpoptNmpc, OptionsNameTheClassThatHasThem) {
       << message(exact);
   IpoptNmpcOptions shooting;
   shooting.transcription = IpoptNmpcOptions::Transcription::kMultipleShooting;
-  EXPECT_NE(message(shooting).find("multiple shooting is OcpIpoptNmpc"), std::string::npos)
+  EXPECT_NE(message(shooting).find("multiple shooting and OcpIpopt's condensed one are OcpIpoptNmpc"),
+            std::string::npos)
       << message(shooting);
+  IpoptNmpcOptions ocp_condensed;
+  ocp_condensed.transcription = IpoptNmpcOptions::Transcription::kOcpCondensed;
+  EXPECT_NE(message(ocp_condensed).find("are OcpIpoptNmpc"), std::string::npos)
+      << message(ocp_condensed);
+  EXPECT_EQ(OcpIpoptNmpc<TwoLinkArm>(TwoLinkArm(), ocp_condensed).name(),
+            "ipopt_nmpc_ocp_condensed");
+  // ... and OcpIpoptNmpc has it with multiple shooting only.
+  try {
+    OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(), exact);
+    ADD_FAILURE() << "the exact Hessian with the condensed transcription was accepted";
+  } catch (const std::invalid_argument& e) {
+    EXPECT_NE(std::string(e.what()).find("exact_hessian needs transcription kMultipleShooting"),
+              std::string::npos)
+        << e.what();
+  }
+  exact.transcription = IpoptNmpcOptions::Transcription::kMultipleShooting;
   OcpIpoptNmpc<TwoLinkArm> c(TwoLinkArm(), exact);
   EXPECT_EQ(c.name(), "ipopt_nmpc_ocp_exact");
   IpoptNmpcOptions both = exact;

@@ -1,6 +1,7 @@
 #include "nmpc/ipopt/ocp_ipopt.h"
 
 #include <cmath>
+#include <cstdio>
 #include <functional>
 #include <random>
 #include <stdexcept>
@@ -105,6 +106,15 @@ IpoptOptions TightIpopt() {
   return o;
 }
 
+// Both transcriptions (OcpIpoptOptions::transcription): the tests below
+// that hold for each run on each.
+using Transcription = OcpIpoptOptions::Transcription;
+constexpr Transcription kTranscriptions[] = {Transcription::kMultipleShooting,
+                                             Transcription::kCondensed};
+const char* Name(Transcription t) {
+  return t == Transcription::kCondensed ? "condensed" : "multiple shooting";
+}
+
 constexpr int kUnicycleN = 20;
 
 OcpConstraints<UnicycleObstacle> UnicycleConstraints() {
@@ -119,6 +129,25 @@ OcpConstraints<UnicycleObstacle> UnicycleConstraints() {
 template <class Solver>
 void SetObstacle(Solver* s, int N) {
   for (int k = 0; k <= N; ++k) s->SetParameter(k, Eigen::Vector3d(1.5, 0.1, 0.5));
+}
+
+// The obstacle makes the problem non-convex: from u = 0 the condensed
+// transcription's iterates go above the disc, to another local minimum
+// (cost 5.15 against 4.44, where the Gauss-Newton iteration also creeps:
+// 500 iterations at stationarity 4e-4). The tests compare like with like:
+// for it, a start that steers below the disc (speed 0.8; turn right, on,
+// left, back), the states simulated from x0.
+template <class Solver>
+void GuessBelowTheObstacle(Solver* s, int N, const Eigen::Vector3d& x0) {
+  std::vector<Eigen::Vector2d> u(N);
+  for (int k = 0; k < N; ++k) {
+    const double turn = k < 3 ? -1.0 : k < 9 ? 0.0 : k < 15 ? 1.0 : k < 18 ? -1.0 : 0.0;
+    u[k] = Eigen::Vector2d(0.8, turn);
+  }
+  std::vector<Eigen::Vector3d> x(N + 1, x0);
+  UnicycleObstacle problem;
+  for (int k = 0; k < N; ++k) problem.Dynamics(x[k].data(), u[k].data(), nullptr, x[k + 1].data());
+  s->SetInitialGuess(x, u);
 }
 
 // ---------------------------------------------------------------------------
@@ -175,14 +204,22 @@ Eigen::VectorXd CentralGradient(const std::function<double(const Eigen::VectorXd
 
 TEST(OcpIpoptUnicycle, SolutionSatisfiesKktConditionsComputedIndependently) {
   const int N = kUnicycleN;
-  for (auto hessian : {OcpIpoptOptions::Hessian::kExact, OcpIpoptOptions::Hessian::kGaussNewton}) {
+  using Hessian = OcpIpoptOptions::Hessian;
+  const std::pair<Hessian, Transcription> configurations[] = {
+      {Hessian::kExact, Transcription::kMultipleShooting},
+      {Hessian::kGaussNewton, Transcription::kMultipleShooting},
+      {Hessian::kGaussNewton, Transcription::kCondensed}};
+  for (const auto& [hessian, transcription] : configurations) {
+    SCOPED_TRACE(Name(transcription));
     OcpIpoptOptions o;
     o.horizon = N;
     o.ipopt = TightIpopt();
     o.hessian = hessian;
+    o.transcription = transcription;
     OcpIpopt<UnicycleObstacle> solver(UnicycleObstacle{}, UnicycleConstraints(), o);
     SetObstacle(&solver, N);
     const Eigen::Vector3d x0(0.0, 0.0, 0.0);
+    if (transcription == Transcription::kCondensed) GuessBelowTheObstacle(&solver, N, x0);
     const OcpSummary s = solver.Solve(x0);
     ASSERT_EQ(s.status, Status::kConverged) << s.BriefReport();
 
@@ -252,19 +289,31 @@ TEST(OcpIpoptUnicycle, SolutionSatisfiesKktConditionsComputedIndependently) {
   }
 }
 
-TEST(OcpIpoptUnicycle, ExactAndGaussNewtonHessiansReachTheSameSolution) {
+TEST(OcpIpoptUnicycle, ExactAndGaussNewtonHessiansAndBothTranscriptionsReachTheSameSolution) {
   const int N = kUnicycleN;
-  OcpSummary summary[2];
-  std::vector<Eigen::VectorXd> trajectory(2);
+  OcpSummary summary[3];
+  std::vector<Eigen::VectorXd> trajectory(3);
   int i = 0;
-  for (auto hessian : {OcpIpoptOptions::Hessian::kGaussNewton, OcpIpoptOptions::Hessian::kExact}) {
+  using Hessian = OcpIpoptOptions::Hessian;
+  const std::pair<Hessian, Transcription> configurations[] = {
+      {Hessian::kGaussNewton, Transcription::kMultipleShooting},
+      {Hessian::kExact, Transcription::kMultipleShooting},
+      {Hessian::kGaussNewton, Transcription::kCondensed}};
+  for (const auto& [hessian, transcription] : configurations) {
     OcpIpoptOptions o;
     o.horizon = N;
     o.ipopt = TightIpopt();
     o.hessian = hessian;
+    o.transcription = transcription;
     OcpIpopt<UnicycleObstacle> solver(UnicycleObstacle{}, UnicycleConstraints(), o);
     SetObstacle(&solver, N);
+    if (transcription == Transcription::kCondensed) {
+      GuessBelowTheObstacle(&solver, N, Eigen::Vector3d::Zero());
+    }
     summary[i] = solver.Solve(Eigen::Vector3d::Zero());
+    std::printf("%s %s: %s\n", Name(transcription),
+                hessian == Hessian::kExact ? "exact" : "Gauss-Newton",
+                summary[i].BriefReport().c_str());
     ASSERT_EQ(summary[i].status, Status::kConverged) << summary[i].BriefReport();
     trajectory[i].resize(5 * N + 3);
     for (int k = 0; k <= N; ++k) trajectory[i].segment<3>(3 * k) = solver.state(k);
@@ -273,18 +322,24 @@ TEST(OcpIpoptUnicycle, ExactAndGaussNewtonHessiansReachTheSameSolution) {
   }
   EXPECT_LT((trajectory[0] - trajectory[1]).cwiseAbs().maxCoeff(), 1e-6);
   EXPECT_NEAR(summary[0].cost, summary[1].cost, 1e-8 * summary[1].cost);
+  EXPECT_LT((trajectory[0] - trajectory[2]).cwiseAbs().maxCoeff(), 1e-6);
+  EXPECT_NEAR(summary[0].cost, summary[2].cost, 1e-8 * summary[0].cost);
   EXPECT_LE(summary[1].iterations, summary[0].iterations)
       << "exact " << summary[1].BriefReport() << "\nGN " << summary[0].BriefReport();
 }
 
 TEST(OcpIpoptUnicycle, WarmStartAndShift) {
+  for (Transcription t : kTranscriptions) {
+  SCOPED_TRACE(Name(t));
   const int N = kUnicycleN;
   OcpIpoptOptions o;
   o.horizon = N;
   o.ipopt = TightIpopt();
-  o.hessian = OcpIpoptOptions::Hessian::kExact;
+  o.transcription = t;
+  if (t == Transcription::kMultipleShooting) o.hessian = OcpIpoptOptions::Hessian::kExact;
   OcpIpopt<UnicycleObstacle> solver(UnicycleObstacle{}, UnicycleConstraints(), o);
   SetObstacle(&solver, N);
+  if (t == Transcription::kCondensed) GuessBelowTheObstacle(&solver, N, Eigen::Vector3d::Zero());
   const OcpSummary cold = solver.Solve(Eigen::Vector3d::Zero());
   ASSERT_EQ(cold.status, Status::kConverged) << cold.BriefReport();
   std::vector<Eigen::Vector3d> x(N + 1);
@@ -295,8 +350,12 @@ TEST(OcpIpoptUnicycle, WarmStartAndShift) {
   // From its own solution: (almost) nothing to do, the same solution.
   const OcpSummary again = solver.Solve(Eigen::Vector3d::Zero());
   ASSERT_EQ(again.status, Status::kConverged) << again.BriefReport();
-  EXPECT_LE(again.iterations, 5);
-  EXPECT_LT(again.iterations, cold.iterations);
+  // (The exact Hessian converges quadratically: a few iterations; the
+  // Gauss-Newton one creeps on towards the tolerance, 81 -> 32 measured.)
+  if (o.hessian == OcpIpoptOptions::Hessian::kExact) {
+    EXPECT_LE(again.iterations, 5);
+  }
+  EXPECT_LT(again.iterations, cold.iterations / 2);
   for (int k = 0; k <= N; ++k) EXPECT_LT((solver.state(k) - x[k]).norm(), 1e-6);
 
   solver.ShiftWarmStart();
@@ -306,7 +365,7 @@ TEST(OcpIpoptUnicycle, WarmStartAndShift) {
   }
   EXPECT_LT((solver.input(N - 1) - u[N - 1]).norm(), 1e-6);
   Eigen::Vector3d expected_last;
-  UnicycleObstacle().Dynamics(solver.state(N - 1).data(), u[N - 1].data(), nullptr,
+  UnicycleObstacle().Dynamics(solver.state(N - 1).data(), solver.input(N - 1).data(), nullptr,
                               expected_last.data());
   EXPECT_LT((solver.state(N) - expected_last).norm(), 1e-12);
 
@@ -314,6 +373,7 @@ TEST(OcpIpoptUnicycle, WarmStartAndShift) {
   ASSERT_EQ(shifted.status, Status::kConverged) << shifted.BriefReport();
   EXPECT_LT(shifted.iterations, cold.iterations) << shifted.BriefReport();
   EXPECT_LT((solver.state(0) - x[1]).norm(), 1e-12);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -373,10 +433,13 @@ DenseQp SolveDoubleIntegratorQp(const Eigen::Vector2d& x0, const std::vector<int
 }
 
 TEST(OcpIpoptLinearQuadratic, MatchesADenseKktSolveWithoutActiveBounds) {
+  for (Transcription t : kTranscriptions) {
+  SCOPED_TRACE(Name(t));
   const int N = kLqN;
   OcpIpoptOptions o;
   o.horizon = N;
   o.ipopt = TightIpopt();
+  o.transcription = t;
   OcpConstraints<DoubleIntegrator> c;
   c.BoundInput(0, -100.0, 100.0);  // never active
   OcpIpopt<DoubleIntegrator> solver(DoubleIntegrator{}, c, o);
@@ -402,14 +465,18 @@ TEST(OcpIpoptLinearQuadratic, MatchesADenseKktSolveWithoutActiveBounds) {
   const Eigen::Vector2d xN = qp.W.segment<2>(2 * N);
   cost += 0.5 * 9.0 * ((xN[0] - 1) * (xN[0] - 1) + xN[1] * xN[1]);
   EXPECT_NEAR(s.cost, cost, 1e-8 * cost);
+  }
 }
 
 TEST(OcpIpoptLinearQuadratic, ActiveInputBoundsMatchTheActiveSetSolve) {
+  for (Transcription t : kTranscriptions) {
+  SCOPED_TRACE(Name(t));
   const int N = kLqN;
   const double limit = 1.0;
   OcpIpoptOptions o;
   o.horizon = N;
   o.ipopt = TightIpopt();
+  o.transcription = t;
   OcpConstraints<DoubleIntegrator> c;
   c.BoundInput(0, -limit, limit);
   OcpIpopt<DoubleIntegrator> solver(DoubleIntegrator{}, c, o);
@@ -448,13 +515,17 @@ TEST(OcpIpoptLinearQuadratic, ActiveInputBoundsMatchTheActiveSetSolve) {
   // The unbounded optimum would use more than the limit.
   const DenseQp free = SolveDoubleIntegratorQp(x0, {}, {});
   EXPECT_GT(free.W.segment(2 * (N + 1), N).cwiseAbs().maxCoeff(), 1.5 * limit);
+  }
 }
 
 TEST(OcpIpoptLinearQuadratic, BackOffMarginTightensTheStateBound) {
+  for (Transcription t : kTranscriptions) {
+  SCOPED_TRACE(Name(t));
   const int N = kLqN;
   OcpIpoptOptions o;
   o.horizon = N;
   o.ipopt = TightIpopt();
+  o.transcription = t;
   OcpConstraints<DoubleIntegrator> c;
   c.BoundState(0, -INFINITY, 0.8).BackOff(0.1);  // the reference 1 is beyond: active
   OcpIpopt<DoubleIntegrator> solver(DoubleIntegrator{}, c, o);
@@ -464,6 +535,7 @@ TEST(OcpIpoptLinearQuadratic, BackOffMarginTightensTheStateBound) {
   for (int k = 1; k <= N; ++k) max_p = std::max(max_p, solver.state(k)[0]);
   EXPECT_NEAR(max_p, 0.7, 1e-7);
   EXPECT_GT(solver.state_bound_multiplier(N)[0], 1e-3);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -472,10 +544,13 @@ TEST(OcpIpoptLinearQuadratic, BackOffMarginTightensTheStateBound) {
 // with a large l1: brake at the limit until v = 0.5 (stage 5), so the
 // violations are 0.4, 0.3, 0.2, 0.1 at stages 1 .. 4.
 TEST(OcpIpoptSoft, InfeasibleHardBoundFailsAndTheSoftBoundReportsTheViolation) {
+  for (Transcription t : kTranscriptions) {
+  SCOPED_TRACE(Name(t));
   const int N = kLqN;
   OcpIpoptOptions o;
   o.horizon = N;
   o.ipopt = TightIpopt();
+  o.transcription = t;
   const Eigen::Vector2d x0(0.0, 1.0);
   {
     OcpConstraints<DoubleIntegrator> c;
@@ -500,11 +575,13 @@ TEST(OcpIpoptSoft, InfeasibleHardBoundFailsAndTheSoftBoundReportsTheViolation) {
   for (int k = 1; k <= N; ++k) violation = std::max(violation, solver.state(k)[1] - 0.5);
   EXPECT_NEAR(violation, 0.4, 1e-6);
   EXPECT_NEAR(s.max_soft_violation, violation, 1e-7);
-  EXPECT_LT(s.inequality, 1e-8);
+  // Ipopt's bound relaxation (1e-8) and its final primal infeasibility.
+  EXPECT_LT(s.inequality, 2e-8);
   // The slack's price is at least l1 times the violations (0.4 + 0.3 + 0.2 + 0.1).
   EXPECT_GT(s.cost, 100.0 * 1.0);
   // On a violated soft row the multiplier is the slack's marginal price l1 + l2 s.
   EXPECT_NEAR(solver.state_bound_multiplier(1)[1], 100.0 + 10.0 * 0.4, 1e-5);
+  }
 }
 
 // ---------------------------------------------------------------------------
@@ -538,6 +615,29 @@ DenseDerivatives Assemble(SparseNlp* nlp, const Eigen::VectorXd& x, double sigma
   return d;
 }
 
+// The gradient and the Jacobian of the constraints by central differences
+// of the NLP's values.
+struct Differenced {
+  Eigen::VectorXd grad;
+  Eigen::MatrixXd jac;
+};
+Differenced CentralDifferences(SparseNlp* nlp, const Eigen::VectorXd& x, double h) {
+  const SparseNlpStructure& s = nlp->structure();
+  Differenced d{Eigen::VectorXd(s.n()), Eigen::MatrixXd(s.m(), s.n())};
+  for (int i = 0; i < s.n(); ++i) {
+    Eigen::VectorXd a = x, b = x;
+    a[i] += h;
+    b[i] -= h;
+    double fa = NAN, fb = NAN;
+    Eigen::VectorXd ga(s.m()), gb(s.m());
+    EXPECT_TRUE(nlp->EvalF(a.data(), true, &fa) && nlp->EvalF(b.data(), true, &fb));
+    EXPECT_TRUE(nlp->EvalG(a.data(), true, ga.data()) && nlp->EvalG(b.data(), true, gb.data()));
+    d.grad[i] = (fa - fb) / (2 * h);
+    d.jac.col(i) = (ga - gb) / (2 * h);
+  }
+  return d;
+}
+
 TEST(OcpIpoptDerivatives, ExactLagrangianHessianMatchesFiniteDifferences) {
   const int N = 4;
   OcpIpoptOptions o;
@@ -563,18 +663,14 @@ TEST(OcpIpoptDerivatives, ExactLagrangianHessianMatchesFiniteDifferences) {
 
   const DenseDerivatives d = Assemble(&nlp, x, sigma, lambda);
   const double h = 1e-5;
-  Eigen::MatrixXd jac_fd(s.m(), s.n()), hess_fd(s.n(), s.n());
-  Eigen::VectorXd grad_fd(s.n());
+  const Differenced fd = CentralDifferences(&nlp, x, h);
+  const Eigen::VectorXd& grad_fd = fd.grad;
+  const Eigen::MatrixXd& jac_fd = fd.jac;
+  Eigen::MatrixXd hess_fd(s.n(), s.n());
   for (int i = 0; i < s.n(); ++i) {
     Eigen::VectorXd a = x, b = x;
     a[i] += h;
     b[i] -= h;
-    double fa, fb;
-    Eigen::VectorXd ga(s.m()), gb(s.m());
-    ASSERT_TRUE(nlp.EvalF(a.data(), true, &fa) && nlp.EvalF(b.data(), true, &fb));
-    ASSERT_TRUE(nlp.EvalG(a.data(), true, ga.data()) && nlp.EvalG(b.data(), true, gb.data()));
-    grad_fd[i] = (fa - fb) / (2 * h);
-    jac_fd.col(i) = (ga - gb) / (2 * h);
     const DenseDerivatives da = Assemble(&nlp, a, sigma, lambda);
     const DenseDerivatives db = Assemble(&nlp, b, sigma, lambda);
     // d/dx_i of the Lagrangian's gradient sigma grad f + J' lambda.
@@ -628,6 +724,97 @@ TEST(OcpIpoptDerivatives, GaussNewtonHessianIsExactForTheLinearQuadraticProblem)
   const DenseDerivatives ua = Assemble(&ugn.nlp(), xu, 1.0, lu);
   const DenseDerivatives ub = Assemble(&uex.nlp(), xu, 1.0, lu);
   EXPECT_GT((ua.hess - ub.hess).cwiseAbs().maxCoeff(), 1e-3);
+}
+
+// The condensed transcription's gradient and Jacobian against central
+// differences of its own values, at a random point, with every kind of row
+// (path, terminal, soft input, soft and hard state bounds). Its
+// Gauss-Newton Hessian against the multiple shooting's by the chain rule:
+// the condensed residuals are the multiple-shooting ones at the simulated
+// states, so H = T' H_ms T, T = dw/du (the stacked states and inputs
+// against the inputs) by central differences of the test's own simulation.
+TEST(OcpIpoptDerivatives, CondensedDerivativesMatchDifferencesAndTheChainRule) {
+  const int N = 4;
+  OcpConstraints<UnicycleObstacle> c = UnicycleConstraints();
+  c.BoundInput(1, -2.0, 2.0).Soft(1.0, 3.0);
+  c.BoundState(2, -1.0, 1.0).Soft(2.0, 0.5).BackOff(0.1);
+  c.BoundState(1, -0.5, 0.5);  // hard: a row of the condensed NLP
+  OcpIpoptOptions o;
+  o.horizon = N;
+  o.transcription = Transcription::kCondensed;
+  OcpIpopt<UnicycleObstacle> solver(UnicycleObstacle{}, c, o);
+  o.transcription = Transcription::kMultipleShooting;
+  OcpIpopt<UnicycleObstacle> ms(UnicycleObstacle{}, c, o);
+  EXPECT_EQ(solver.state_index(1), -1);
+  std::mt19937 rng(11);
+  std::uniform_real_distribution<double> uni(-1.0, 1.0);
+  for (int k = 0; k <= N; ++k) {
+    const Eigen::Vector3d p(1.5 + 0.1 * k, 0.1 * uni(rng), 0.5);
+    solver.SetParameter(k, p);
+    ms.SetParameter(k, p);
+  }
+  const Eigen::Vector3d x0(0.2, -0.1, 0.3);
+  std::vector<Eigen::Vector3d> guess_x(N + 1, x0);
+  std::vector<Eigen::Vector2d> guess_u(N, Eigen::Vector2d::Zero());
+  solver.SetInitialGuess(guess_x, guess_u);  // sets the simulation's start x0
+  SparseNlp& nlp = solver.nlp();
+  const SparseNlpStructure& s = nlp.structure();
+  const int nu = 2 * N;
+  ASSERT_GT(s.n(), nu) << "slacks expected";
+  Eigen::VectorXd x(s.n()), lambda(s.m());
+  for (int i = 0; i < s.n(); ++i) x[i] = i < nu ? uni(rng) : std::abs(uni(rng));
+  for (int j = 0; j < s.m(); ++j) lambda[j] = uni(rng);
+  const double sigma = 0.9;
+  const DenseDerivatives d = Assemble(&nlp, x, sigma, lambda);
+
+  const double h = 1e-6;
+  const Differenced fd = CentralDifferences(&nlp, x, h);
+  const Eigen::VectorXd& grad_fd = fd.grad;
+  const Eigen::MatrixXd& jac_fd = fd.jac;
+  EXPECT_LT((d.grad - grad_fd).cwiseAbs().maxCoeff(), 1e-7 * (1 + grad_fd.norm()));
+  EXPECT_LT((d.jac - jac_fd).cwiseAbs().maxCoeff(), 1e-7 * (1 + jac_fd.norm()));
+  // Rows: path and soft input at 4 stages, x_2 and x_1 bounds at 4, terminal.
+  EXPECT_EQ(s.m(), 4 * 2 + 4 * 2 + 1);
+  EXPECT_GT(d.jac.cwiseAbs().maxCoeff(), 0.1);
+
+  // w(u): the multiple shooting's variables at the simulated states.
+  const SparseNlpStructure& sm = ms.nlp().structure();
+  auto stacked = [&](const Eigen::VectorXd& u) {
+    Eigen::VectorXd w = Eigen::VectorXd::Zero(sm.n());
+    Eigen::Vector3d xk = x0;
+    UnicycleObstacle problem;
+    for (int k = 0; k <= N; ++k) {
+      w.segment<3>(ms.state_index(k)) = xk;
+      if (k == N) break;
+      const Eigen::Vector2d uk = u.segment<2>(2 * k);
+      w.segment<2>(ms.input_index(k)) = uk;
+      Eigen::Vector3d next;
+      problem.Dynamics(xk.data(), uk.data(), nullptr, next.data());
+      xk = next;
+    }
+    return w;
+  };
+  const Eigen::VectorXd u = x.head(nu);
+  Eigen::MatrixXd T(sm.n(), nu);
+  for (int i = 0; i < nu; ++i) {
+    Eigen::VectorXd a = u, b = u;
+    a[i] += h;
+    b[i] -= h;
+    T.col(i) = (stacked(a) - stacked(b)) / (2 * h);
+  }
+  const DenseDerivatives dm =
+      Assemble(&ms.nlp(), stacked(u), sigma, Eigen::VectorXd::Zero(sm.m()));
+  const Eigen::MatrixXd reference = T.transpose() * dm.hess * T;
+  EXPECT_LT((d.hess.topLeftCorner(nu, nu) - reference).cwiseAbs().maxCoeff(),
+            1e-7 * (1 + reference.norm()));
+  EXPECT_GT(reference.cwiseAbs().maxCoeff(), 0.1);
+  // The slacks' block: l2 on the diagonal (sigma l2), nothing else.
+  const Eigen::MatrixXd slack_block = d.hess.bottomRightCorner(s.n() - nu, s.n() - nu);
+  EXPECT_EQ(d.hess.topRightCorner(nu, s.n() - nu).cwiseAbs().maxCoeff(), 0.0);
+  for (int i = 0; i < slack_block.rows(); ++i) {
+    const double l2 = slack_block(i, i) / sigma;
+    EXPECT_TRUE(std::abs(l2 - 3.0) < 1e-12 || std::abs(l2 - 0.5) < 1e-12) << l2;
+  }
 }
 
 // SecondOrderJet's functions: Hessians against central differences of
@@ -762,6 +949,14 @@ TEST(OcpIpoptSetUp, BadSetUpThrowsNamingTheField) {
   OcpSummary s;
   EXPECT_NO_THROW(s = solver.Solve(Eigen::Vector2d(NAN, 0.0)));
   EXPECT_EQ(s.status, Status::kInvalidInput);
+
+  OcpIpoptOptions condensed_exact;
+  condensed_exact.transcription = OcpIpoptOptions::Transcription::kCondensed;
+  condensed_exact.hessian = OcpIpoptOptions::Hessian::kExact;
+  EXPECT_NE(ThrownMessage([&] {
+              OcpIpopt<DoubleIntegrator> s(DoubleIntegrator{}, c, condensed_exact);
+            }).find("kExact needs transcription kMultipleShooting"),
+            std::string::npos);
 }
 
 TEST(OcpIpoptSetUp, ColdStartSimulatesAndUsesTheUsersGuess) {

@@ -7,8 +7,9 @@ namespace nmpc {
 bool IpoptNmpcOptions::IsValid(int joints, std::string* why) const {
   if (!PredictionOptions::IsValid(joints, why) || !ipopt.IsValid(why)) return false;
   if (transcription != Transcription::kCondensed &&
-      transcription != Transcription::kMultipleShooting) {
-    if (why) *why = "transcription must be kCondensed or kMultipleShooting";
+      transcription != Transcription::kMultipleShooting &&
+      transcription != Transcription::kOcpCondensed) {
+    if (why) *why = "transcription must be kCondensed, kMultipleShooting or kOcpCondensed";
     return false;
   }
   if (exact_hessian && ipopt.hessian != "gauss-newton") {

@@ -62,12 +62,14 @@ struct IpoptNmpcOptions : PredictionOptions {
   }
   IpoptOptions ipopt;
   // Which class nmpc_compare builds for ipopt_nmpc and gp_ipopt_nmpc on the
-  // two-link arm (read by apps/common/comparison.h; IpoptNmpc refuses
-  // kMultipleShooting): kCondensed (default) is IpoptNmpc below (single
-  // shooting: the torques only, dense); kMultipleShooting is
-  // OcpIpoptNmpc (ocp_ipopt_nmpc.h: the optimal-control layer's
-  // transcription, sparse). The two reach the same optimum.
-  enum class Transcription { kCondensed, kMultipleShooting };
+  // two-link arm (read by apps/common/comparison.h), and how it transcribes
+  // the problem: kCondensed (default) is IpoptNmpc below (single shooting:
+  // the torques only, dense); kMultipleShooting and kOcpCondensed are
+  // OcpIpoptNmpc (ocp_ipopt_nmpc.h: the optimal-control layer's problem)
+  // through OcpIpopt's sparse multiple shooting or its condensed
+  // transcription. IpoptNmpc refuses the last two; OcpIpoptNmpc reads
+  // kCondensed as kOcpCondensed. All reach the same optimum.
+  enum class Transcription { kCondensed, kMultipleShooting, kOcpCondensed };
   Transcription transcription = Transcription::kCondensed;
   // OcpIpoptNmpc's Hessian: the Lagrangian's when true, else Gauss-Newton's.
   // IpoptNmpc refuses true; IsValid refuses it with ipopt.hessian
@@ -300,8 +302,8 @@ class IpoptNmpc : public Controller<Model> {
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
     if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
       throw std::invalid_argument(
-          "IpoptNmpcOptions: IpoptNmpc is the condensed transcription; multiple shooting is "
-          "OcpIpoptNmpc (ocp_ipopt_nmpc.h)");
+          "IpoptNmpcOptions: IpoptNmpc is the condensed transcription; multiple shooting and "
+          "OcpIpopt's condensed one are OcpIpoptNmpc (ocp_ipopt_nmpc.h)");
     }
     if (o.exact_hessian) {
       throw std::invalid_argument(

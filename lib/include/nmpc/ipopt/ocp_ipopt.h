@@ -14,6 +14,9 @@
 // back-off margin. The Jacobian and Hessian are block-sparse by stage, so
 // MUMPS' work grows linearly with N.
 //
+// OcpIpoptOptions::transcription kCondensed instead keeps only the inputs
+// and slacks as variables (single shooting, dense; see there).
+//
 // Hessian (OcpIpoptOptions::hessian):
 //   kGaussNewton  sum_k J_k' J_k (+ l2 on the slacks): positive
 //                 semidefinite, no curvature of residuals, dynamics or
@@ -54,6 +57,7 @@
 #include <cmath>
 #include <limits>
 #include <map>
+#include <memory>
 #include <stdexcept>
 #include <string>
 #include <tuple>
@@ -536,6 +540,15 @@ struct OcpIpoptOptions {
   // Jacobian to evaluate.
   enum class Hessian { kGaussNewton, kExact };
   Hessian hessian = Hessian::kGaussNewton;
+  // kMultipleShooting (default): the transcription at the top of this file,
+  // sparse, its work linear in N. kCondensed: single shooting, the inputs
+  // (and slacks) the only variables, the states simulated from x0 with
+  // their sensitivities; hard state bounds become rows, every row is dense
+  // in the inputs before it, and the Hessian (Gauss-Newton only) is dense
+  // in the N kNu inputs: fewer variables for Ipopt's linear algebra at
+  // short horizons, work growing with N^3 (docs/ocp.md).
+  enum class Transcription { kMultipleShooting, kCondensed };
+  Transcription transcription = Transcription::kMultipleShooting;
 
   bool IsValid(std::string* why) const {
     auto fail = [why](const std::string& w) {
@@ -545,6 +558,14 @@ struct OcpIpoptOptions {
     if (horizon < 1) return fail("horizon (" + std::to_string(horizon) + ") must be >= 1");
     if (hessian != Hessian::kGaussNewton && hessian != Hessian::kExact) {
       return fail("hessian must be kGaussNewton or kExact");
+    }
+    if (transcription != Transcription::kMultipleShooting &&
+        transcription != Transcription::kCondensed) {
+      return fail("transcription must be kMultipleShooting or kCondensed");
+    }
+    if (transcription == Transcription::kCondensed && hessian == Hessian::kExact) {
+      return fail("hessian kExact needs transcription kMultipleShooting (kCondensed has the "
+                  "Gauss-Newton Hessian only)");
     }
     std::string w;
     if (!ipopt.IsValid(&w)) return fail("ipopt." + w);
@@ -570,16 +591,14 @@ class OcpIpopt {
   // IsValid text, std::runtime_error when Ipopt cannot be initialised.
   OcpIpopt(const Problem& problem, const OcpConstraints<Problem>& constraints,
            const OcpIpoptOptions& options)
-      : options_(Validated(options, constraints)), nlp_(problem, constraints, options_),
-        solver_(options_.ipopt), w_(Eigen::VectorXd::Zero(nlp_.structure().n())) {
+      : options_(Validated(options, constraints)),
+        nlp_(MakeNlp(problem, constraints, options_)),
+        solver_(options_.ipopt),
+        w_(Eigen::VectorXd::Zero(nlp_->structure().n())) {
     const int N = options_.horizon;
     states_.assign(N + 1, State::Zero());
     inputs_.assign(N, Input::Zero());
-    dynamics_multipliers_.assign(N + 1, State::Zero());
-    input_multipliers_.assign(N, Input::Zero());
-    state_multipliers_.assign(N + 1, State::Zero());
-    path_multipliers_.assign(N, Path::Zero());
-    terminal_multiplier_.setZero();
+    multipliers_.Resize(N);
   }
   OcpIpopt(const OcpIpopt&) = delete;
   OcpIpopt& operator=(const OcpIpopt&) = delete;
@@ -594,11 +613,12 @@ class OcpIpopt {
       throw std::out_of_range("OcpIpopt::SetParameter: stage " + std::to_string(stage) +
                               " outside 0 .. " + std::to_string(options_.horizon));
     }
-    nlp_.parameters[stage] = p;
+    nlp_->SetParameter(stage, p);
   }
 
   // The start of the next solve: x_0 .. x_N and u_0 .. u_{N-1} (x_0 is then
-  // replaced by the measurement). Forgets the multipliers. Throws
+  // replaced by the measurement; kCondensed reads only x_0, until the
+  // measurement, and simulates the rest). Forgets the multipliers. Throws
   // std::invalid_argument for wrong sizes.
   void SetInitialGuess(const std::vector<State>& x, const std::vector<Input>& u) {
     const int N = options_.horizon;
@@ -608,8 +628,7 @@ class OcpIpopt {
                                   " inputs");
     }
     w_.setZero();
-    for (int k = 0; k <= N; ++k) w_.segment<kNx>(nlp_.StateColumn(k)) = x[k];
-    for (int k = 0; k < N; ++k) w_.segment<kNu>(nlp_.InputColumn(k)) = u[k];
+    nlp_->Pack(x, u, &w_);
     have_guess_ = true;
     solver_.ResetWarmStart();
     UnpackPrimal();
@@ -622,11 +641,12 @@ class OcpIpopt {
   // the states and inputs keep the start they had.
   // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
   // stationarity and complementarity are Ipopt's final unscaled ones;
-  // equality (x_0 and defects), inequality (rows with their slacks, and
-  // variable bounds) and max_soft_violation (of a soft row's enforced
-  // bound, slacks not counted) are computed at the returned point;
-  // evaluations count passes over the horizon and linearization_time the
-  // time spent in them (values, Jacobians, Hessians).
+  // equality (x_0 and defects; 0 for kCondensed, whose states are
+  // simulated), inequality (rows with their slacks, and variable bounds)
+  // and max_soft_violation (of a soft row's enforced bound, slacks not
+  // counted) are computed at the returned point; evaluations count passes
+  // over the horizon and linearization_time the time spent in them
+  // (values, Jacobians, Hessians).
   OcpSummary Solve(const State& x0) {
     using Clock = std::chrono::steady_clock;
     const auto t0 = Clock::now();
@@ -636,13 +656,12 @@ class OcpIpopt {
       s.message = "x0 is not finite";
       return s;
     }
-    nlp_.SetMeasurement(x0);
-    if (!have_guess_) ColdStart(x0);
-    w_.segment<kNx>(nlp_.StateColumn(0)) = x0;
-    nlp_.ResetCounters();
-    nlp_.InitialiseSlacks(&w_);
+    nlp_->SetMeasurement(x0, &w_);
+    if (!have_guess_) nlp_->ColdStart(x0, &w_);
+    nlp_->ResetCounters();
+    nlp_->InitialiseSlacks(&w_);
     Eigen::VectorXd w = w_;
-    const SparseIpoptSolver::Result r = solver_.Solve(&nlp_, &w);
+    const SparseIpoptSolver::Result r = solver_.Solve(nlp_.get(), &w);
     s.status = r.status;
     s.message = r.message;
     s.iterations = r.iterations;
@@ -650,14 +669,14 @@ class OcpIpopt {
       w_ = w;
       have_guess_ = true;
       UnpackPrimal();
-      UnpackMultipliers();
+      if (solver_.has_multipliers()) nlp_->UnpackMultipliers(solver_.multipliers(), w_, &multipliers_);
       s.cost = r.cost;
       s.stationarity = r.dual_infeasibility;
       s.complementarity = r.complementarity;
-      nlp_.Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
+      nlp_->Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
     }
-    s.evaluations = nlp_.evaluations;
-    s.linearization_time = nlp_.evaluation_time;
+    s.evaluations = nlp_->evaluations();
+    s.linearization_time = nlp_->evaluation_time();
     s.total_time = std::chrono::duration<double>(Clock::now() - t0).count();
     return s;
   }
@@ -670,14 +689,16 @@ class OcpIpopt {
   // Moves the start of the next solve one stage on: x_k <- x_{k+1},
   // u_k <- u_{k+1}, u_{N-1} repeated, x_N <- f(x_N, u_{N-1}, p_N) (or
   // repeated if that fails); slacks and multipliers alike (the last
-  // stage's kept). Does nothing before the first solve or guess.
+  // stage's kept). kCondensed simulates the states from the predicted x_1
+  // with the shifted inputs (the same states, but for parameters that
+  // differ between stages). Does nothing before the first solve or guess.
   void ShiftWarmStart() {
     if (!have_guess_) return;
-    Eigen::VectorXd shifted = nlp_.ShiftPrimal(w_);
+    Eigen::VectorXd shifted = nlp_->ShiftPrimal(w_);
     w_ = shifted;
     if (solver_.has_multipliers()) {
       SparseIpoptSolver::Multipliers m = solver_.multipliers();
-      nlp_.ShiftMultipliers(&m);
+      nlp_->ShiftMultipliers(&m);
       solver_.SetMultipliers(m);
     }
     UnpackPrimal();
@@ -689,26 +710,30 @@ class OcpIpopt {
   //        + sum mu' g
   // vanishes, g running over the inequality rows, mu > 0 where the upper
   // side is active and mu < 0 where the lower is (for hard input and state
-  // bounds mu = z_upper - z_lower of Ipopt; for soft rows the row's). Zero
-  // before a solve.
-  const State& dynamics_multiplier(int k) const { return dynamics_multipliers_.at(k); }  // k <= N
-  const Input& input_bound_multiplier(int k) const { return input_multipliers_.at(k); }  // k < N
+  // bounds mu = z_upper - z_lower of Ipopt; for soft rows, and for
+  // kCondensed's state rows, the row's). kCondensed has no dynamics rows:
+  // its pi come from the adjoint recursion of that gradient in x at the
+  // solution. Zero before a solve.
+  const State& dynamics_multiplier(int k) const { return multipliers_.dynamics.at(k); }  // k <= N
+  const Input& input_bound_multiplier(int k) const { return multipliers_.input.at(k); }  // k < N
   // k = 1 .. N (k = 0 is the measurement; its entry stays zero).
-  const State& state_bound_multiplier(int k) const { return state_multipliers_.at(k); }
-  const Path& path_multiplier(int k) const { return path_multipliers_.at(k); }  // k < N
-  const Terminal& terminal_multiplier() const { return terminal_multiplier_; }
+  const State& state_bound_multiplier(int k) const { return multipliers_.state.at(k); }
+  const Path& path_multiplier(int k) const { return multipliers_.path.at(k); }  // k < N
+  const Terminal& terminal_multiplier() const { return multipliers_.terminal; }
 
   // The transcription, for inspection and tests: the NLP Ipopt solves (its
   // evaluation functions can be called at any point; they use the
   // parameters and measurement last set) and where x_k, u_k sit in its
-  // variables.
-  SparseNlp& nlp() { return nlp_; }
-  int state_index(int k) const { return nlp_.StateColumn(k); }
-  int input_index(int k) const { return nlp_.InputColumn(k); }
+  // variables (state_index: -1 for kCondensed, whose states are not
+  // variables).
+  SparseNlp& nlp() { return *nlp_; }
+  int state_index(int k) const { return nlp_->StateColumn(k); }
+  int input_index(int k) const { return nlp_->InputColumn(k); }
 
  private:
   using StateMatrix = typename Traits::StateMatrix;
   using InputMatrix = typename Traits::InputMatrix;
+  using Multipliers = SparseIpoptSolver::Multipliers;
 
   static const OcpIpoptOptions& Validated(const OcpIpoptOptions& o,
                                           const OcpConstraints<Problem>& c) {
@@ -718,63 +743,409 @@ class OcpIpopt {
     return o;
   }
 
-  // The NLP: layout, structure, evaluation with a cache per point.
-  class Transcription : public SparseNlp {
+  struct StageMultipliers {
+    std::vector<State> dynamics;  // N + 1
+    std::vector<Input> input;     // N
+    std::vector<State> state;     // N + 1
+    std::vector<Path> path;       // N
+    Terminal terminal;
+    void Resize(int N) {
+      dynamics.assign(N + 1, State::Zero());
+      input.assign(N, Input::Zero());
+      state.assign(N + 1, State::Zero());
+      path.assign(N, Path::Zero());
+      terminal.setZero();
+    }
+  };
+
+  // A general inequality row: anything but x_0 = x0 and the defects.
+  enum class Kind { kPath, kInput, kState, kTerminal };
+  struct Row {
+    Kind kind;
+    int stage, index;   // stage k and entry i of u_k, x_k, h_k or h_N
+    int row;            // in g
+    int slack_lo = -1, slack_hi = -1;  // columns, or -1
+    bool soft = false;
+    double lo, hi;      // enforced (margins applied)
+  };
+  struct Slack {
+    int column;
+    double l1, l2;
+  };
+
+  // The rows and slacks of both transcriptions, and what they do alike
+  // with them. A row's value before its slacks, `raw(row)`, is the
+  // transcription's.
+  struct RowSet {
+    std::vector<Row> rows;  // in stage order
+    std::vector<Slack> slacks;
+
+    // The rows of `c` stage by stage, numbered from *row, their slacks'
+    // columns from *column; `stage_start(k)` runs first at each stage k < N
+    // (for the defects' rows); hard state bounds become rows when
+    // `hard_state_rows` (else they are variable bounds).
+    template <class StageStart>
+    void Build(const OcpConstraints<Problem>& c, int N, bool hard_state_rows, int* row,
+               int* column, StageStart stage_start) {
+      auto add = [&](Kind kind, int k, int i, const InequalityBound& b) {
+        Row r;
+        r.kind = kind;
+        r.stage = k;
+        r.index = i;
+        r.row = (*row)++;
+        r.soft = b.soft;
+        r.lo = b.enforced_lo();
+        r.hi = b.enforced_hi();
+        if (b.soft && std::isfinite(r.lo)) {
+          r.slack_lo = (*column)++;
+          slacks.push_back({r.slack_lo, b.l1, b.l2});
+        }
+        if (b.soft && std::isfinite(r.hi)) {
+          r.slack_hi = (*column)++;
+          slacks.push_back({r.slack_hi, b.l1, b.l2});
+        }
+        rows.push_back(r);
+      };
+      for (int k = 0; k <= N; ++k) {
+        if (k < N) {
+          stage_start(k);
+          for (int i = 0; i < kNh; ++i) {
+            if (c.path()[i].active()) add(Kind::kPath, k, i, c.path()[i]);
+          }
+          for (int i = 0; i < kNu; ++i) {
+            if (c.input()[i].active() && c.input()[i].soft) add(Kind::kInput, k, i, c.input()[i]);
+          }
+        }
+        if (k >= 1) {
+          for (int i = 0; i < kNx; ++i) {
+            const InequalityBound& b = c.state()[i];
+            if (b.active() && (b.soft || hard_state_rows)) add(Kind::kState, k, i, b);
+          }
+        }
+        if (k == N) {
+          for (int i = 0; i < kNhN; ++i) {
+            if (c.terminal()[i].active()) add(Kind::kTerminal, k, i, c.terminal()[i]);
+          }
+        }
+      }
+    }
+
+    // The rows' bounds in g, the slacks' lower bound 0 on x.
+    void SetBounds(SparseNlpStructure* s) const {
+      for (const Slack& v : slacks) s->x_lower[v.column] = 0.0;
+      for (const Row& r : rows) {
+        s->g_lower[r.row] = r.lo;
+        s->g_upper[r.row] = r.hi;
+      }
+    }
+    void PushSlackJacobian(const Row& r, SparseNlpStructure* s) const {
+      for (int col : {r.slack_lo, r.slack_hi}) {
+        if (col < 0) continue;
+        s->jacobian_rows.push_back(r.row);
+        s->jacobian_cols.push_back(col);
+      }
+    }
+    static void PutSlackJacobian(const Row& r, double** out) {
+      if (r.slack_lo >= 0) *(*out)++ = 1.0;
+      if (r.slack_hi >= 0) *(*out)++ = -1.0;
+    }
+    void PushSlackHessian(SparseNlpStructure* s) const {
+      for (const Slack& v : slacks) {
+        if (v.l2 <= 0.0) continue;
+        s->hessian_rows.push_back(v.column);
+        s->hessian_cols.push_back(v.column);
+      }
+    }
+    void PutSlackHessian(double sigma, double** out) const {
+      for (const Slack& v : slacks) {
+        if (v.l2 > 0.0) *(*out)++ = sigma * v.l2;
+      }
+    }
+    double SlackCost(const double* x) const {
+      double c = 0.0;
+      for (const Slack& v : slacks) c += v.l1 * x[v.column] + 0.5 * v.l2 * x[v.column] * x[v.column];
+      return c;
+    }
+    void SlackGradient(const double* x, double* grad) const {
+      for (const Slack& v : slacks) grad[v.column] = v.l1 + v.l2 * x[v.column];
+    }
+    template <class Raw>
+    void PutValues(Raw raw, const double* x, double* g) const {
+      for (const Row& r : rows) {
+        double v = raw(r);
+        if (r.slack_lo >= 0) v += x[r.slack_lo];
+        if (r.slack_hi >= 0) v -= x[r.slack_hi];
+        g[r.row] = v;
+      }
+    }
+    // Slacks set to the violation at w (what the optimum has when the row
+    // is violated), so that the start is feasible in them: zero, then
+    // prepare() evaluates the transcription at that w (false: left at zero)
+    // and `raw` gives the rows' values there.
+    template <class Prepare, class Raw>
+    void InitialiseSlacks(Prepare prepare, Raw raw, Eigen::VectorXd* w) const {
+      if (slacks.empty()) return;
+      for (const Slack& s : slacks) (*w)[s.column] = 0.0;
+      if (!prepare()) return;
+      for (const Row& r : rows) {
+        const double v = raw(r);
+        if (r.slack_lo >= 0) (*w)[r.slack_lo] = std::max(0.0, r.lo - v);
+        if (r.slack_hi >= 0) (*w)[r.slack_hi] = std::max(0.0, v - r.hi);
+      }
+    }
+    template <class Raw>
+    double SoftViolation(Raw raw) const {
+      double worst = 0.0;
+      for (const Row& r : rows) {
+        if (!r.soft) continue;
+        const double v = raw(r);
+        worst = std::max({worst, r.lo - v, v - r.hi});
+      }
+      return worst;
+    }
+    // Each row's and slack's source in the shifted start: the same row one
+    // stage later, where there is one.
+    void ShiftSources(std::vector<int>* column_source, std::vector<int>* row_source) const {
+      std::map<std::tuple<int, int, int>, const Row*> by_key;
+      for (const Row& r : rows) by_key[{static_cast<int>(r.kind), r.stage, r.index}] = &r;
+      for (const Row& r : rows) {
+        auto next = by_key.find({static_cast<int>(r.kind), r.stage + 1, r.index});
+        if (next == by_key.end()) continue;
+        (*row_source)[r.row] = next->second->row;
+        if (r.slack_lo >= 0) (*column_source)[r.slack_lo] = next->second->slack_lo;
+        if (r.slack_hi >= 0) (*column_source)[r.slack_hi] = next->second->slack_hi;
+      }
+    }
+    // The rows' multipliers into *out.
+    void PutMultipliers(const Eigen::VectorXd& lambda, StageMultipliers* out) const {
+      for (const Row& r : rows) {
+        const double mu = lambda[r.row];
+        switch (r.kind) {
+          case Kind::kPath:
+            out->path[r.stage][r.index] = mu;
+            break;
+          case Kind::kInput:
+            out->input[r.stage][r.index] = mu;
+            break;
+          case Kind::kState:
+            out->state[r.stage][r.index] = mu;
+            break;
+          case Kind::kTerminal:
+            out->terminal[r.index] = mu;
+            break;
+        }
+      }
+    }
+  };
+
+  // Equality residual (rows with g_lower = g_upper) and inequality
+  // violation of the other rows and of the variable bounds.
+  static void Violations(const SparseNlpStructure& s, const Eigen::VectorXd& g,
+                         const Eigen::VectorXd& w, double* equality, double* inequality) {
+    for (int j = 0; j < s.m(); ++j) {
+      const double v = std::max({0.0, s.g_lower[j] - g[j], g[j] - s.g_upper[j]});
+      if (s.g_lower[j] == s.g_upper[j]) {
+        *equality = std::max(*equality, std::abs(g[j] - s.g_lower[j]));
+      } else {
+        *inequality = std::max(*inequality, v);
+      }
+    }
+    for (int i = 0; i < s.n(); ++i) {
+      *inequality = std::max({*inequality, s.x_lower[i] - w[i], w[i] - s.x_upper[i]});
+    }
+  }
+  // Multipliers moved to their sources (ShiftSources).
+  static void ShiftBySources(const std::vector<int>& column_source,
+                             const std::vector<int>& row_source, Multipliers* m) {
+    Eigen::VectorXd lambda(row_source.size()), zl(column_source.size()), zu(column_source.size());
+    for (size_t j = 0; j < row_source.size(); ++j) lambda[j] = m->lambda[row_source[j]];
+    for (size_t i = 0; i < column_source.size(); ++i) {
+      zl[i] = m->z_lower[column_source[i]];
+      zu[i] = m->z_upper[column_source[i]];
+    }
+    m->lambda = lambda;
+    m->z_lower = zl;
+    m->z_upper = zu;
+  }
+
+  // One stage's values and first derivatives.
+  struct StageData {
+    State x_next;
+    typename Evaluator::Residual r;
+    Path h;
+    StateMatrix A;
+    InputMatrix B;
+    typename Evaluator::ResidualX Jx;
+    typename Evaluator::ResidualU Ju;
+    typename Evaluator::PathX Hx;
+    typename Evaluator::PathU Hu;
+  };
+
+  // A transcription's evaluation at its last point: Prepare(x, ...) runs
+  // `evaluate` (a pass over the horizon, with first derivatives when asked;
+  // counted and timed) unless what is asked is cached for x, compared by
+  // its first `compared` entries (the variables the stages depend on; the
+  // slacks are not). Calls from outside Ipopt are safe too: x itself is
+  // compared, Ipopt's new_x is not trusted.
+  struct PointCache {
+    Eigen::VectorXd x;
+    bool valid = false, have_values = false, have_derivatives = false, failed = false;
+    template <class Evaluate>
+    bool Prepare(const double* at, int n, int compared, bool derivatives, int* evaluations,
+                 double* time, Evaluate evaluate) {
+      if (!valid || !std::equal(at, at + compared, x.data())) {
+        x = Eigen::Map<const Eigen::VectorXd>(at, n);
+        valid = true;
+        have_values = have_derivatives = failed = false;
+      }
+      if (failed) return false;
+      if (have_derivatives || (have_values && !derivatives)) return true;
+      const auto t0 = std::chrono::steady_clock::now();
+      const bool ok = evaluate();
+      ++*evaluations;
+      *time += std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      if (!ok) {
+        failed = true;
+        return false;
+      }
+      have_values = true;
+      have_derivatives = derivatives;
+      return true;
+    }
+  };
+
+  // 1/2 sum_k |r_k|^2 + 1/2 |r_N|^2 + the slacks' price, from a pass.
+  template <class Terminal>
+  static double Cost(const std::vector<StageData>& stages, const Terminal& rN, const RowSet& rows,
+                     const double* x) {
+    double c = 0.0;
+    for (const StageData& d : stages) c += 0.5 * d.r.squaredNorm();
+    if constexpr (kNrN > 0) c += 0.5 * rN.squaredNorm();
+    return c + rows.SlackCost(x);
+  }
+
+  // Summary's equality, inequality and max_soft_violation at w, from the
+  // transcription's g (false: not evaluated) and its rows' raw values.
+  template <class EvalG, class Raw>
+  static void ResidualsAt(const SparseNlpStructure& s, const RowSet& rows, const Eigen::VectorXd& w,
+                          EvalG eval_g, Raw raw, double* equality, double* inequality,
+                          double* soft_violation) {
+    *equality = *inequality = *soft_violation = 0.0;
+    Eigen::VectorXd g(s.m());
+    if (!eval_g(g.data())) {
+      *equality = *inequality = *soft_violation = std::numeric_limits<double>::infinity();
+      return;
+    }
+    Violations(s, g, w, equality, inequality);
+    *soft_violation = rows.SoftViolation(raw);
+  }
+
+  // What OcpIpopt asks of a transcription, besides the NLP Ipopt solves.
+  class Nlp : public SparseNlp {
+   public:
+    virtual void SetParameter(int stage, const Parameter& p) = 0;
+    // The measurement: x_0's equality (multiple shooting, also written to
+    // *w) or the simulation's start (condensed).
+    virtual void SetMeasurement(const State& x0, Eigen::VectorXd* w) = 0;
+    // u = 0, the states (if variables) simulated from x0.
+    virtual void ColdStart(const State& x0, Eigen::VectorXd* w) = 0;
+    virtual void Pack(const std::vector<State>& x, const std::vector<Input>& u,
+                      Eigen::VectorXd* w) = 0;
+    virtual void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
+                        std::vector<Input>* u) = 0;
+    virtual void InitialiseSlacks(Eigen::VectorXd* w) = 0;
+    // Summary's equality, inequality and max_soft_violation at w.
+    virtual void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
+                           double* soft_violation) = 0;
+    virtual Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) = 0;
+    virtual void ShiftMultipliers(Multipliers* m) const = 0;
+    virtual void UnpackMultipliers(const Multipliers& m, const Eigen::VectorXd& w,
+                                   StageMultipliers* out) = 0;
+    virtual int StateColumn(int k) const = 0;  // -1: not a variable
+    virtual int InputColumn(int k) const = 0;
+
+    int evaluations() const { return evaluations_; }
+    double evaluation_time() const { return evaluation_time_; }
+    void ResetCounters() {
+      evaluations_ = 0;
+      evaluation_time_ = 0.0;
+    }
+
+   protected:
+    int evaluations_ = 0;
+    double evaluation_time_ = 0.0;
+  };
+
+  static std::unique_ptr<Nlp> MakeNlp(const Problem& problem, const OcpConstraints<Problem>& c,
+                                      const OcpIpoptOptions& o) {
+    if (o.transcription == OcpIpoptOptions::Transcription::kCondensed) {
+      return std::make_unique<Condensed>(problem, c, o);
+    }
+    return std::make_unique<MultipleShooting>(problem, c, o);
+  }
+
+  // Multiple shooting: x_k and u_k are variables, the defects equalities.
+  class MultipleShooting : public Nlp {
    public:
     using Jet2 = SecondOrderJet<kNw>;
-    enum class Kind { kPath, kInput, kState, kTerminal };
-    // A general inequality row (anything but x_0 = x0 and the defects).
-    struct Row {
-      Kind kind;
-      int stage, index;   // stage k and entry i of u_k, x_k, h_k or h_N
-      int row;            // in g
-      int slack_lo = -1, slack_hi = -1;  // columns, or -1
-      bool soft = false;
-      double lo, hi;      // enforced (margins applied)
-    };
-    struct Slack {
-      int column;
-      double l1, l2;
-    };
 
-    std::vector<Parameter> parameters;
-    int evaluations = 0;
-    double evaluation_time = 0.0;
-
-    Transcription(const Problem& problem, const OcpConstraints<Problem>& c,
-                  const OcpIpoptOptions& o)
+    MultipleShooting(const Problem& problem, const OcpConstraints<Problem>& c,
+                     const OcpIpoptOptions& o)
         : eval_(problem), N_(o.horizon), exact_(o.hessian == OcpIpoptOptions::Hessian::kExact) {
-      parameters.assign(N_ + 1, Parameter::Zero());
+      parameters_.assign(N_ + 1, Parameter::Zero());
       stage_.resize(N_);
       n_primal_ = N_ * kNw + kNx;
-      BuildRows(c);
+      int row = kNx;  // after x_0 = x0
+      int column = n_primal_;
+      defect_row_.resize(N_);
+      rows_.Build(c, N_, false, &row, &column, [&](int k) {
+        defect_row_[k] = row;
+        row += kNx;
+      });
+      m_ = row;
+      n_ = column;
       BuildStructure(c);
     }
 
-    int StateColumn(int k) const { return k * kNw; }
-    int InputColumn(int k) const { return k * kNw + kNx; }
+    int StateColumn(int k) const override { return k * kNw; }
+    int InputColumn(int k) const override { return k * kNw + kNx; }
 
-    void SetMeasurement(const State& x0) {
+    void SetParameter(int stage, const Parameter& p) override {
+      parameters_[stage] = p;
+      cache_.valid = false;
+    }
+    void SetMeasurement(const State& x0, Eigen::VectorXd* w) override {
       s_.g_lower.head<kNx>() = x0;
       s_.g_upper.head<kNx>() = x0;
+      w->segment<kNx>(StateColumn(0)) = x0;
     }
-    void ResetCounters() {
-      evaluations = 0;
-      evaluation_time = 0.0;
+    void ColdStart(const State& x0, Eigen::VectorXd* w) override {
+      w->setZero();
+      State x = x0, next;
+      bool ok = true;
+      for (int k = 0; k <= N_; ++k) {
+        w->segment<kNx>(StateColumn(k)) = ok ? x : x0;
+        if (k == N_) break;
+        ok = ok && eval_.Dynamics(x, Input::Zero(), parameters_[k].data(), &next);
+        if (ok) x = next;
+      }
+    }
+    void Pack(const std::vector<State>& x, const std::vector<Input>& u,
+              Eigen::VectorXd* w) override {
+      for (int k = 0; k <= N_; ++k) w->segment<kNx>(StateColumn(k)) = x[k];
+      for (int k = 0; k < N_; ++k) w->segment<kNu>(InputColumn(k)) = u[k];
+    }
+    void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
+                std::vector<Input>* u) override {
+      for (int k = 0; k <= N_; ++k) (*x)[k] = w.segment<kNx>(StateColumn(k));
+      for (int k = 0; k < N_; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
     }
 
     const SparseNlpStructure& structure() const override { return s_; }
 
     bool EvalF(const double* x, bool, double* f) override {
       if (!Prepare(x, false)) return false;
-      double c = 0.0;
-      for (int k = 0; k < N_; ++k) c += 0.5 * stage_[k].r.squaredNorm();
-      if constexpr (kNrN > 0) c += 0.5 * rN_.squaredNorm();
-      for (const Slack& s : slacks_) {
-        const double v = x[s.column];
-        c += s.l1 * v + 0.5 * s.l2 * v * v;
-      }
-      *f = c;
+      *f = Cost(stage_, rN_, rows_, x);
       return true;
     }
 
@@ -788,7 +1159,7 @@ class OcpIpopt {
         g.segment<kNu>(InputColumn(k)).noalias() = d.Ju.transpose() * d.r;
       }
       if constexpr (kNrN > 0) g.segment<kNx>(StateColumn(N_)).noalias() = JrN_.transpose() * rN_;
-      for (const Slack& s : slacks_) g[s.column] = s.l1 + s.l2 * x[s.column];
+      rows_.SlackGradient(x, grad);
       return true;
     }
 
@@ -800,12 +1171,7 @@ class OcpIpopt {
           g[defect_row_[k] + i] = stage_[k].x_next[i] - x[StateColumn(k + 1) + i];
         }
       }
-      for (const Row& r : rows_) {
-        double v = RawValue(r, x);
-        if (r.slack_lo >= 0) v += x[r.slack_lo];
-        if (r.slack_hi >= 0) v -= x[r.slack_hi];
-        g[r.row] = v;
-      }
+      rows_.PutValues([&](const Row& r) { return RawValue(r, x); }, x, g);
       return true;
     }
 
@@ -822,7 +1188,7 @@ class OcpIpopt {
           *out++ = -1.0;
         }
       }
-      for (const Row& r : rows_) {
+      for (const Row& r : rows_.rows) {
         switch (r.kind) {
           case Kind::kPath:
             if constexpr (kNh > 0) {
@@ -841,8 +1207,7 @@ class OcpIpopt {
             }
             break;
         }
-        if (r.slack_lo >= 0) *out++ = 1.0;
-        if (r.slack_hi >= 0) *out++ = -1.0;
+        RowSet::PutSlackJacobian(r, &out);
       }
       return true;
     }
@@ -852,151 +1217,61 @@ class OcpIpopt {
       const auto t0 = std::chrono::steady_clock::now();
       const bool ok = exact_ ? ExactHessian(x, obj_factor, lambda, values)
                              : GaussNewtonHessian(x, obj_factor, values);
-      evaluation_time +=
+      this->evaluation_time_ +=
           std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
       return ok;
     }
 
-    // Slacks of the soft rows set to the violation at w (what the optimum
-    // has when the row is violated), so that the start is feasible in them.
-    void InitialiseSlacks(Eigen::VectorXd* w) {
-      if (slacks_.empty()) return;
-      for (const Slack& s : slacks_) (*w)[s.column] = 0.0;
-      if (!Prepare(w->data(), false)) return;
-      for (const Row& r : rows_) {
-        const double v = RawValue(r, w->data());
-        if (r.slack_lo >= 0) (*w)[r.slack_lo] = std::max(0.0, r.lo - v);
-        if (r.slack_hi >= 0) (*w)[r.slack_hi] = std::max(0.0, v - r.hi);
-      }
+    void InitialiseSlacks(Eigen::VectorXd* w) override {
+      rows_.InitialiseSlacks([&] { return Prepare(w->data(), false); },
+                             [&](const Row& r) { return RawValue(r, w->data()); }, w);
     }
-
-    // Equality residual (x_0 and defects), inequality violation of the rows
-    // as the NLP has them (slacks included) and of the variable bounds, and
-    // the largest violation of a soft row's enforced bound (slacks not
-    // counted).
     void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
-                   double* soft_violation) {
-      *equality = *inequality = *soft_violation = 0.0;
-      Eigen::VectorXd g(s_.m());
-      if (!EvalG(w.data(), true, g.data())) {
-        *equality = *inequality = *soft_violation = std::numeric_limits<double>::infinity();
-        return;
-      }
-      for (int j = 0; j < s_.m(); ++j) {
-        const double v = std::max({0.0, s_.g_lower[j] - g[j], g[j] - s_.g_upper[j]});
-        if (s_.g_lower[j] == s_.g_upper[j]) {
-          *equality = std::max(*equality, std::abs(g[j] - s_.g_lower[j]));
-        } else {
-          *inequality = std::max(*inequality, v);
-        }
-      }
-      for (int i = 0; i < s_.n(); ++i) {
-        *inequality =
-            std::max({*inequality, s_.x_lower[i] - w[i], w[i] - s_.x_upper[i]});
-      }
-      for (const Row& r : rows_) {
-        if (!r.soft) continue;
-        const double v = RawValue(r, w.data());
-        *soft_violation = std::max({*soft_violation, r.lo - v, v - r.hi});
-      }
+                   double* soft_violation) override {
+      ResidualsAt(
+          s_, rows_, w, [&](double* g) { return EvalG(w.data(), true, g); },
+          [&](const Row& r) { return RawValue(r, w.data()); }, equality, inequality,
+          soft_violation);
     }
 
-    // The shift of ShiftWarmStart on the primal variables.
-    Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) {
+    Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
       Eigen::VectorXd out(w.size());
       for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
       const State xN = w.segment<kNx>(StateColumn(N_));
       const Input uN = w.segment<kNu>(InputColumn(N_ - 1));
       State next;
-      if (eval_.Dynamics(xN, uN, parameters[N_].data(), &next)) {
+      if (eval_.Dynamics(xN, uN, parameters_[N_].data(), &next)) {
         out.segment<kNx>(StateColumn(N_)) = next;
       }
       return out;
     }
-    void ShiftMultipliers(SparseIpoptSolver::Multipliers* m) const {
+    void ShiftMultipliers(Multipliers* m) const override {
       if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
-      Eigen::VectorXd lambda(s_.m()), zl(s_.n()), zu(s_.n());
-      for (int j = 0; j < s_.m(); ++j) lambda[j] = m->lambda[row_source_[j]];
+      const Eigen::VectorXd first_defect = m->lambda.segment<kNx>(defect_row_[0]);
+      ShiftBySources(column_source_, row_source_, m);
       // x_0 = x0 takes over the role of the first defect's -x_1 term.
-      if (N_ >= 1) lambda.head<kNx>() = -m->lambda.segment<kNx>(defect_row_[0]);
-      for (int i = 0; i < s_.n(); ++i) {
-        zl[i] = m->z_lower[column_source_[i]];
-        zu[i] = m->z_upper[column_source_[i]];
+      m->lambda.head<kNx>() = -first_defect;
+    }
+
+    void UnpackMultipliers(const Multipliers& m, const Eigen::VectorXd&,
+                           StageMultipliers* out) override {
+      // The NLP's row is x_0 - x0 = 0; SqpSolver's pi_0 multiplies x0 - x_0.
+      out->dynamics[0] = -m.lambda.head<kNx>();
+      for (int k = 0; k < N_; ++k) {
+        out->dynamics[k + 1] = m.lambda.segment<kNx>(defect_row_[k]);
+        out->input[k] = m.z_upper.segment<kNu>(InputColumn(k)) -
+                        m.z_lower.segment<kNu>(InputColumn(k));
+        out->path[k].setZero();
       }
-      m->lambda = lambda;
-      m->z_lower = zl;
-      m->z_upper = zu;
+      for (int k = 1; k <= N_; ++k) {
+        out->state[k] = m.z_upper.segment<kNx>(StateColumn(k)) -
+                        m.z_lower.segment<kNx>(StateColumn(k));
+      }
+      out->terminal.setZero();
+      rows_.PutMultipliers(m.lambda, out);
     }
-
-    // x_{k+1} = f(x, u, p_k) on doubles.
-    bool Simulate(const State& x, const Input& u, int k, State* next) const {
-      return eval_.Dynamics(x, u, parameters[k].data(), next);
-    }
-
-    int defect_row(int k) const { return defect_row_[k]; }
-    const std::vector<Row>& rows() const { return rows_; }
 
    private:
-    struct StageData {
-      State x_next;
-      typename Evaluator::Residual r;
-      Path h;
-      StateMatrix A;
-      InputMatrix B;
-      typename Evaluator::ResidualX Jx;
-      typename Evaluator::ResidualU Ju;
-      typename Evaluator::PathX Hx;
-      typename Evaluator::PathU Hu;
-    };
-
-    void BuildRows(const OcpConstraints<Problem>& c) {
-      int row = kNx;  // after x_0 = x0
-      int slack = n_primal_;
-      auto add = [&](Kind kind, int k, int i, const InequalityBound& b) {
-        Row r;
-        r.kind = kind;
-        r.stage = k;
-        r.index = i;
-        r.row = row++;
-        r.soft = b.soft;
-        r.lo = b.enforced_lo();
-        r.hi = b.enforced_hi();
-        if (b.soft && std::isfinite(r.lo)) {
-          r.slack_lo = slack++;
-          slacks_.push_back({r.slack_lo, b.l1, b.l2});
-        }
-        if (b.soft && std::isfinite(r.hi)) {
-          r.slack_hi = slack++;
-          slacks_.push_back({r.slack_hi, b.l1, b.l2});
-        }
-        rows_.push_back(r);
-      };
-      defect_row_.resize(N_);
-      for (int k = 0; k <= N_; ++k) {
-        if (k < N_) {
-          defect_row_[k] = row;
-          row += kNx;
-          for (int i = 0; i < kNh; ++i) {
-            if (c.path()[i].active()) add(Kind::kPath, k, i, c.path()[i]);
-          }
-          for (int i = 0; i < kNu; ++i) {
-            if (c.input()[i].active() && c.input()[i].soft) add(Kind::kInput, k, i, c.input()[i]);
-          }
-        }
-        if (k >= 1) {
-          for (int i = 0; i < kNx; ++i) {
-            if (c.state()[i].active() && c.state()[i].soft) add(Kind::kState, k, i, c.state()[i]);
-          }
-        }
-        if (k == N_) {
-          for (int i = 0; i < kNhN; ++i) {
-            if (c.terminal()[i].active()) add(Kind::kTerminal, k, i, c.terminal()[i]);
-          }
-        }
-      }
-      m_ = row;
-      n_ = slack;
-    }
 
     void BuildStructure(const OcpConstraints<Problem>& c) {
       const double inf = std::numeric_limits<double>::infinity();
@@ -1018,13 +1293,9 @@ class OcpIpopt {
           }
         }
       }
-      for (const Slack& s : slacks_) s_.x_lower[s.column] = 0.0;
       s_.g_lower = Eigen::VectorXd::Zero(m_);  // x_0 = x0 (set per solve), defects = 0
       s_.g_upper = Eigen::VectorXd::Zero(m_);
-      for (const Row& r : rows_) {
-        s_.g_lower[r.row] = r.lo;
-        s_.g_upper[r.row] = r.hi;
-      }
+      rows_.SetBounds(&s_);
       auto jac = [this](int row, int col) {
         s_.jacobian_rows.push_back(row);
         s_.jacobian_cols.push_back(col);
@@ -1036,7 +1307,7 @@ class OcpIpopt {
           jac(defect_row_[k] + i, StateColumn(k + 1) + i);
         }
       }
-      for (const Row& r : rows_) {
+      for (const Row& r : rows_.rows) {
         switch (r.kind) {
           case Kind::kPath:
             for (int j = 0; j < kNw; ++j) jac(r.row, StateColumn(r.stage) + j);
@@ -1051,8 +1322,7 @@ class OcpIpopt {
             for (int j = 0; j < kNx; ++j) jac(r.row, StateColumn(N_) + j);
             break;
         }
-        if (r.slack_lo >= 0) jac(r.row, r.slack_lo);
-        if (r.slack_hi >= 0) jac(r.row, r.slack_hi);
+        rows_.PushSlackJacobian(r, &s_);
       }
       auto hess = [this](int row, int col) {
         s_.hessian_rows.push_back(row);
@@ -1066,9 +1336,7 @@ class OcpIpopt {
       for (int i = 0; i < kNx; ++i) {
         for (int j = 0; j <= i; ++j) hess(StateColumn(N_) + i, StateColumn(N_) + j);
       }
-      for (const Slack& s : slacks_) {
-        if (s.l2 > 0.0) hess(s.column, s.column);
-      }
+      rows_.PushSlackHessian(&s_);
       BuildShift();
     }
 
@@ -1086,15 +1354,7 @@ class OcpIpopt {
         for (int i = 0; i < kNu; ++i) column_source_[InputColumn(k) + i] = InputColumn(k + 1) + i;
         for (int i = 0; i < kNx; ++i) row_source_[defect_row_[k] + i] = defect_row_[k + 1] + i;
       }
-      std::map<std::tuple<int, int, int>, const Row*> by_key;
-      for (const Row& r : rows_) by_key[{static_cast<int>(r.kind), r.stage, r.index}] = &r;
-      for (const Row& r : rows_) {
-        auto next = by_key.find({static_cast<int>(r.kind), r.stage + 1, r.index});
-        if (next == by_key.end()) continue;
-        row_source_[r.row] = next->second->row;
-        if (r.slack_lo >= 0) column_source_[r.slack_lo] = next->second->slack_lo;
-        if (r.slack_hi >= 0) column_source_[r.slack_hi] = next->second->slack_hi;
-      }
+      rows_.ShiftSources(&column_source_, &row_source_);
     }
 
     // The row's value before slacks: u_k[i], x_k[i], h_k[i] or h_N[i].
@@ -1113,46 +1373,30 @@ class OcpIpopt {
     }
 
     // Values (and, with derivatives, first derivatives) of every stage at
-    // x, cached until x changes. Compares x itself rather than trusting
-    // new_x, so that calls from outside Ipopt are safe too.
+    // x, cached until x or a parameter changes.
     bool Prepare(const double* x, bool derivatives) {
-      if (!valid_ || cached_.size() != n_ ||
-          !std::equal(x, x + n_primal_, cached_.data())) {
-        cached_ = Eigen::Map<const Eigen::VectorXd>(x, n_);
-        valid_ = true;
-        have_values_ = have_derivatives_ = failed_ = false;
-      }
-      if (failed_) return false;
-      if (have_derivatives_ || (have_values_ && !derivatives)) return true;
-      const auto t0 = std::chrono::steady_clock::now();
+      return cache_.Prepare(x, n_, n_primal_, derivatives, &this->evaluations_,
+                            &this->evaluation_time_, [&] { return Evaluate(x, derivatives); });
+    }
+    bool Evaluate(const double* x, bool derivatives) {
       bool ok = true;
       for (int k = 0; k < N_ && ok; ++k) {
         StageData& d = stage_[k];
         const State xk = Eigen::Map<const State>(x + StateColumn(k));
         const Input uk = Eigen::Map<const Input>(x + InputColumn(k));
-        const double* p = parameters[k].data();
+        const double* p = parameters_[k].data();
         ok = derivatives ? eval_.Evaluate(xk, uk, p, &d.x_next, &d.r, &d.h, &d.A, &d.B, &d.Jx,
                                           &d.Ju, &d.Hx, &d.Hu)
                          : eval_.Evaluate(xk, uk, p, &d.x_next, &d.r, &d.h);
       }
       if (ok) {
         const State xN = Eigen::Map<const State>(x + StateColumn(N_));
-        ok = derivatives ? eval_.EvaluateTerminal(xN, parameters[N_].data(), &rN_, &hN_, &JrN_,
+        ok = derivatives ? eval_.EvaluateTerminal(xN, parameters_[N_].data(), &rN_, &hN_, &JrN_,
                                                   &HhN_)
-                         : eval_.EvaluateTerminal(xN, parameters[N_].data(), &rN_, &hN_);
+                         : eval_.EvaluateTerminal(xN, parameters_[N_].data(), &rN_, &hN_);
       }
-      ++evaluations;
-      evaluation_time +=
-          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
-      if (!ok) {
-        failed_ = true;
-        return false;
-      }
-      have_values_ = true;
-      have_derivatives_ = derivatives;
-      return true;
+      return ok;
     }
-
     bool GaussNewtonHessian(const double* x, double sigma, double* values) {
       if (!Prepare(x, true)) return false;
       double* out = values;
@@ -1169,9 +1413,7 @@ class OcpIpopt {
       } else {
         for (int i = 0; i < kNx * (kNx + 1) / 2; ++i) *out++ = 0.0;
       }
-      for (const Slack& s : slacks_) {
-        if (s.l2 > 0.0) *out++ = sigma * s.l2;
-      }
+      rows_.PutSlackHessian(sigma, &out);
       return true;
     }
 
@@ -1182,12 +1424,12 @@ class OcpIpopt {
     bool ExactHessian(const double* x, double sigma, const double* lambda, double* values) {
       double* out = values;
       typename Jet2::PackedHessian H;
-      auto row_it = rows_.begin();
-      ++evaluations;
+      auto row_it = rows_.rows.begin();
+      ++this->evaluations_;
       for (int k = 0; k < N_; ++k) {
         for (int i = 0; i < kNx; ++i) wx_[i] = Jet2(x[StateColumn(k) + i], i);
         for (int i = 0; i < kNu; ++i) wu_[i] = Jet2(x[InputColumn(k) + i], kNx + i);
-        const double* p = parameters[k].data();
+        const double* p = parameters_[k].data();
         const Problem& problem = eval_.problem();
         H.setZero();
         if (!problem.Residual(wx_.data(), wu_.data(), p, r2_.data())) return false;
@@ -1196,7 +1438,7 @@ class OcpIpopt {
         for (int i = 0; i < kNx; ++i) internal::AddCurvature(lambda[defect_row_[k] + i], f2_[i], &H);
         if constexpr (kNh > 0) {
           bool evaluated = false;
-          for (; row_it != rows_.end() && row_it->stage == k; ++row_it) {
+          for (; row_it != rows_.rows.end() && row_it->stage == k; ++row_it) {
             if (row_it->kind != Kind::kPath) continue;
             if (!evaluated) {
               if (!problem.PathConstraint(wx_.data(), wu_.data(), p, h2_.data())) return false;
@@ -1211,14 +1453,14 @@ class OcpIpopt {
       // instantiation of the user's code serves both), H's leading block.
       H.setZero();
       for (int i = 0; i < kNx; ++i) wx_[i] = Jet2(x[StateColumn(N_) + i], i);
-      const double* pN = parameters[N_].data();
+      const double* pN = parameters_[N_].data();
       if constexpr (kNrN > 0) {
         if (!eval_.problem().TerminalResidual(wx_.data(), pN, rN2_.data())) return false;
         for (int i = 0; i < kNrN; ++i) internal::AddCurvature(sigma * rN2_[i].a, sigma, rN2_[i], &H);
       }
       if constexpr (kNhN > 0) {
         bool evaluated = false;
-        for (const Row& r : rows_) {
+        for (const Row& r : rows_.rows) {
           if (r.kind != Kind::kTerminal) continue;
           if (!evaluated) {
             if (!eval_.problem().TerminalConstraint(wx_.data(), pN, hN2_.data())) return false;
@@ -1228,25 +1470,22 @@ class OcpIpopt {
         }
       }
       if (!internal::PutLowerTriangle<kNx>(H, &out)) return false;
-      for (const Slack& s : slacks_) {
-        if (s.l2 > 0.0) *out++ = sigma * s.l2;
-      }
+      rows_.PutSlackHessian(sigma, &out);
       return true;
     }
+
 
     Evaluator eval_;
     int N_;
     bool exact_;
+    std::vector<Parameter> parameters_;
     int n_primal_ = 0, n_ = 0, m_ = 0;
-    std::vector<Row> rows_;  // in stage order
-    std::vector<Slack> slacks_;
+    RowSet rows_;
     std::vector<int> defect_row_;
     std::vector<int> column_source_, row_source_;
     SparseNlpStructure s_;
 
-    // The cache of Prepare.
-    Eigen::VectorXd cached_;
-    bool valid_ = false, have_values_ = false, have_derivatives_ = false, failed_ = false;
+    PointCache cache_;  // Prepare's
     std::vector<StageData> stage_;
     typename Evaluator::TerminalResidual rN_;
     Terminal hN_;
@@ -1262,75 +1501,370 @@ class OcpIpopt {
     Eigen::Matrix<Jet2, Evaluator::kNhNs, 1> hN2_;
   };
 
-  void ColdStart(const State& x0) {
-    const int N = options_.horizon;
-    w_.setZero();
-    State x = x0, next;
-    bool ok = true;
-    for (int k = 0; k <= N; ++k) {
-      w_.segment<kNx>(nlp_.StateColumn(k)) = ok ? x : x0;
-      if (k == N) break;
-      ok = ok && nlp_.Simulate(x, Input::Zero(), k, &next);
-      if (ok) x = next;
+  // The condensed (single-shooting) transcription: the inputs and the
+  // slacks are the variables, the states x_k(u) are simulated from the
+  // measurement, with their sensitivities S_k = dx_k / du,
+  //   S_0 = 0, S_{k+1} = A_k S_k + B_k E_k   (E_k picks u_k),
+  // so that a stage's residual has the Jacobian Jx_k S_k + Ju_k E_k. Hard
+  // input bounds are variable bounds; every other bound (hard state
+  // bounds too) is a row, dense in the inputs before it. Gauss-Newton
+  // Hessian sum G_k' G_k (dense, N kNu square).
+  class Condensed : public Nlp {
+   public:
+    Condensed(const Problem& problem, const OcpConstraints<Problem>& c, const OcpIpoptOptions& o)
+        : eval_(problem), N_(o.horizon), nu_all_(o.horizon * kNu) {
+      parameters_.assign(N_ + 1, Parameter::Zero());
+      stage_.resize(N_);
+      xs_.assign(N_ + 1, State::Zero());
+      S_.assign((N_ + 1) * N_, InputMatrix::Zero());
+      G_.setZero(N_ * kNr + kNrN, nu_all_);
+      r_.setZero(N_ * kNr + kNrN);
+      int row = 0;
+      int column = nu_all_;
+      rows_.Build(c, N_, true, &row, &column, [](int) {});
+      m_ = row;
+      n_ = column;
+      BuildStructure(c);
     }
-    UnpackPrimal();
-  }
 
-  void UnpackPrimal() {
-    const int N = options_.horizon;
-    for (int k = 0; k <= N; ++k) states_[k] = w_.segment<kNx>(nlp_.StateColumn(k));
-    for (int k = 0; k < N; ++k) inputs_[k] = w_.segment<kNu>(nlp_.InputColumn(k));
-  }
+    int StateColumn(int) const override { return -1; }
+    int InputColumn(int k) const override { return k * kNu; }
 
-  void UnpackMultipliers() {
-    const int N = options_.horizon;
-    if (!solver_.has_multipliers()) return;
-    const SparseIpoptSolver::Multipliers& m = solver_.multipliers();
-    // The NLP's row is x_0 - x0 = 0; SqpSolver's pi_0 multiplies x0 - x_0.
-    dynamics_multipliers_[0] = -m.lambda.head<kNx>();
-    for (int k = 0; k < N; ++k) {
-      dynamics_multipliers_[k + 1] = m.lambda.segment<kNx>(nlp_.defect_row(k));
-      input_multipliers_[k] = m.z_upper.segment<kNu>(nlp_.InputColumn(k)) -
-                              m.z_lower.segment<kNu>(nlp_.InputColumn(k));
-      path_multipliers_[k].setZero();
+    void SetParameter(int stage, const Parameter& p) override {
+      parameters_[stage] = p;
+      cache_.valid = false;
     }
-    for (int k = 1; k <= N; ++k) {
-      state_multipliers_[k] = m.z_upper.segment<kNx>(nlp_.StateColumn(k)) -
-                              m.z_lower.segment<kNx>(nlp_.StateColumn(k));
+    void SetMeasurement(const State& x0, Eigen::VectorXd*) override {
+      x0_ = x0;
+      cache_.valid = false;
     }
-    terminal_multiplier_.setZero();
-    for (const auto& r : nlp_.rows()) {
-      const double mu = m.lambda[r.row];
-      using Kind = typename Transcription::Kind;
-      switch (r.kind) {
-        case Kind::kPath:
-          path_multipliers_[r.stage][r.index] = mu;
-          break;
-        case Kind::kInput:
-          input_multipliers_[r.stage][r.index] = mu;
-          break;
-        case Kind::kState:
-          state_multipliers_[r.stage][r.index] = mu;
-          break;
-        case Kind::kTerminal:
-          terminal_multiplier_[r.index] = mu;
-          break;
+    void ColdStart(const State& x0, Eigen::VectorXd* w) override {
+      w->setZero();
+      SetMeasurement(x0, w);
+    }
+    void Pack(const std::vector<State>& x, const std::vector<Input>& u,
+              Eigen::VectorXd* w) override {
+      SetMeasurement(x[0], w);
+      for (int k = 0; k < N_; ++k) w->segment<kNu>(InputColumn(k)) = u[k];
+    }
+    // The inputs, and the states simulated from the measurement (the last
+    // one repeated from where the simulation fails).
+    void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
+                std::vector<Input>* u) override {
+      (*x)[0] = x0_;
+      bool ok = true;
+      for (int k = 0; k < N_; ++k) {
+        (*u)[k] = w.segment<kNu>(InputColumn(k));
+        State next;
+        ok = ok && eval_.Dynamics((*x)[k], (*u)[k], parameters_[k].data(), &next);
+        (*x)[k + 1] = ok ? next : (*x)[k];
       }
     }
-  }
+
+    const SparseNlpStructure& structure() const override { return s_; }
+
+    bool EvalF(const double* x, bool, double* f) override {
+      if (!Prepare(x, false)) return false;
+      *f = Cost(stage_, rN_, rows_, x);
+      return true;
+    }
+
+    bool EvalGradF(const double* x, bool, double* grad) override {
+      if (!Prepare(x, true)) return false;
+      Eigen::Map<Eigen::VectorXd> g(grad, s_.n());
+      g.setZero();
+      for (int i = 0; i < nu_all_; ++i) {
+        const int r0 = FirstRow(i), n = static_cast<int>(r_.size()) - r0;
+        g[i] = G_.col(i).segment(r0, n).dot(r_.segment(r0, n));
+      }
+      rows_.SlackGradient(x, grad);
+      return true;
+    }
+
+    bool EvalG(const double* x, bool, double* g) override {
+      if (!Prepare(x, false)) return false;
+      rows_.PutValues([&](const Row& r) { return RawValue(r, x); }, x, g);
+      return true;
+    }
+
+    // Entries in the order BuildStructure pushed them: a row at stage k
+    // depends on u_0 .. u_{k-1} through x_k (and a path row on u_k).
+    bool EvalJacobian(const double* x, bool, double* values) override {
+      if (!Prepare(x, true)) return false;
+      double* out = values;
+      for (const Row& r : rows_.rows) {
+        const int k = r.stage, c = k * kNu;
+        switch (r.kind) {
+          case Kind::kPath:
+            if constexpr (kNh > 0) {
+              const StageData& d = stage_[k];
+              for (int j = 0; j < c; ++j) *out++ = d.Hx.row(r.index).dot(Column(k, j));
+              for (int j = 0; j < kNu; ++j) *out++ = d.Hu(r.index, j);
+            }
+            break;
+          case Kind::kInput:
+            *out++ = 1.0;
+            break;
+          case Kind::kState:
+            for (int j = 0; j < c; ++j) *out++ = Column(k, j)[r.index];
+            break;
+          case Kind::kTerminal:
+            if constexpr (kNhN > 0) {
+              for (int j = 0; j < nu_all_; ++j) *out++ = HhN_.row(r.index).dot(Column(N_, j));
+            }
+            break;
+        }
+        RowSet::PutSlackJacobian(r, &out);
+      }
+      return true;
+    }
+
+    // sigma G'G (the Gauss-Newton Hessian; OcpIpoptOptions::IsValid refuses
+    // kExact here), entry by entry over G's nonzero rows.
+    bool EvalHessian(const double* x, bool, double sigma, const double*,
+                     double* values) override {
+      if (!Prepare(x, true)) return false;
+      const auto t0 = std::chrono::steady_clock::now();
+      double* out = values;
+      bool finite = true;
+      for (int i = 0; i < nu_all_; ++i) {
+        // Column i of G is zero above stage i / kNu's rows; j <= i's too.
+        const int r0 = FirstRow(i), n = static_cast<int>(r_.size()) - r0;
+        for (int j = 0; j <= i; ++j) {
+          const double h = sigma * G_.col(i).segment(r0, n).dot(G_.col(j).segment(r0, n));
+          finite = finite && std::isfinite(h);
+          *out++ = h;
+        }
+      }
+      rows_.PutSlackHessian(sigma, &out);
+      this->evaluation_time_ +=
+          std::chrono::duration<double>(std::chrono::steady_clock::now() - t0).count();
+      return finite;
+    }
+
+    void InitialiseSlacks(Eigen::VectorXd* w) override {
+      rows_.InitialiseSlacks([&] { return Prepare(w->data(), false); },
+                             [&](const Row& r) { return RawValue(r, w->data()); }, w);
+    }
+    void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
+                   double* soft_violation) override {
+      ResidualsAt(
+          s_, rows_, w, [&](double* g) { return EvalG(w.data(), true, g); },
+          [&](const Row& r) { return RawValue(r, w.data()); }, equality, inequality,
+          soft_violation);
+    }
+
+    // The inputs and slacks shifted; the simulation then starts from the
+    // predicted x_1.
+    Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
+      Eigen::VectorXd out(w.size());
+      for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
+      State next;
+      if (eval_.Dynamics(x0_, Input(w.template segment<kNu>(0)), parameters_[0].data(), &next)) {
+        x0_ = next;
+        cache_.valid = false;
+      }
+      return out;
+    }
+    void ShiftMultipliers(Multipliers* m) const override {
+      if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
+      ShiftBySources(column_source_, row_source_, m);
+    }
+
+    // The rows' and bounds' multipliers as Ipopt has them; the dynamics'
+    // from the stationarity in x_k of the multiple-shooting Lagrangian
+    // (OcpIpopt's comment), backwards from the terminal stage:
+    //   pi_N = Jr_N' r_N + Hh_N' mu_N + mu_x,N,
+    //   pi_k = Jx_k' r_k + A_k' pi_{k+1} + Hx_k' mu_h,k + mu_x,k.
+    void UnpackMultipliers(const Multipliers& m, const Eigen::VectorXd& w,
+                           StageMultipliers* out) override {
+      for (int k = 0; k < N_; ++k) {
+        out->input[k] = m.z_upper.segment<kNu>(InputColumn(k)) -
+                        m.z_lower.segment<kNu>(InputColumn(k));
+        out->path[k].setZero();
+      }
+      for (State& s : out->state) s.setZero();
+      out->terminal.setZero();
+      rows_.PutMultipliers(m.lambda, out);
+      if (!Prepare(w.data(), true)) {
+        for (State& pi : out->dynamics) pi.setZero();
+        return;
+      }
+      State pi = out->state[N_];
+      if constexpr (kNrN > 0) pi.noalias() += JrN_.transpose() * rN_;
+      if constexpr (kNhN > 0) pi.noalias() += HhN_.transpose() * out->terminal;
+      out->dynamics[N_] = pi;
+      for (int k = N_ - 1; k >= 0; --k) {
+        const StageData& d = stage_[k];
+        State next = out->state[k];  // zero at k = 0
+        next.noalias() += d.Jx.transpose() * d.r;
+        next.noalias() += d.A.transpose() * pi;
+        if constexpr (kNh > 0) next.noalias() += d.Hx.transpose() * out->path[k];
+        pi = next;
+        out->dynamics[k] = pi;
+      }
+    }
+
+   private:
+    // dx_k / du_j (zero for j >= k), and its column for input column c.
+    InputMatrix& Sensitivity(int k, int j) { return S_[k * N_ + j]; }
+    auto Column(int k, int c) const { return S_[k * N_ + c / kNu].col(c % kNu); }
+
+    // The first row of G that input column i reaches (its stage's first).
+    static int FirstRow(int i) { return (i / kNu) * kNr; }
+
+    void BuildStructure(const OcpConstraints<Problem>& c) {
+      const double inf = std::numeric_limits<double>::infinity();
+      s_.x_lower = Eigen::VectorXd::Constant(n_, -inf);
+      s_.x_upper = Eigen::VectorXd::Constant(n_, inf);
+      for (int k = 0; k < N_; ++k) {
+        for (int i = 0; i < kNu; ++i) {
+          const InequalityBound& b = c.input()[i];
+          if (b.active() && !b.soft) {
+            s_.x_lower[InputColumn(k) + i] = b.enforced_lo();
+            s_.x_upper[InputColumn(k) + i] = b.enforced_hi();
+          }
+        }
+      }
+      s_.g_lower = Eigen::VectorXd::Zero(m_);
+      s_.g_upper = Eigen::VectorXd::Zero(m_);
+      rows_.SetBounds(&s_);
+      auto jac = [this](int row, int col) {
+        s_.jacobian_rows.push_back(row);
+        s_.jacobian_cols.push_back(col);
+      };
+      for (const Row& r : rows_.rows) {
+        const int c = r.stage * kNu;
+        switch (r.kind) {
+          case Kind::kPath:
+            for (int j = 0; j < c + kNu; ++j) jac(r.row, j);
+            break;
+          case Kind::kInput:
+            jac(r.row, InputColumn(r.stage) + r.index);
+            break;
+          case Kind::kState:
+            for (int j = 0; j < c; ++j) jac(r.row, j);
+            break;
+          case Kind::kTerminal:
+            for (int j = 0; j < nu_all_; ++j) jac(r.row, j);
+            break;
+        }
+        rows_.PushSlackJacobian(r, &s_);
+      }
+      for (int i = 0; i < nu_all_; ++i) {
+        for (int j = 0; j <= i; ++j) {
+          s_.hessian_rows.push_back(i);
+          s_.hessian_cols.push_back(j);
+        }
+      }
+      rows_.PushSlackHessian(&s_);
+      column_source_.resize(n_);
+      row_source_.resize(m_);
+      for (int i = 0; i < n_; ++i) column_source_[i] = i;
+      for (int j = 0; j < m_; ++j) row_source_[j] = j;
+      for (int k = 0; k + 1 < N_; ++k) {
+        for (int i = 0; i < kNu; ++i) column_source_[InputColumn(k) + i] = InputColumn(k + 1) + i;
+      }
+      rows_.ShiftSources(&column_source_, &row_source_);
+    }
+
+    // The row's value before slacks: h_k[i], u_k[i], x_k[i] or h_N[i].
+    double RawValue(const Row& r, const double* x) const {
+      switch (r.kind) {
+        case Kind::kPath:
+          return stage_[r.stage].h[r.index];
+        case Kind::kInput:
+          return x[InputColumn(r.stage) + r.index];
+        case Kind::kState:
+          return xs_[r.stage][r.index];
+        case Kind::kTerminal:
+          return hN_[r.index];
+      }
+      return 0.0;
+    }
+
+    // The simulation from x0_ at the inputs x (with the sensitivities when
+    // `derivatives`), cached until x, the measurement or a parameter
+    // changes.
+    bool Prepare(const double* x, bool derivatives) {
+      return cache_.Prepare(x, n_, nu_all_, derivatives, &this->evaluations_,
+                            &this->evaluation_time_, [&] { return Evaluate(x, derivatives); });
+    }
+    bool Evaluate(const double* x, bool derivatives) {
+      bool ok = true;
+      xs_[0] = x0_;
+      for (int k = 0; k < N_ && ok; ++k) {
+        StageData& d = stage_[k];
+        const Input uk = Eigen::Map<const Input>(x + InputColumn(k));
+        const double* p = parameters_[k].data();
+        ok = derivatives ? eval_.Evaluate(xs_[k], uk, p, &d.x_next, &d.r, &d.h, &d.A, &d.B,
+                                          &d.Jx, &d.Ju, &d.Hx, &d.Hu)
+                         : eval_.Evaluate(xs_[k], uk, p, &d.x_next, &d.r, &d.h);
+        if (!ok) break;
+        xs_[k + 1] = d.x_next;
+        if (derivatives) {
+          // S_{k+1}, and stage k's rows of G (zero from column (k + 1) kNu
+          // on), block by fixed-size block (Eigen's products on dynamic
+          // column blocks here cost 1.3x the evaluation itself).
+          for (int j = 0; j < k; ++j) {
+            Sensitivity(k + 1, j).noalias() = d.A * Sensitivity(k, j);
+            G_.template block<kNr, kNu>(k * kNr, j * kNu).noalias() = d.Jx * Sensitivity(k, j);
+          }
+          Sensitivity(k + 1, k) = d.B;
+          G_.template block<kNr, kNu>(k * kNr, k * kNu) = d.Ju;
+          r_.template segment<kNr>(k * kNr) = d.r;
+        }
+      }
+      if (ok) {
+        ok = derivatives
+                 ? eval_.EvaluateTerminal(xs_[N_], parameters_[N_].data(), &rN_, &hN_, &JrN_, &HhN_)
+                 : eval_.EvaluateTerminal(xs_[N_], parameters_[N_].data(), &rN_, &hN_);
+        if constexpr (kNrN > 0) {
+          if (ok && derivatives) {
+            for (int j = 0; j < N_; ++j) {
+              G_.template block<kNrN, kNu>(N_ * kNr, j * kNu).noalias() =
+                  JrN_.template topRows<kNrN>() * Sensitivity(N_, j);
+            }
+            r_.tail(kNrN) = rN_.template head<kNrN>();
+          }
+        }
+      }
+      return ok;
+    }
+
+    Evaluator eval_;
+    int N_, nu_all_;
+    int n_ = 0, m_ = 0;
+    std::vector<Parameter> parameters_;
+    State x0_ = State::Zero();
+    RowSet rows_;
+    std::vector<int> column_source_, row_source_;
+    SparseNlpStructure s_;
+
+    PointCache cache_;  // Prepare's
+    std::vector<StageData> stage_;
+    std::vector<State> xs_;               // x_0 .. x_N
+    std::vector<InputMatrix> S_;          // dx_k / du_j at k N + j
+    typename Evaluator::TerminalResidual rN_;
+    Terminal hN_;
+    typename Evaluator::TerminalResidualX JrN_;
+    typename Evaluator::TerminalX HhN_;
+    // The residuals r = (r_0 .. r_{N-1}, r_N) and their Jacobian in u,
+    // G = dr/du: stage k's rows [Jx_k S_k  Ju_k  0], the terminal's Jr_N S_N.
+    Eigen::MatrixXd G_;
+    Eigen::VectorXd r_;
+  };
+
+  void UnpackPrimal() { nlp_->Unpack(w_, &states_, &inputs_); }
 
   OcpIpoptOptions options_;
-  Transcription nlp_;
+  std::unique_ptr<Nlp> nlp_;
   SparseIpoptSolver solver_;
   Eigen::VectorXd w_;  // the NLP's variables: the start of the next solve
   bool have_guess_ = false;
   std::vector<State> states_;
   std::vector<Input> inputs_;
-  std::vector<State> dynamics_multipliers_;
-  std::vector<Input> input_multipliers_;
-  std::vector<State> state_multipliers_;
-  std::vector<Path> path_multipliers_;
-  Terminal terminal_multiplier_;
+  StageMultipliers multipliers_;
 };
 
 }  // namespace nmpc

@@ -46,9 +46,11 @@ class OcpIpoptNmpc : public Controller<Model> {
   using Solver = OcpIpopt<Problem>;
   using Hessian = OcpIpoptOptions::Hessian;
 
-  // The Hessian: options.exact_hessian (the Lagrangian's) or the
-  // Gauss-Newton one; options.transcription is not read (this class is the
-  // multiple shooting). Throws std::invalid_argument naming a bad option.
+  // The transcription: options.transcription, kCondensed or kOcpCondensed
+  // (the default: OcpIpopt's single shooting, the torques and no states as
+  // variables) or kMultipleShooting; the Hessian: options.exact_hessian (the
+  // Lagrangian's, multiple shooting only) or the Gauss-Newton one. Throws
+  // std::invalid_argument naming a bad option.
   OcpIpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
                std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
       : nominal_(nominal),
@@ -57,6 +59,7 @@ class OcpIpoptNmpc : public Controller<Model> {
                 TrackingTorqueBounds<Model>(options.torque_limit),
                 SolverOptions(options, forward != nullptr)) {
     this->set_name(std::string(forward ? "gp_ipopt_nmpc" : "ipopt_nmpc") + "_ocp" +
+                   (Condensed(options) ? "_condensed" : "") +
                    (options.exact_hessian ? "_exact" : ""));
     limit_ = TorqueLimitOrInfinity<kNq>(options.torque_limit);
     Reset();
@@ -109,13 +112,22 @@ class OcpIpoptNmpc : public Controller<Model> {
   static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
     std::string why;
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
+    if (o.exact_hessian && Condensed(o)) {
+      throw std::invalid_argument(
+          "IpoptNmpcOptions: exact_hessian needs transcription kMultipleShooting");
+    }
     return o;
+  }
+  static bool Condensed(const IpoptNmpcOptions& o) {
+    return o.transcription != IpoptNmpcOptions::Transcription::kMultipleShooting;
   }
   static OcpIpoptOptions SolverOptions(const IpoptNmpcOptions& o, bool forward_correction) {
     OcpIpoptOptions s;
     s.horizon = o.horizon;
     s.ipopt = IpoptOptionsForPrediction(o.ipopt, forward_correction);
     s.hessian = o.exact_hessian ? Hessian::kExact : Hessian::kGaussNewton;
+    s.transcription = Condensed(o) ? OcpIpoptOptions::Transcription::kCondensed
+                                   : OcpIpoptOptions::Transcription::kMultipleShooting;
     return s;
   }
 
