@@ -549,6 +549,12 @@ struct OcpIpoptOptions {
   // short horizons, work growing with N^3 (docs/ocp.md).
   enum class Transcription { kMultipleShooting, kCondensed };
   Transcription transcription = Transcription::kMultipleShooting;
+  // ShiftWarmStart moves Ipopt's multipliers with the variables (true,
+  // default), or keeps them where the last solve left them (false, as
+  // IpoptNmpc's warm start does). Measured on the paper's torque-limited
+  // problem (OcpIpoptNmpc, 1000 steps at 10 %): kept, 3.92 Ipopt iterations
+  // a step condensed and 5.28 by multiple shooting; moved, 4.08 and 5.65.
+  bool shift_multipliers = true;
 
   bool IsValid(std::string* why) const {
     auto fail = [why](const std::string& w) {
@@ -688,15 +694,16 @@ class OcpIpopt {
 
   // Moves the start of the next solve one stage on: x_k <- x_{k+1},
   // u_k <- u_{k+1}, u_{N-1} repeated, x_N <- f(x_N, u_{N-1}, p_N) (or
-  // repeated if that fails); slacks and multipliers alike (the last
-  // stage's kept). kCondensed simulates the states from the predicted x_1
-  // with the shifted inputs (the same states, but for parameters that
-  // differ between stages). Does nothing before the first solve or guess.
+  // repeated if that fails); the slacks alike, and the multipliers unless
+  // OcpIpoptOptions::shift_multipliers is false (the last stage's kept).
+  // kCondensed simulates the states from the predicted x_1 with the
+  // shifted inputs (the same states, but for parameters that differ
+  // between stages). Does nothing before the first solve or guess.
   void ShiftWarmStart() {
     if (!have_guess_) return;
     Eigen::VectorXd shifted = nlp_->ShiftPrimal(w_);
     w_ = shifted;
-    if (solver_.has_multipliers()) {
+    if (solver_.has_multipliers() && options_.shift_multipliers) {
       SparseIpoptSolver::Multipliers m = solver_.multipliers();
       nlp_->ShiftMultipliers(&m);
       solver_.SetMultipliers(m);

@@ -128,6 +128,9 @@ class OcpIpoptNmpc : public Controller<Model> {
     s.hessian = o.exact_hessian ? Hessian::kExact : Hessian::kGaussNewton;
     s.transcription = Condensed(o) ? OcpIpoptOptions::Transcription::kCondensed
                                    : OcpIpoptOptions::Transcription::kMultipleShooting;
+    // IpoptNmpc's warm start: the multipliers where the last solve left
+    // them; measured fewer iterations (OcpIpoptOptions::shift_multipliers).
+    s.shift_multipliers = false;
     return s;
   }
 
