@@ -561,7 +561,12 @@ TEST(OcpIpoptSoft, InfeasibleHardBoundFailsAndTheSoftBoundReportsTheViolation) {
     EXPECT_NO_THROW(s = solver.Solve(x0));
     EXPECT_TRUE(IsFailure(s.status)) << s.BriefReport();
     EXPECT_NE(std::string(s.message), "");
-    for (int k = 0; k <= N; ++k) EXPECT_TRUE(solver.state(k).allFinite());
+    // The start it had: u = 0 and the states simulated from x0.
+    for (int k = 0; k <= N; ++k) {
+      EXPECT_NEAR(solver.state(k)[0], 0.1 * k, 1e-12) << k;
+      EXPECT_NEAR(solver.state(k)[1], 1.0, 1e-12) << k;
+    }
+    for (int k = 0; k < N; ++k) EXPECT_EQ(solver.input(k)[0], 0.0) << k;
   }
   OcpConstraints<DoubleIntegrator> c;
   c.BoundInput(0, -1.0, 1.0);

@@ -295,7 +295,9 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{"plant: 3", ":1:8: plant: expected a map of keys"},
         Malformed{"[1, 2", "YAML: "},
         Malformed{"- 1\n- 2", "(top level): expected a map of keys"},
-        Malformed{"controllers: {nmpc: {armijo: 0.7}}", "controllers.nmpc.armijo: 0.7 is out"}));
+        Malformed{"controllers: {nmpc: {armijo: 0.7}}", "controllers.nmpc.armijo: 0.7 is out"},
+        Malformed{"controllers: {ipopt_nmpc: {transcription: ocp_condensed, hessian: exact}}",
+                  "the exact Hessian needs transcription: multiple_shooting"}));
 
 // ipopt_nmpc's transcription and Hessian: multiple shooting takes the exact
 // Hessian (Ipopt's own setting then stays Gauss-Newton's "exact" mode), the
@@ -315,6 +317,10 @@ TEST(ScenarioFile, IpoptTranscriptionAndHessian) {
       "l.yaml");
   EXPECT_FALSE(l.ipopt_nmpc.exact_hessian);
   EXPECT_EQ(l.ipopt_nmpc.ipopt.hessian, "limited-memory");
+  const ArmScenario c =
+      ParseArmScenario("controllers: {ipopt_nmpc: {transcription: ocp_condensed}}\n", "c.yaml");
+  EXPECT_EQ(c.ipopt_nmpc.transcription, T::kOcpCondensed);
+  EXPECT_FALSE(c.ipopt_nmpc.exact_hessian);
 #ifdef NMPC_HAVE_IPOPT  // IsValid is in nmpc::ipopt
   std::string why;
   EXPECT_TRUE(e.ipopt_nmpc.IsValid(2, &why)) << why;

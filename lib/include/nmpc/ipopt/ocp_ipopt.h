@@ -643,12 +643,13 @@ class OcpIpopt {
   // One solve from the measured x0. Never throws. Warm-starts from the last
   // solution (shifted if ShiftWarmStart was called) or the user's guess; the
   // first time without either from u = 0 and the states simulated from x0
-  // (all at x0 from where the simulation fails). On a failure (IsFailure)
-  // the states and inputs keep the start they had.
+  // (from where the simulation fails: all at x0, or for kCondensed the last
+  // state simulated). On a failure (IsFailure) the states and inputs keep
+  // the start they had.
   // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
   // stationarity and complementarity are Ipopt's final unscaled ones;
-  // equality (x_0 and defects; 0 for kCondensed, whose states are
-  // simulated), inequality (rows with their slacks, and variable bounds)
+  // equality (x_0, the defects and rows with lo = hi; kCondensed has the
+  // last only, its states are simulated), inequality (rows with their slacks, and variable bounds)
   // and max_soft_violation (of a soft row's enforced bound, slacks not
   // counted) are computed at the returned point; evaluations count passes
   // over the horizon and linearization_time the time spent in them
@@ -663,7 +664,10 @@ class OcpIpopt {
       return s;
     }
     nlp_->SetMeasurement(x0, &w_);
-    if (!have_guess_) nlp_->ColdStart(x0, &w_);
+    if (!have_guess_) {
+      nlp_->ColdStart(x0, &w_);
+      UnpackPrimal();  // what state() and input() keep if this solve fails
+    }
     nlp_->ResetCounters();
     nlp_->InitialiseSlacks(&w_);
     Eigen::VectorXd w = w_;

@@ -1,21 +1,24 @@
 // The paper's NMPC through Ipopt as an instance of the general
 // optimal-control layer: TrackingProblem (control/tracking_problem.h, the
 // same problem OcpNmpc solves by the Riccati SQP) transcribed by OcpIpopt
-// (ipopt/ocp_ipopt.h: multiple shooting, sparse Jacobian and Hessian), with
-// the Gauss-Newton Hessian or the exact Hessian of the Lagrangian, behind
+// (ipopt/ocp_ipopt.h): condensed (the default; the torques the only
+// variables, the Gauss-Newton Hessian) or by multiple shooting (sparse, with
+// the Gauss-Newton Hessian or the exact Hessian of the Lagrangian), behind
 // the manipulator Controller interface.
 //
-//   nmpc::IpoptNmpcOptions o;                                   // the paper's tuning
-//   o.exact_hessian = true;                                     // else Gauss-Newton
+//   nmpc::IpoptNmpcOptions o;  // the paper's tuning; condensed
+//   o.transcription = nmpc::IpoptNmpcOptions::Transcription::kMultipleShooting;
+//   o.exact_hessian = true;    // multiple shooting only; else Gauss-Newton
 //   nmpc::OcpIpoptNmpc<nmpc::TwoLinkArm> c(nominal_arm, o);
 //   const nmpc::StepSummary s = c.Step(x, preview, &tau);
 //
-// IpoptNmpc (ipopt_nmpc.h) solves the same optimum by single shooting (the
-// p torques only, dense); this one carries the states and the integral state
-// as variables and their dynamics as equality constraints. Per step: the
-// preview gives p_k = (q_ref, dq_ref), x_0 = (x, zeta), a warm start from
-// the shifted solution and multipliers (the first step from gravity
-// compensation and the held state); torque limits are input bounds. A failed step returns
+// IpoptNmpc (ipopt_nmpc.h) solves the same optimum by its own single
+// shooting; multiple shooting here carries the states and the integral
+// state as variables and their dynamics as equality constraints. Per step:
+// the preview gives p_k = (q_ref, dq_ref), x_0 = (x, zeta), a warm start
+// from the shifted solution with Ipopt's multipliers where the last solve
+// left them (OcpIpoptOptions::shift_multipliers false; the first step from
+// gravity compensation and the held state); torque limits are input bounds. A failed step returns
 // FallbackTorque (fallback.h), clipped, and the next one starts cold.
 // Ipopt allocates inside every solve, as for IpoptNmpc.
 #ifndef NMPC_IPOPT_OCP_IPOPT_NMPC_H_
