@@ -1064,16 +1064,30 @@ class OcpIpopt {
                       Eigen::VectorXd* w) = 0;
     virtual void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
                         std::vector<Input>* u) = 0;
-    virtual void InitialiseSlacks(Eigen::VectorXd* w) = 0;
-    // Summary's equality, inequality and max_soft_violation at w.
-    virtual void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
-                           double* soft_violation) = 0;
     virtual Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) = 0;
-    virtual void ShiftMultipliers(Multipliers* m) const = 0;
+    // Each multiplier from its source (row_source_, column_source_).
+    virtual void ShiftMultipliers(Multipliers* m) const {
+      if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
+      ShiftBySources(column_source_, row_source_, m);
+    }
     virtual void UnpackMultipliers(const Multipliers& m, const Eigen::VectorXd& w,
                                    StageMultipliers* out) = 0;
     virtual int StateColumn(int k) const = 0;  // -1: not a variable
     virtual int InputColumn(int k) const = 0;
+
+    const SparseNlpStructure& structure() const override { return s_; }
+    void InitialiseSlacks(Eigen::VectorXd* w) {
+      rows_.InitialiseSlacks([&] { return Prepare(w->data(), false); },
+                             [&](const Row& r) { return RawValue(r, w->data()); }, w);
+    }
+    // Summary's equality, inequality and max_soft_violation at w.
+    void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
+                   double* soft_violation) {
+      ResidualsAt(
+          s_, rows_, w, [&](double* g) { return EvalG(w.data(), true, g); },
+          [&](const Row& r) { return RawValue(r, w.data()); }, equality, inequality,
+          soft_violation);
+    }
 
     int evaluations() const { return evaluations_; }
     double evaluation_time() const { return evaluation_time_; }
@@ -1083,6 +1097,22 @@ class OcpIpopt {
     }
 
    protected:
+    // Every stage's values (and first derivatives) at x, cached; a row's
+    // value before its slacks there.
+    virtual bool Prepare(const double* x, bool derivatives) = 0;
+    virtual double RawValue(const Row& r, const double* x) const = 0;
+    // w with each variable taken from its source.
+    Eigen::VectorXd Shifted(const Eigen::VectorXd& w) const {
+      Eigen::VectorXd out(w.size());
+      for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
+      return out;
+    }
+
+    RowSet rows_;
+    SparseNlpStructure s_;
+    // Where each variable and row of the shifted start comes from: the same
+    // quantity one stage later, or itself at the last stage.
+    std::vector<int> column_source_, row_source_;
     int evaluations_ = 0;
     double evaluation_time_ = 0.0;
   };
@@ -1097,6 +1127,8 @@ class OcpIpopt {
 
   // Multiple shooting: x_k and u_k are variables, the defects equalities.
   class MultipleShooting : public Nlp {
+    using Nlp::column_source_, Nlp::row_source_, Nlp::rows_, Nlp::s_;
+
    public:
     using Jet2 = SecondOrderJet<kNw>;
 
@@ -1126,8 +1158,8 @@ class OcpIpopt {
       cache_.valid = false;
     }
     void SetMeasurement(const State& x0, Eigen::VectorXd* w) override {
-      s_.g_lower.head<kNx>() = x0;
-      s_.g_upper.head<kNx>() = x0;
+      s_.g_lower.template head<kNx>() = x0;
+      s_.g_upper.template head<kNx>() = x0;
       w->segment<kNx>(StateColumn(0)) = x0;
     }
     void ColdStart(const State& x0, Eigen::VectorXd* w) override {
@@ -1151,8 +1183,6 @@ class OcpIpopt {
       for (int k = 0; k <= N_; ++k) (*x)[k] = w.segment<kNx>(StateColumn(k));
       for (int k = 0; k < N_; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
     }
-
-    const SparseNlpStructure& structure() const override { return s_; }
 
     bool EvalF(const double* x, bool, double* f) override {
       if (!Prepare(x, false)) return false;
@@ -1233,21 +1263,8 @@ class OcpIpopt {
       return ok;
     }
 
-    void InitialiseSlacks(Eigen::VectorXd* w) override {
-      rows_.InitialiseSlacks([&] { return Prepare(w->data(), false); },
-                             [&](const Row& r) { return RawValue(r, w->data()); }, w);
-    }
-    void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
-                   double* soft_violation) override {
-      ResidualsAt(
-          s_, rows_, w, [&](double* g) { return EvalG(w.data(), true, g); },
-          [&](const Row& r) { return RawValue(r, w.data()); }, equality, inequality,
-          soft_violation);
-    }
-
     Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
-      Eigen::VectorXd out(w.size());
-      for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
+      Eigen::VectorXd out = this->Shifted(w);
       const State xN = w.segment<kNx>(StateColumn(N_));
       const Input uN = w.segment<kNu>(InputColumn(N_ - 1));
       State next;
@@ -1259,7 +1276,7 @@ class OcpIpopt {
     void ShiftMultipliers(Multipliers* m) const override {
       if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
       const Eigen::VectorXd first_defect = m->lambda.segment<kNx>(defect_row_[0]);
-      ShiftBySources(column_source_, row_source_, m);
+      Nlp::ShiftMultipliers(m);
       // x_0 = x0 takes over the role of the first defect's -x_1 term.
       m->lambda.head<kNx>() = -first_defect;
     }
@@ -1369,7 +1386,7 @@ class OcpIpopt {
     }
 
     // The row's value before slacks: u_k[i], x_k[i], h_k[i] or h_N[i].
-    double RawValue(const Row& r, const double* x) const {
+    double RawValue(const Row& r, const double* x) const override {
       switch (r.kind) {
         case Kind::kPath:
           return stage_[r.stage].h[r.index];
@@ -1385,7 +1402,7 @@ class OcpIpopt {
 
     // Values (and, with derivatives, first derivatives) of every stage at
     // x, cached until x or a parameter changes.
-    bool Prepare(const double* x, bool derivatives) {
+    bool Prepare(const double* x, bool derivatives) override {
       return cache_.Prepare(x, n_, n_primal_, derivatives, &this->evaluations_,
                             &this->evaluation_time_, [&] { return Evaluate(x, derivatives); });
     }
@@ -1491,10 +1508,7 @@ class OcpIpopt {
     bool exact_;
     std::vector<Parameter> parameters_;
     int n_primal_ = 0, n_ = 0, m_ = 0;
-    RowSet rows_;
     std::vector<int> defect_row_;
-    std::vector<int> column_source_, row_source_;
-    SparseNlpStructure s_;
 
     PointCache cache_;  // Prepare's
     std::vector<StageData> stage_;
@@ -1521,6 +1535,8 @@ class OcpIpopt {
   // bounds too) is a row, dense in the inputs before it. Gauss-Newton
   // Hessian sum G_k' G_k (dense, N kNu square).
   class Condensed : public Nlp {
+    using Nlp::column_source_, Nlp::row_source_, Nlp::rows_, Nlp::s_;
+
    public:
     Condensed(const Problem& problem, const OcpConstraints<Problem>& c, const OcpIpoptOptions& o)
         : eval_(problem), N_(o.horizon), nu_all_(o.horizon * kNu) {
@@ -1571,8 +1587,6 @@ class OcpIpopt {
         (*x)[k + 1] = ok ? next : (*x)[k];
       }
     }
-
-    const SparseNlpStructure& structure() const override { return s_; }
 
     bool EvalF(const double* x, bool, double* f) override {
       if (!Prepare(x, false)) return false;
@@ -1653,23 +1667,10 @@ class OcpIpopt {
       return finite;
     }
 
-    void InitialiseSlacks(Eigen::VectorXd* w) override {
-      rows_.InitialiseSlacks([&] { return Prepare(w->data(), false); },
-                             [&](const Row& r) { return RawValue(r, w->data()); }, w);
-    }
-    void Residuals(const Eigen::VectorXd& w, double* equality, double* inequality,
-                   double* soft_violation) override {
-      ResidualsAt(
-          s_, rows_, w, [&](double* g) { return EvalG(w.data(), true, g); },
-          [&](const Row& r) { return RawValue(r, w.data()); }, equality, inequality,
-          soft_violation);
-    }
-
     // The inputs and slacks shifted; the simulation then starts from the
     // predicted x_1.
     Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
-      Eigen::VectorXd out(w.size());
-      for (int i = 0; i < w.size(); ++i) out[i] = w[column_source_[i]];
+      Eigen::VectorXd out = this->Shifted(w);
       State next;
       if (eval_.Dynamics(x0_, Input(w.template segment<kNu>(0)), parameters_[0].data(), &next)) {
         x0_ = next;
@@ -1677,11 +1678,6 @@ class OcpIpopt {
       }
       return out;
     }
-    void ShiftMultipliers(Multipliers* m) const override {
-      if (m->lambda.size() != s_.m() || m->z_lower.size() != s_.n()) return;
-      ShiftBySources(column_source_, row_source_, m);
-    }
-
     // The rows' and bounds' multipliers as Ipopt has them; the dynamics'
     // from the stationarity in x_k of the multiple-shooting Lagrangian
     // (OcpIpopt's comment), backwards from the terminal stage:
@@ -1780,7 +1776,7 @@ class OcpIpopt {
     }
 
     // The row's value before slacks: h_k[i], u_k[i], x_k[i] or h_N[i].
-    double RawValue(const Row& r, const double* x) const {
+    double RawValue(const Row& r, const double* x) const override {
       switch (r.kind) {
         case Kind::kPath:
           return stage_[r.stage].h[r.index];
@@ -1797,7 +1793,7 @@ class OcpIpopt {
     // The simulation from x0_ at the inputs x (with the sensitivities when
     // `derivatives`), cached until x, the measurement or a parameter
     // changes.
-    bool Prepare(const double* x, bool derivatives) {
+    bool Prepare(const double* x, bool derivatives) override {
       return cache_.Prepare(x, n_, nu_all_, derivatives, &this->evaluations_,
                             &this->evaluation_time_, [&] { return Evaluate(x, derivatives); });
     }
@@ -1848,9 +1844,6 @@ class OcpIpopt {
     int n_ = 0, m_ = 0;
     std::vector<Parameter> parameters_;
     State x0_ = State::Zero();
-    RowSet rows_;
-    std::vector<int> column_source_, row_source_;
-    SparseNlpStructure s_;
 
     PointCache cache_;  // Prepare's
     std::vector<StageData> stage_;
