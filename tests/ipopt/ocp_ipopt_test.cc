@@ -3,9 +3,11 @@
 #include <cmath>
 #include <cstdio>
 #include <functional>
+#include <memory>
 #include <random>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Dense>
@@ -983,6 +985,87 @@ TEST(OcpIpoptSetUp, ColdStartSimulatesAndUsesTheUsersGuess) {
   solver.SetInitialGuess(x, u);
   EXPECT_EQ(solver.state(3), x[3]);
   EXPECT_EQ(solver.input(2), u[2]);
+}
+
+// The double integrator with its Jacobians by hand (so a pass with
+// derivatives calls DynamicsJacobian, one without calls Dynamics on
+// doubles), counting both calls.
+struct CountedDoubleIntegrator : DoubleIntegrator {
+  struct Calls {
+    int values = 0, jacobians = 0;
+  };
+  std::shared_ptr<Calls> calls = std::make_shared<Calls>();
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double* p, T* x_next) const {
+    if constexpr (std::is_same_v<T, double>) ++calls->values;
+    return DoubleIntegrator::Dynamics(x, u, p, x_next);
+  }
+  bool DynamicsJacobian(const double* x, const double* u, const double* p, double* x_next,
+                        double* A, double* B) const {
+    ++calls->jacobians;
+    DoubleIntegrator::Dynamics(x, u, p, x_next);
+    Eigen::Map<Eigen::Matrix2d>(A) << 1.0, kDt, 0.0, 1.0;
+    Eigen::Map<Eigen::Vector2d>(B) << 0.5 * kDt * kDt, kDt;
+    return true;
+  }
+};
+
+// A closed-loop step (Solve, ShiftWarmStart, input(0)) evaluates the model
+// in the passes its Summary counts (N calls each) and nowhere else: the
+// condensed solve reads its states from its last pass and its shift x_1
+// from it, and the shifted states are simulated only when state() asks
+// (multiple shooting's shift predicts x_N: one call). The states read are
+// the simulation of the inputs from the measurement, by the test's own
+// loop. No bounds: Ipopt moves a solution that lies beyond a bound it has
+// relaxed (bound_relax_factor) back onto it, and the condensed states of
+// those inputs are then a new simulation (measured with |u| <= 0.5: the
+// inputs 6e-9 from the last pass's, one pass more).
+TEST(OcpIpoptSetUp, AStepEvaluatesTheModelOnlyInItsCountedPasses) {
+  for (Transcription t : kTranscriptions) {
+    SCOPED_TRACE(Name(t));
+    const int N = 8;
+    OcpIpoptOptions o;
+    o.horizon = N;
+    o.transcription = t;
+    const OcpConstraints<CountedDoubleIntegrator> c;
+    const CountedDoubleIntegrator problem;
+    OcpIpopt<CountedDoubleIntegrator> solver(problem, c, o);
+    CountedDoubleIntegrator::Calls& calls = *problem.calls;
+    Eigen::Vector2d x0(0.0, 0.0);
+    // A guess, so that no solve below starts cold (a cold start simulates).
+    solver.SetInitialGuess(
+        std::vector<Eigen::Vector2d>(N + 1, x0),
+        std::vector<Eigen::Matrix<double, 1, 1>>(N, Eigen::Matrix<double, 1, 1>(0.1)));
+    // Multiple shooting's states meet the dynamics to Ipopt's tolerance.
+    const double tol = t == Transcription::kCondensed ? 1e-14 : 1e-7;
+    for (int step = 0; step < 4; ++step) {
+      calls = {};
+      const OcpSummary s = solver.Solve(x0);
+      ASSERT_EQ(s.status, Status::kConverged) << s.BriefReport();
+      EXPECT_EQ(calls.values + calls.jacobians, N * s.evaluations) << "step " << step;
+      Eigen::Vector2d x = x0;
+      for (int k = 0; k < N; ++k) {
+        EXPECT_LT((solver.state(k) - x).norm(), tol) << k;
+        Eigen::Vector2d next;
+        DoubleIntegrator().Dynamics(x.data(), solver.input(k).data(), nullptr, next.data());
+        x = next;
+      }
+      const Eigen::Vector2d predicted = solver.state(1);
+      calls = {};
+      solver.ShiftWarmStart();
+      const double u0 = solver.input(0)[0];
+      EXPECT_EQ(calls.values, t == Transcription::kCondensed ? 0 : 1);
+      EXPECT_EQ(calls.jacobians, 0);
+      calls = {};
+      EXPECT_LT((solver.state(0) - predicted).norm(), 1e-14);
+      EXPECT_EQ(calls.values, t == Transcription::kCondensed ? N : 0);
+      Eigen::Vector2d second;
+      DoubleIntegrator().Dynamics(predicted.data(), &u0, nullptr, second.data());
+      EXPECT_LT((solver.state(1) - second).norm(), tol);
+      EXPECT_EQ(calls.values, t == Transcription::kCondensed ? N : 0) << "simulated once";
+      x0 = predicted;
+    }
+  }
 }
 
 }  // namespace

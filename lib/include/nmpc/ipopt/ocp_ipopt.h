@@ -645,7 +645,7 @@ class OcpIpopt {
   // first time without either from u = 0 and the states simulated from x0
   // (from where the simulation fails: all at x0, or for kCondensed the last
   // state simulated). On a failure (IsFailure) the states and inputs keep
-  // the start they had.
+  // the start they had (kCondensed's states after a shift: see state()).
   // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
   // stationarity and complementarity are Ipopt's final unscaled ones;
   // equality (x_0, the defects and rows with lo = hi; kCondensed has the
@@ -693,7 +693,17 @@ class OcpIpopt {
 
   // The solution (or the start, before a solve): x_k for k = 0 .. N, u_k
   // for k = 0 .. N-1 (std::out_of_range otherwise).
-  const State& state(int k) const { return states_.at(k); }
+  // After ShiftWarmStart, kCondensed simulates the states at the first
+  // call (from the predicted x_1, or from the measurement of a solve that
+  // failed since, with the parameters set by then), so that a loop that
+  // does not ask pays nothing; not safe to call from two threads at once.
+  const State& state(int k) const {
+    if (states_stale_) {
+      nlp_->Unpack(w_, &states_, nullptr);
+      states_stale_ = false;
+    }
+    return states_.at(k);
+  }
   const Input& input(int k) const { return inputs_.at(k); }
 
   // Moves the start of the next solve one stage on: x_k <- x_{k+1},
@@ -702,7 +712,8 @@ class OcpIpopt {
   // OcpIpoptOptions::shift_multipliers is false (the last stage's kept).
   // kCondensed simulates the states from the predicted x_1 with the
   // shifted inputs (the same states, but for parameters that differ
-  // between stages). Does nothing before the first solve or guess.
+  // between stages), when state() first asks. Does nothing before the
+  // first solve or guess.
   void ShiftWarmStart() {
     if (!have_guess_) return;
     Eigen::VectorXd shifted = nlp_->ShiftPrimal(w_);
@@ -712,7 +723,8 @@ class OcpIpopt {
       nlp_->ShiftMultipliers(&m);
       solver_.SetMultipliers(m);
     }
-    UnpackPrimal();
+    nlp_->Unpack(w_, nullptr, &inputs_);
+    states_stale_ = true;
   }
 
   // Multipliers of the last solve, numbered as SqpSolver's: the gradient in
@@ -1062,6 +1074,7 @@ class OcpIpopt {
     virtual void ColdStart(const State& x0, Eigen::VectorXd* w) = 0;
     virtual void Pack(const std::vector<State>& x, const std::vector<Input>& u,
                       Eigen::VectorXd* w) = 0;
+    // x_0 .. x_N and u_0 .. u_{N-1} of w; either may be null (not asked).
     virtual void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
                         std::vector<Input>* u) = 0;
     virtual Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) = 0;
@@ -1180,8 +1193,8 @@ class OcpIpopt {
     }
     void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
                 std::vector<Input>* u) override {
-      for (int k = 0; k <= N_; ++k) (*x)[k] = w.segment<kNx>(StateColumn(k));
-      for (int k = 0; k < N_; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
+      for (int k = 0; k <= N_ && x; ++k) (*x)[k] = w.segment<kNx>(StateColumn(k));
+      for (int k = 0; k < N_ && u; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
     }
 
     bool EvalF(const double* x, bool, double* f) override {
@@ -1575,15 +1588,22 @@ class OcpIpopt {
       for (int k = 0; k < N_; ++k) w->segment<kNu>(InputColumn(k)) = u[k];
     }
     // The inputs, and the states simulated from the measurement (the last
-    // one repeated from where the simulation fails).
+    // one repeated from where the simulation fails): the cached pass's if
+    // it is at w (after a solve), else a new simulation.
     void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
                 std::vector<Input>* u) override {
+      for (int k = 0; k < N_ && u; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
+      if (x == nullptr) return;
+      if (SimulatedAt(w)) {
+        *x = xs_;
+        return;
+      }
       (*x)[0] = x0_;
       bool ok = true;
       for (int k = 0; k < N_; ++k) {
-        (*u)[k] = w.segment<kNu>(InputColumn(k));
         State next;
-        ok = ok && eval_.Dynamics((*x)[k], (*u)[k], parameters_[k].data(), &next);
+        ok = ok && eval_.Dynamics((*x)[k], Input(w.segment<kNu>(InputColumn(k))),
+                                  parameters_[k].data(), &next);
         (*x)[k + 1] = ok ? next : (*x)[k];
       }
     }
@@ -1668,11 +1688,15 @@ class OcpIpopt {
     }
 
     // The inputs and slacks shifted; the simulation then starts from the
-    // predicted x_1.
+    // predicted x_1 (the cached pass's, if it is at w).
     Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
       Eigen::VectorXd out = this->Shifted(w);
       State next;
-      if (eval_.Dynamics(x0_, Input(w.template segment<kNu>(0)), parameters_[0].data(), &next)) {
+      if (SimulatedAt(w)) {
+        x0_ = xs_[1];
+        cache_.valid = false;
+      } else if (eval_.Dynamics(x0_, Input(w.template segment<kNu>(0)), parameters_[0].data(),
+                                &next)) {
         x0_ = next;
         cache_.valid = false;
       }
@@ -1713,6 +1737,13 @@ class OcpIpopt {
     }
 
    private:
+    // Whether xs_ holds the whole simulation at the inputs of w (the cache
+    // is at w, with values, and the pass did not fail).
+    bool SimulatedAt(const Eigen::VectorXd& w) const {
+      return cache_.valid && cache_.have_values && !cache_.failed &&
+             std::equal(w.data(), w.data() + nu_all_, cache_.x.data());
+    }
+
     // dx_k / du_j (zero for j >= k), and its column for input column c.
     InputMatrix& Sensitivity(int k, int j) { return S_[k * N_ + j]; }
     auto Column(int k, int c) const { return S_[k * N_ + c / kNu].col(c % kNu); }
@@ -1859,14 +1890,19 @@ class OcpIpopt {
     Eigen::VectorXd r_;
   };
 
-  void UnpackPrimal() { nlp_->Unpack(w_, &states_, &inputs_); }
+  void UnpackPrimal() {
+    nlp_->Unpack(w_, &states_, &inputs_);
+    states_stale_ = false;
+  }
 
   OcpIpoptOptions options_;
   std::unique_ptr<Nlp> nlp_;
   SparseIpoptSolver solver_;
   Eigen::VectorXd w_;  // the NLP's variables: the start of the next solve
   bool have_guess_ = false;
-  std::vector<State> states_;
+  // states_ is filled by state() when stale (after ShiftWarmStart).
+  mutable std::vector<State> states_;
+  mutable bool states_stale_ = false;
   std::vector<Input> inputs_;
   StageMultipliers multipliers_;
 };
