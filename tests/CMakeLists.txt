@@ -145,7 +145,7 @@ if(NMPC_BUILD_APPS)
                    "-DCONTROLLERS=${sweep_controllers}"
                    -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/sweep.cmake)
   if(NMPC_WITH_IPOPT)
-    # ipopt_nmpc's two transcriptions in nmpc_compare; the whole 10 s (the
+    # ipopt_nmpc's classes and transcriptions in nmpc_compare; the whole 10 s (the
     # pinned figures) without the sanitizers, 1 s with them.
     if(NMPC_SANITIZE)
       set(transcription_args -DDURATION=1 -DPINNED=OFF)
@@ -155,7 +155,7 @@ if(NMPC_BUILD_APPS)
     add_test(NAME app.compare.ipopt_transcriptions
              COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                      -DOUT=${CMAKE_CURRENT_BINARY_DIR}/ipopt_transcriptions ${transcription_args}
-                     "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting_limited.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed_limited.yaml"
+                     "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting_limited.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed_limited.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_condensed.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_condensed_limited.yaml"
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_transcriptions.cmake)
   endif()
   add_test(NAME readme.scenario_example

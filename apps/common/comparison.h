@@ -56,10 +56,10 @@ std::unique_ptr<Controller<Model>> MakeComparedController(const std::string& nam
       forward = gps->template ForwardCorrection<Model>();
     }
     // OcpIpoptNmpc for the arm only (a chain's would compile SecondOrderJets
-    // of 4 nq inputs, 28 for the Panda); IpoptNmpc refuses its two.
+    // of 4 nq inputs, 28 for the Panda; there kAuto is IpoptNmpc, and
+    // IpoptNmpc refuses the other two); kCondensed is IpoptNmpc.
     if constexpr (std::is_same_v<Model, TwoLinkArm>) {
-      if (o.transcription == IpoptNmpcOptions::Transcription::kMultipleShooting ||
-          o.transcription == IpoptNmpcOptions::Transcription::kOcpCondensed) {
+      if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
         auto c = std::make_unique<OcpIpoptNmpc<Model>>(nominal, o, forward);
         c->set_name(name);
         return c;

@@ -1,6 +1,6 @@
 # The paper scenario with ipopt_nmpc on the optimal-control layer
 # (OcpIpoptNmpc: multiple shooting, the exact Hessian of the Lagrangian);
-# app.compare.ipopt_transcriptions compares it with the condensed one.
+# app.compare.ipopt_transcriptions compares it with the default (condensed).
 name: paper_ms
 controllers:
   ipopt_nmpc: {transcription: multiple_shooting, hessian: exact}

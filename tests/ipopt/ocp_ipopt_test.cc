@@ -1068,5 +1068,43 @@ TEST(OcpIpoptSetUp, AStepEvaluatesTheModelOnlyInItsCountedPasses) {
   }
 }
 
+// OcpIpoptOptions::dynamics_multipliers false: the same condensed solves
+// without the adjoint recursion's pass where it costs one (where Ipopt
+// moved its solution back onto an active bound, off its last evaluated
+// point), the bounds' multipliers the same, the dynamics' zero. Four
+// warm-started steps of a loop.
+TEST(OcpIpoptSetUp, CondensedWithoutDynamicsMultipliersSkipsTheAdjointPass) {
+  const int N = 8;
+  OcpIpoptOptions o;
+  o.horizon = N;
+  o.transcription = Transcription::kCondensed;
+  OcpConstraints<DoubleIntegrator> c;
+  c.BoundInput(0, -0.5, 0.5);
+  OcpIpopt<DoubleIntegrator> with(DoubleIntegrator{}, c, o);
+  o.dynamics_multipliers = false;
+  OcpIpopt<DoubleIntegrator> without(DoubleIntegrator{}, c, o);
+  Eigen::Vector2d x0 = Eigen::Vector2d::Zero();
+  int saved = 0;
+  for (int step = 0; step < 4; ++step) {
+    SCOPED_TRACE(step);
+    const OcpSummary a = with.Solve(x0);
+    const OcpSummary b = without.Solve(x0);
+    ASSERT_EQ(a.status, Status::kConverged) << a.BriefReport();
+    ASSERT_EQ(b.status, Status::kConverged) << b.BriefReport();
+    EXPECT_LE(b.evaluations, a.evaluations);
+    saved += a.evaluations - b.evaluations;
+    EXPECT_GT(std::abs(with.input_bound_multiplier(0)[0]), 1e-3) << "the bound is active";
+    for (int k = 0; k < N; ++k) {
+      EXPECT_EQ(without.input(k), with.input(k)) << k;
+      EXPECT_EQ(without.input_bound_multiplier(k), with.input_bound_multiplier(k)) << k;
+      EXPECT_EQ(without.dynamics_multiplier(k), Eigen::Vector2d::Zero()) << k;
+    }
+    EXPECT_GT(with.dynamics_multiplier(1).norm(), 1e-3);
+    x0 = with.state(1);
+    with.ShiftWarmStart();
+    without.ShiftWarmStart();
+  }
+  EXPECT_GT(saved, 0);
+}
 }  // namespace
 }  // namespace nmpc

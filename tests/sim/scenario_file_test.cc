@@ -305,8 +305,11 @@ INSTANTIATE_TEST_SUITE_P(
 TEST(ScenarioFile, IpoptTranscriptionAndHessian) {
   using T = IpoptNmpcOptions::Transcription;
   const ArmScenario d = ParseArmScenario("name: d\n", "d.yaml");
-  EXPECT_EQ(d.ipopt_nmpc.transcription, T::kCondensed);
+  EXPECT_EQ(d.ipopt_nmpc.transcription, T::kAuto);
   EXPECT_FALSE(d.ipopt_nmpc.exact_hessian);
+  const ArmScenario p =
+      ParseArmScenario("controllers: {ipopt_nmpc: {transcription: condensed}}\n", "p.yaml");
+  EXPECT_EQ(p.ipopt_nmpc.transcription, T::kCondensed);
   const ArmScenario e = ParseArmScenario(
       "controllers: {ipopt_nmpc: {transcription: multiple_shooting, hessian: exact}}\n", "e.yaml");
   EXPECT_EQ(e.ipopt_nmpc.transcription, T::kMultipleShooting);

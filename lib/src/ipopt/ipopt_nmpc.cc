@@ -6,10 +6,12 @@ namespace nmpc {
 
 bool IpoptNmpcOptions::IsValid(int joints, std::string* why) const {
   if (!PredictionOptions::IsValid(joints, why) || !ipopt.IsValid(why)) return false;
-  if (transcription != Transcription::kCondensed &&
+  if (transcription != Transcription::kAuto && transcription != Transcription::kCondensed &&
       transcription != Transcription::kMultipleShooting &&
       transcription != Transcription::kOcpCondensed) {
-    if (why) *why = "transcription must be kCondensed, kMultipleShooting or kOcpCondensed";
+    if (why) {
+      *why = "transcription must be kAuto, kCondensed, kMultipleShooting or kOcpCondensed";
+    }
     return false;
   }
   if (exact_hessian && ipopt.hessian != "gauss-newton") {

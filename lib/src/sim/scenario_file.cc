@@ -480,15 +480,18 @@ void ReadIpopt(Map& m, IpoptNmpcOptions* o, int joints, bool arm) {
   m.Integer("print_level", &i.print_level, 0, 12);
   m.Word("linear_solver", &i.linear_solver, {});
   using T = IpoptNmpcOptions::Transcription;
-  std::string transcription = o->transcription == T::kCondensed          ? "condensed"
+  std::string transcription = o->transcription == T::kAuto               ? "auto"
+                              : o->transcription == T::kCondensed        ? "condensed"
                               : o->transcription == T::kMultipleShooting ? "multiple_shooting"
                                                                          : "ocp_condensed";
   if (arm) {
-    m.Word("transcription", &transcription, {"condensed", "multiple_shooting", "ocp_condensed"});
+    m.Word("transcription", &transcription,
+           {"auto", "condensed", "multiple_shooting", "ocp_condensed"});
   } else {
-    m.Word("transcription", &transcription, {"condensed"});  // the chains': IpoptNmpc only
+    m.Word("transcription", &transcription, {"auto", "condensed"});  // the chains': IpoptNmpc
   }
-  o->transcription = transcription == "condensed"           ? T::kCondensed
+  o->transcription = transcription == "auto"                ? T::kAuto
+                     : transcription == "condensed"         ? T::kCondensed
                      : transcription == "multiple_shooting" ? T::kMultipleShooting
                                                             : T::kOcpCondensed;
   // hessian: Ipopt's own two, or (multiple shooting) OcpIpoptNmpc's exact one.

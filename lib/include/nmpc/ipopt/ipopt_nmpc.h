@@ -63,14 +63,17 @@ struct IpoptNmpcOptions : PredictionOptions {
   IpoptOptions ipopt;
   // Which class nmpc_compare builds for ipopt_nmpc and gp_ipopt_nmpc on the
   // two-link arm (read by apps/common/comparison.h), and how it transcribes
-  // the problem: kCondensed (default) is IpoptNmpc below (single shooting:
-  // the torques only, dense); kMultipleShooting and kOcpCondensed are
+  // the problem: kCondensed is IpoptNmpc below (single shooting: the
+  // torques only, dense); kOcpCondensed and kMultipleShooting are
   // OcpIpoptNmpc (ocp_ipopt_nmpc.h: the optimal-control layer's problem)
-  // through OcpIpopt's sparse multiple shooting or its condensed
-  // transcription. IpoptNmpc refuses the last two; OcpIpoptNmpc reads
-  // kCondensed as kOcpCondensed. All reach the same optimum.
-  enum class Transcription { kCondensed, kMultipleShooting, kOcpCondensed };
-  Transcription transcription = Transcription::kCondensed;
+  // through OcpIpopt's condensed transcription or its sparse multiple
+  // shooting; kAuto (default) is kOcpCondensed on the arm (measured level
+  // with IpoptNmpc or faster, docs/ocp.md) and IpoptNmpc on the chains.
+  // IpoptNmpc takes kAuto and kCondensed and refuses the others;
+  // OcpIpoptNmpc reads kAuto and kCondensed as kOcpCondensed. All reach the
+  // same optimum.
+  enum class Transcription { kAuto, kCondensed, kMultipleShooting, kOcpCondensed };
+  Transcription transcription = Transcription::kAuto;
   // OcpIpoptNmpc's Hessian: the Lagrangian's when true, else Gauss-Newton's.
   // IpoptNmpc refuses true; IsValid refuses it with ipopt.hessian
   // "limited-memory" (Ipopt's own approximation instead).
@@ -300,7 +303,8 @@ class IpoptNmpc : public Controller<Model> {
   static const IpoptNmpcOptions& Validated(const IpoptNmpcOptions& o) {
     std::string why;
     if (!o.IsValid(kNq, &why)) throw std::invalid_argument("IpoptNmpcOptions: " + why);
-    if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed) {
+    if (o.transcription != IpoptNmpcOptions::Transcription::kCondensed &&
+        o.transcription != IpoptNmpcOptions::Transcription::kAuto) {
       throw std::invalid_argument(
           "IpoptNmpcOptions: IpoptNmpc is the condensed transcription; multiple shooting and "
           "OcpIpopt's condensed one are OcpIpoptNmpc (ocp_ipopt_nmpc.h)");

@@ -555,6 +555,14 @@ struct OcpIpoptOptions {
   // problem (OcpIpoptNmpc, 1000 steps at 10 %): kept, 3.92 Ipopt iterations
   // a step condensed and 5.28 by multiple shooting; moved, 4.08 and 5.65.
   bool shift_multipliers = true;
+  // kCondensed: after each solve, the dynamics' multipliers by the adjoint
+  // recursion (true, default). It needs the Jacobians at the returned
+  // point, a pass more where Ipopt moved its solution back onto a bound it
+  // had relaxed (measured on the torque-limited arm with its GP, the first
+  // 100 steps at 20 %: about 7 % of a step). False leaves
+  // dynamics_multiplier() zero there (the bounds' and rows' multipliers are
+  // still Ipopt's). Multiple shooting has them from Ipopt and ignores this.
+  bool dynamics_multipliers = true;
 
   bool IsValid(std::string* why) const {
     auto fail = [why](const std::string& w) {
@@ -736,7 +744,8 @@ class OcpIpopt {
   // bounds mu = z_upper - z_lower of Ipopt; for soft rows, and for
   // kCondensed's state rows, the row's). kCondensed has no dynamics rows:
   // its pi come from the adjoint recursion of that gradient in x at the
-  // solution. Zero before a solve.
+  // solution (zero with OcpIpoptOptions::dynamics_multipliers false). Zero
+  // before a solve.
   const State& dynamics_multiplier(int k) const { return multipliers_.dynamics.at(k); }  // k <= N
   const Input& input_bound_multiplier(int k) const { return multipliers_.input.at(k); }  // k < N
   // k = 1 .. N (k = 0 is the measurement; its entry stays zero).
@@ -1552,7 +1561,10 @@ class OcpIpopt {
 
    public:
     Condensed(const Problem& problem, const OcpConstraints<Problem>& c, const OcpIpoptOptions& o)
-        : eval_(problem), N_(o.horizon), nu_all_(o.horizon * kNu) {
+        : eval_(problem),
+          N_(o.horizon),
+          nu_all_(o.horizon * kNu),
+          dynamics_multipliers_(o.dynamics_multipliers) {
       parameters_.assign(N_ + 1, Parameter::Zero());
       stage_.resize(N_);
       xs_.assign(N_ + 1, State::Zero());
@@ -1589,12 +1601,13 @@ class OcpIpopt {
     }
     // The inputs, and the states simulated from the measurement (the last
     // one repeated from where the simulation fails): the cached pass's if
-    // it is at w (after a solve), else a new simulation.
+    // it is at w (after a solve), else a new pass, cached (the Summary's
+    // residuals at w then reuse it).
     void Unpack(const Eigen::VectorXd& w, std::vector<State>* x,
                 std::vector<Input>* u) override {
       for (int k = 0; k < N_ && u; ++k) (*u)[k] = w.segment<kNu>(InputColumn(k));
       if (x == nullptr) return;
-      if (SimulatedAt(w)) {
+      if (Prepare(w.data(), false)) {
         *x = xs_;
         return;
       }
@@ -1717,7 +1730,7 @@ class OcpIpopt {
       for (State& s : out->state) s.setZero();
       out->terminal.setZero();
       rows_.PutMultipliers(m.lambda, out);
-      if (!Prepare(w.data(), true)) {
+      if (!dynamics_multipliers_ || !Prepare(w.data(), true)) {
         for (State& pi : out->dynamics) pi.setZero();
         return;
       }
@@ -1872,6 +1885,7 @@ class OcpIpopt {
 
     Evaluator eval_;
     int N_, nu_all_;
+    bool dynamics_multipliers_;  // OcpIpoptOptions'
     int n_ = 0, m_ = 0;
     std::vector<Parameter> parameters_;
     State x0_ = State::Zero();

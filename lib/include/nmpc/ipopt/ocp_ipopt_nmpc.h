@@ -4,7 +4,8 @@
 // (ipopt/ocp_ipopt.h): condensed (the default; the torques the only
 // variables, the Gauss-Newton Hessian) or by multiple shooting (sparse, with
 // the Gauss-Newton Hessian or the exact Hessian of the Lagrangian), behind
-// the manipulator Controller interface.
+// the manipulator Controller interface. nmpc_compare's ipopt_nmpc and
+// gp_ipopt_nmpc on the two-link arm run it, condensed, by default.
 //
 //   nmpc::IpoptNmpcOptions o;  // the paper's tuning; condensed
 //   o.transcription = nmpc::IpoptNmpcOptions::Transcription::kMultipleShooting;
@@ -49,9 +50,9 @@ class OcpIpoptNmpc : public Controller<Model> {
   using Solver = OcpIpopt<Problem>;
   using Hessian = OcpIpoptOptions::Hessian;
 
-  // The transcription: options.transcription, kCondensed or kOcpCondensed
-  // (the default: OcpIpopt's single shooting, the torques and no states as
-  // variables) or kMultipleShooting; the Hessian: options.exact_hessian (the
+  // The transcription: options.transcription, kAuto (the default),
+  // kCondensed or kOcpCondensed (all three OcpIpopt's single shooting, the
+  // torques and no states as variables) or kMultipleShooting; the Hessian: options.exact_hessian (the
   // Lagrangian's, multiple shooting only) or the Gauss-Newton one. Throws
   // std::invalid_argument naming a bad option.
   OcpIpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
@@ -134,6 +135,8 @@ class OcpIpoptNmpc : public Controller<Model> {
     // IpoptNmpc's warm start: the multipliers where the last solve left
     // them; measured fewer iterations (OcpIpoptOptions::shift_multipliers).
     s.shift_multipliers = false;
+    // Nothing here reads the dynamics' multipliers.
+    s.dynamics_multipliers = false;
     return s;
   }
 
