@@ -68,7 +68,7 @@ controllers:
     print_level: 0
     linear_solver: mumps
     hessian: gauss-newton # or limited-memory; exact with multiple_shooting
-    transcription: condensed  # IpoptNmpc; multiple_shooting: OcpIpoptNmpc (docs/ocp.md)
+    transcription: auto   # OcpIpoptNmpc condensed (ocp_condensed); condensed: IpoptNmpc; multiple_shooting (docs/ocp.md)
     warm_start: true
     cost_resolution: 1e-10  # stop after > 10 halvings if the change is below this x the cost (0: off)
     # options: {acceptable_iter: 3}   # any further Ipopt option by name

@@ -5,14 +5,16 @@
 # (Prepare and Feedback, the state-to-torque work) over the first STEPS
 # steps of the paper scenario at 20 % mismatch (the transient included),
 # per controller, with and without the torque limits. For the real-time
-# iterations it also counts the feedback phase alone; for ipopt_nmpc the
-# share of the instructions inside MUMPS' own code, and ipopt_nmpc again
-# transcribed by multiple shooting (OcpIpoptNmpc, Gauss-Newton and exact
-# Hessians, through a scenario file written on the fly). Instruction counts
+# iterations it also counts the feedback phase alone; for ipopt_nmpc (by
+# default OcpIpoptNmpc, OcpIpopt's condensed transcription) the share of
+# the instructions inside MUMPS' own code, and ipopt_nmpc again as the
+# paper-specific IpoptNmpc and by multiple shooting (OcpIpoptNmpc,
+# Gauss-Newton and exact Hessians), through scenario files written on the
+# fly. Instruction counts
 # repeat from run to run where wall-clock times on a shared machine do not:
 # they are what the docs compare designs by (docs/performance.md).
 #
-#   scripts/profile.sh [STEPS]      (default 100; about 3 min here)
+#   scripts/profile.sh [STEPS]      (default 100; about 5 min here)
 set -euo pipefail
 set -f  # no file-name globbing: the callgrind patterns hold '*'
 shopt -s inherit_errexit  # a failed valgrind run inside $(...) stops the script
@@ -46,9 +48,11 @@ instructions() {
   local toggles=()
   for t in "$@"; do toggles+=("--toggle-collect=$t"); done
   rm -f "$work/cg.out"
+  local gp=()
+  [ -n "${gp_dir:-}" ] && gp=(--gp-dir "$gp_dir")
   valgrind --tool=callgrind --callgrind-out-file="$work/cg.out" "${toggles[@]}" \
     build/apps/nmpc_compare --controllers "$controller" --scenario "$scenario" --mismatch 0.2 \
-    --duration "$duration" --no-plots --out "$work/run" >"$work/log" 2>&1 ||
+    --duration "$duration" --no-plots --out "$work/run" "${gp[@]}" >"$work/log" 2>&1 ||
     { echo "profile.sh: $controller on $scenario failed:" >&2; tail -5 "$work/log" >&2; exit 1; }
   local total
   total=$(sed -n 's/^summary: //p' "$work/cg.out")
@@ -81,20 +85,22 @@ if [[ $help == *ipopt_nmpc* ]]; then
     printf '%-12s %-16s %14s   MUMPS %s %%, save/restore %s %%\n' ipopt_nmpc "$scenario" \
       "$whole" "$(share dmumps_c)" "$(share __dmumps_save_restore_MOD_dmumps_save_restore_structure)"
   done
-  # The same problem on the optimal-control layer (OcpIpoptNmpc, by a
-  # scenario file's controllers.ipopt_nmpc.transcription; docs/ocp.md).
-  echo "== ipopt_nmpc on the optimal-control layer (OcpIpoptNmpc): instructions per step"
-  echo "   by OcpIpopt's condensed transcription, and by multiple shooting with the"
-  echo "   Gauss-Newton and the exact Hessian (the exact one's share inside its"
-  echo "   Hessian, the second-order jets, and inside MUMPS)"
+  # ipopt_nmpc's default above is OcpIpoptNmpc (the optimal-control
+  # layer's problem by OcpIpopt's condensed transcription); the other
+  # classes and transcriptions by a scenario file's
+  # controllers.ipopt_nmpc.transcription (docs/ocp.md).
+  echo "== ipopt_nmpc by the paper-specific IpoptNmpc (condensed), and by multiple"
+  echo "   shooting on the optimal-control layer with the Gauss-Newton and the exact"
+  echo "   Hessian (the exact one's share inside its Hessian, the second-order jets,"
+  echo "   and inside MUMPS): instructions per step"
   printf '%-18s %-16s %14s\n' transcription scenario "whole step"
   for scenario in paper torque_limited; do
     limit=""
     [ "$scenario" = torque_limited ] && limit="torque_limit: [25, 7]"
-    file="$work/${scenario}_ocp_condensed.yaml"
-    printf 'name: %s_ocpc\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: ocp_condensed}\n' \
+    file="$work/${scenario}_condensed.yaml"
+    printf 'name: %s_c\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: condensed}\n' \
       "$scenario" "$limit" >"$file"
-    printf '%-18s %-16s %14s\n' ocp_condensed "$scenario" "$(instructions ipopt_nmpc "$file" '*::Step(*')"
+    printf '%-18s %-16s %14s\n' "condensed" "$scenario" "$(instructions ipopt_nmpc "$file" '*::Step(*')"
     for hessian in gauss-newton exact; do
       file="$work/${scenario}_ms_${hessian}.yaml"
       printf 'name: %s_ms\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: multiple_shooting, hessian: %s}\n' \
@@ -110,4 +116,28 @@ if [[ $help == *ipopt_nmpc* ]]; then
       fi
     done
   done
+  # gp_ipopt_nmpc by its default class and by IpoptNmpc. The GPs are
+  # trained first without valgrind (under it the training alone takes
+  # minutes) and loaded; max_cpu_time is raised, for under valgrind a GP
+  # solve can pass Ipopt's 1 s a solve, and a solve cut by the clock would
+  # make the count depend on the machine's load.
+  echo "== gp_ipopt_nmpc: instructions per step by the default (OcpIpoptNmpc, condensed)"
+  echo "   and by IpoptNmpc (condensed), max_cpu_time 1000 s"
+  build/apps/nmpc_compare --controllers gp_ipopt_nmpc --mismatch 0.2 --duration 0.01 \
+    --no-plots --out "$work/gp" >"$work/log" 2>&1 ||
+    { echo "profile.sh: training the GPs failed:" >&2; tail -5 "$work/log" >&2; exit 1; }
+  gp_dir="$work/gp/gp_models"
+  printf '%-18s %-16s %14s\n' transcription scenario "whole step"
+  for scenario in paper torque_limited; do
+    limit=""
+    [ "$scenario" = torque_limited ] && limit="torque_limit: [25, 7]"
+    for transcription in auto condensed; do
+      file="$work/${scenario}_gp_${transcription}.yaml"
+      printf 'name: %s_%s\n%s\ncontrollers:\n  ipopt_nmpc: {transcription: %s, max_cpu_time: 1000}\n' \
+        "$scenario" "$transcription" "$limit" "$transcription" >"$file"
+      printf '%-18s %-16s %14s\n' "$transcription" "$scenario" \
+        "$(instructions gp_ipopt_nmpc "$file" '*::Step(*')"
+    done
+  done
+  gp_dir=""
 fi

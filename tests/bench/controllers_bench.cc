@@ -63,21 +63,22 @@ const nmpc::ArmGpModels& Gps(bool sparse) {
 std::unique_ptr<nmpc::Controller<TwoLinkArm>> Make(const std::string& name,
                                                    const Eigen::VectorXd& limit = {}) {
 #ifdef NMPC_HAVE_IPOPT
-  if (name == "ipopt_nmpc") {
+  if (name == "ipopt_nmpc_condensed") {
+    // The paper-specific single shooting (scenario word `condensed`).
     nmpc::IpoptNmpcOptions o;
     o.torque_limit = limit;
+    o.transcription = nmpc::IpoptNmpcOptions::Transcription::kCondensed;
     return std::make_unique<nmpc::IpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
-  if (name == "ipopt_nmpc_ocp" || name == "ipopt_nmpc_ocp_exact" ||
-      name == "ipopt_nmpc_ocp_condensed") {
-    // The same problem on the OCP layer: multiple shooting (sparse), or
-    // OcpIpopt's condensed transcription.
+  if (name == "ipopt_nmpc" || name == "ipopt_nmpc_ocp" || name == "ipopt_nmpc_ocp_exact") {
+    // nmpc_compare's default: the OCP layer's problem by OcpIpopt's
+    // condensed transcription; or by multiple shooting (sparse).
     nmpc::IpoptNmpcOptions o;
     o.torque_limit = limit;
     o.exact_hessian = name == "ipopt_nmpc_ocp_exact";
-    o.transcription = name == "ipopt_nmpc_ocp_condensed"
-                          ? nmpc::IpoptNmpcOptions::Transcription::kCondensed
-                          : nmpc::IpoptNmpcOptions::Transcription::kMultipleShooting;
+    if (name != "ipopt_nmpc") {
+      o.transcription = nmpc::IpoptNmpcOptions::Transcription::kMultipleShooting;
+    }
     return std::make_unique<nmpc::OcpIpoptNmpc<TwoLinkArm>>(Nominal(), o);
   }
 #endif
@@ -90,9 +91,9 @@ std::vector<std::string> Names() {
   std::vector<std::string> names = nmpc::ArmControllerNames();
 #ifdef NMPC_HAVE_IPOPT
   names.push_back("ipopt_nmpc");
+  names.push_back("ipopt_nmpc_condensed");
   names.push_back("ipopt_nmpc_ocp");
   names.push_back("ipopt_nmpc_ocp_exact");
-  names.push_back("ipopt_nmpc_ocp_condensed");
 #endif
   return names;
 }

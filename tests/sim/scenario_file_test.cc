@@ -485,7 +485,7 @@ INSTANTIATE_TEST_SUITE_P(
         Malformed{NMPC_ROBOT "start: {q: [0, 0]}", "start.q: expected a list of 3 numbers"},
         Malformed{NMPC_ROBOT "controllers: {ipopt_nmpc: {transcription: multiple_shooting}}",
                   "controllers.ipopt_nmpc.transcription: 'multiple_shooting' is not one of "
-                  "condensed"},
+                  "auto, condensed"},
         Malformed{NMPC_ROBOT "controllers: {ipopt_nmpc: {hessian: exact}}",
                   "controllers.ipopt_nmpc.hessian: 'exact' is not one of gauss-newton"},
         Malformed{NMPC_ROBOT "duration: 0.001", "duration: must hold 1 to 1e8 periods of dt"},
