@@ -1,5 +1,6 @@
 #include "nmpc/ipopt/ocp_ipopt.h"
 
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <functional>
@@ -389,9 +390,12 @@ constexpr int kLqN = 30;
 struct DenseQp {
   Eigen::VectorXd W, nu;
 };
+// `terminal`: the weight of the terminal residual (3, DoubleIntegrator's;
+// 0: none, TerminalFreeDoubleIntegrator's).
 DenseQp SolveDoubleIntegratorQp(const Eigen::Vector2d& x0, const std::vector<int>& fixed,
-                                const std::vector<double>& fixed_value) {
-  const int N = kLqN, nx = 2, nw = 2 * (N + 1) + N;
+                                const std::vector<double>& fixed_value, int N = kLqN,
+                                double terminal = 3.0) {
+  const int nx = 2, nw = 2 * (N + 1) + N;
   const double dt = DoubleIntegrator::kDt;
   auto xi = [&](int k) { return 2 * k; };
   auto ui = [&](int k) { return 2 * (N + 1) + k; };
@@ -403,9 +407,9 @@ DenseQp SolveDoubleIntegratorQp(const Eigen::Vector2d& x0, const std::vector<int
     R(3 * k + 1, xi(k) + 1) = 0.3;
     R(3 * k + 2, ui(k)) = 0.1;
   }
-  R(3 * N, xi(N)) = 3.0;
-  c[3 * N] = 3.0;
-  R(3 * N + 1, xi(N) + 1) = 3.0;
+  R(3 * N, xi(N)) = terminal;
+  c[3 * N] = terminal;
+  R(3 * N + 1, xi(N) + 1) = terminal;
   const int ne = nx * (N + 1) + static_cast<int>(fixed.size());
   Eigen::MatrixXd E = Eigen::MatrixXd::Zero(ne, nw);
   Eigen::VectorXd d = Eigen::VectorXd::Zero(ne);
@@ -1106,5 +1110,95 @@ TEST(OcpIpoptSetUp, CondensedWithoutDynamicsMultipliersSkipsTheAdjointPass) {
   }
   EXPECT_GT(saved, 0);
 }
+// DoubleIntegrator's stages without a terminal residual (kNrN = 0).
+struct TerminalFreeDoubleIntegrator {
+  static constexpr int kNx = 2, kNu = 1, kNr = 3;
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double* p, T* x_next) const {
+    return DoubleIntegrator{}.Dynamics(x, u, p, x_next);
+  }
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double* p, T* r) const {
+    return DoubleIntegrator{}.Residual(x, u, p, r);
+  }
+};
+
+// The shortest horizon (N = 1) and a problem without a terminal residual,
+// by both transcriptions, against the dense KKT solve: states, inputs, the
+// dynamics' multipliers and the cost.
+template <class Problem>
+void ExpectTheDenseKktSolution(Transcription t, int N, double terminal) {
+  SCOPED_TRACE(std::string(Name(t)) + ", N = " + std::to_string(N) +
+               ", terminal weight " + std::to_string(terminal));
+  OcpIpoptOptions o;
+  o.horizon = N;
+  o.ipopt = TightIpopt();
+  o.transcription = t;
+  OcpIpopt<Problem> solver(Problem{}, OcpConstraints<Problem>{}, o);
+  const Eigen::Vector2d x0(-0.5, 0.2);
+  const OcpSummary s = solver.Solve(x0);
+  ASSERT_EQ(s.status, Status::kConverged) << s.BriefReport();
+  const DenseQp qp = SolveDoubleIntegratorQp(x0, {}, {}, N, terminal);
+  double cost = 0.0;
+  for (int k = 0; k <= N; ++k) {
+    EXPECT_LT((solver.state(k) - qp.W.segment<2>(2 * k)).norm(), 1e-7) << k;
+    EXPECT_LT((solver.dynamics_multiplier(k) - (k == 0 ? -1.0 : 1.0) * qp.nu.segment<2>(2 * k))
+                  .norm(),
+              1e-6)
+        << k;
+  }
+  for (int k = 0; k < N; ++k) {
+    EXPECT_NEAR(solver.input(k)[0], qp.W[2 * (N + 1) + k], 1e-7) << k;
+    const Eigen::Vector2d x = qp.W.segment<2>(2 * k);
+    const double u = qp.W[2 * (N + 1) + k];
+    cost += 0.5 * ((x[0] - 1) * (x[0] - 1) + 0.09 * x[1] * x[1] + 0.01 * u * u);
+  }
+  const Eigen::Vector2d xN = qp.W.segment<2>(2 * N);
+  cost += 0.5 * terminal * terminal * ((xN[0] - 1) * (xN[0] - 1) + xN[1] * xN[1]);
+  EXPECT_NEAR(s.cost, cost, 1e-8 * cost);
+  EXPECT_GT(qp.nu.head<2>().norm(), 0.01);
+}
+
+TEST(OcpIpoptLinearQuadratic, ShortAndTerminalFreeProblemsMatchTheDenseKktSolve) {
+  for (Transcription t : kTranscriptions) {
+    for (int N : {1, 3}) {
+      ExpectTheDenseKktSolution<DoubleIntegrator>(t, N, 3.0);
+      ExpectTheDenseKktSolution<TerminalFreeDoubleIntegrator>(t, N, 0.0);
+    }
+  }
+}
+
+// A model that fails in the middle of the condensed simulation (here past
+// x = 0.55, which the cold start u = 0 from x0 = (0, 1) reaches at stage
+// 6): the solve returns a failure status and no throw, and the states
+// keep the cold start, simulated up to the failure and the last one
+// repeated after it.
+struct WalledDoubleIntegrator : DoubleIntegrator {
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double* p, T* x_next) const {
+    if (x[0] > 0.55) return false;
+    return DoubleIntegrator::Dynamics(x, u, p, x_next);
+  }
+};
+
+TEST(OcpIpoptSetUp, AModelFailingMidSimulationFailsTheCondensedSolveSafely) {
+  const int N = 10;
+  OcpIpoptOptions o;
+  o.horizon = N;
+  o.transcription = Transcription::kCondensed;
+  OcpIpopt<WalledDoubleIntegrator> solver(WalledDoubleIntegrator{},
+                                          OcpConstraints<WalledDoubleIntegrator>{}, o);
+  OcpSummary s;
+  EXPECT_NO_THROW(s = solver.Solve(Eigen::Vector2d(0.0, 1.0)));
+  EXPECT_TRUE(IsFailure(s.status)) << s.BriefReport();
+  EXPECT_GT(std::string(s.message).size(), 0u);
+  for (int k = 0; k <= N; ++k) {
+    const int reached = std::min(k, 6);  // x_6 = (0.6, 1) cannot be propagated
+    EXPECT_NEAR(solver.state(k)[0], 0.1 * reached, 1e-12) << k;
+    EXPECT_NEAR(solver.state(k)[1], 1.0, 1e-12) << k;
+  }
+  for (int k = 0; k < N; ++k) EXPECT_EQ(solver.input(k)[0], 0.0) << k;
+}
+
 }  // namespace
 }  // namespace nmpc
