@@ -303,7 +303,7 @@ TEST(NoAllocation, IpoptAllocatesInsideEverySolve) {
     o.torque_limit = ScenarioTorqueLimit(scenario);
     IpoptNmpc<TwoLinkArm> c(TwoLinkArm(TwoLinkArmParameters().Scaled(0.2)), o);
     const long seen = CountAllocations(&c, 52);
-    std::printf("ipopt_nmpc (%s): %.0f heap allocations a step inside Ipopt\n", scenario,
+    std::printf("IpoptNmpc (%s): %.0f heap allocations a step inside Ipopt\n", scenario,
                 static_cast<double>(seen) / 50.0);
   }
 }

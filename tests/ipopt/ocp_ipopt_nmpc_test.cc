@@ -7,7 +7,10 @@
 
 #include <gtest/gtest.h>
 
+#include <cstdio>
+
 #include "common/independent_figures.h"
+#include "nmpc/sim/gp_training.h"
 #include "nmpc/sim/paper_scenario.h"
 
 namespace nmpc {
@@ -46,7 +49,7 @@ TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
   using T = IpoptNmpcOptions::Transcription;
   for (const auto& [scenario, transcription] :
        {std::pair("paper", T::kMultipleShooting), std::pair("torque_limited", T::kMultipleShooting),
-        std::pair("paper", T::kCondensed), std::pair("torque_limited", T::kCondensed)}) {
+        std::pair("paper", T::kOcpCondensed), std::pair("torque_limited", T::kOcpCondensed)}) {
     SCOPED_TRACE(scenario);
     IpoptNmpcOptions o;
     o.torque_limit = ScenarioTorqueLimit(scenario);
@@ -55,7 +58,7 @@ TEST(OcpIpoptNmpc, EqualsTheSingleShootingIpoptNmpcStepByStep) {
     OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o);  // Gauss-Newton Hessian
     o.transcription = T::kCondensed;
     IpoptNmpc<TwoLinkArm> dense(nominal, o);
-    EXPECT_EQ(ocp.name(), transcription == T::kCondensed ? "ipopt_nmpc_ocp_condensed"
+    EXPECT_EQ(ocp.name(), transcription == T::kOcpCondensed ? "ipopt_nmpc_ocp_condensed"
                                                          : "ipopt_nmpc_ocp");
     const auto a = testing::RunScenarioLoop(&ocp, scenario, 300);
     const auto b = testing::RunScenarioLoop(&dense, scenario, 300);
@@ -134,6 +137,50 @@ TEST(OcpIpoptNmpc, OptionsNameTheClassThatHasThem) {
   both.ipopt.hessian = "limited-memory";
   EXPECT_THROW(OcpIpoptNmpc<TwoLinkArm>(TwoLinkArm(), both), std::invalid_argument);
 }
+
+// How often a step evaluates the GP (its values alone, and with its
+// Jacobian), by the condensed OcpIpoptNmpc and by IpoptNmpc, counted by a
+// wrapper around a 300-sample GP over 300 steps of each scenario at 20 %
+// (printed for docs/ocp.md). The OCP layer's step evaluates it within 10 %
+// as often (its values 1.35x as often before the condensed transcription
+// stopped simulating outside Ipopt's passes), with the same closed loop.
+// Release build only (under the sanitizers the GP's 600 steps take long).
+#if !defined(__SANITIZE_ADDRESS__)
+TEST(OcpIpoptNmpc, EvaluatesTheGpAboutAsOftenAsIpoptNmpc) {
+  struct Counting : VelocityCorrection<TwoLinkArm> {
+    std::shared_ptr<const VelocityCorrection<TwoLinkArm>> inner;
+    mutable long values = 0, jacobians = 0;
+    bool Evaluate(const State& x, const Joints& u, Joints* eta, Jacobian* J) const override {
+      ++(J ? jacobians : values);
+      return inner->Evaluate(x, u, eta, J);
+    }
+  };
+  const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
+  ExcitationOptions e;
+  e.steps = 300;
+  const ArmGpModels gps =
+      TrainArmGps(CollectArmTrainingData(TwoLinkArm(), nominal, e), PaperGpOptions());
+  for (const char* scenario : {"paper", "torque_limited"}) {
+    SCOPED_TRACE(scenario);
+    IpoptNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(scenario);
+    auto ocp_gp = std::make_shared<Counting>(), dense_gp = std::make_shared<Counting>();
+    ocp_gp->inner = dense_gp->inner = gps.ForwardCorrection();
+    OcpIpoptNmpc<TwoLinkArm> ocp(nominal, o, ocp_gp);
+    IpoptNmpc<TwoLinkArm> dense(nominal, o, dense_gp);
+    const int steps = 300;
+    const auto a = testing::RunScenarioLoop(&ocp, scenario, steps);
+    const auto b = testing::RunScenarioLoop(&dense, scenario, steps);
+    std::printf("%s: GP values / Jacobians a step: OcpIpoptNmpc %.2f / %.2f, IpoptNmpc %.2f / %.2f\n",
+                scenario, double(ocp_gp->values) / steps, double(ocp_gp->jacobians) / steps,
+                double(dense_gp->values) / steps, double(dense_gp->jacobians) / steps);
+    EXPECT_EQ(a.failures + b.failures, 0);
+    EXPECT_LT((a.rmse - b.rmse).cwiseAbs().maxCoeff(), 1e-6);
+    EXPECT_LE(ocp_gp->values, 1.1 * dense_gp->values);
+    EXPECT_LE(ocp_gp->jacobians, 1.1 * dense_gp->jacobians);
+  }
+}
+#endif
 
 }  // namespace
 }  // namespace nmpc

@@ -993,20 +993,29 @@ TEST(OcpIpoptSetUp, ColdStartSimulatesAndUsesTheUsersGuess) {
 
 // The double integrator with its Jacobians by hand (so a pass with
 // derivatives calls DynamicsJacobian, one without calls Dynamics on
-// doubles), counting both calls.
+// doubles), logging each call: its kind and its (x, u).
 struct CountedDoubleIntegrator : DoubleIntegrator {
+  struct Call {
+    bool jacobian;
+    double x0, x1, u;
+  };
   struct Calls {
     int values = 0, jacobians = 0;
+    std::vector<Call> log;
   };
   std::shared_ptr<Calls> calls = std::make_shared<Calls>();
   template <typename T>
   bool Dynamics(const T* x, const T* u, const double* p, T* x_next) const {
-    if constexpr (std::is_same_v<T, double>) ++calls->values;
+    if constexpr (std::is_same_v<T, double>) {
+      ++calls->values;
+      calls->log.push_back({false, x[0], x[1], u[0]});
+    }
     return DoubleIntegrator::Dynamics(x, u, p, x_next);
   }
   bool DynamicsJacobian(const double* x, const double* u, const double* p, double* x_next,
                         double* A, double* B) const {
     ++calls->jacobians;
+    calls->log.push_back({true, x[0], x[1], u[0]});
     DoubleIntegrator::Dynamics(x, u, p, x_next);
     Eigen::Map<Eigen::Matrix2d>(A) << 1.0, kDt, 0.0, 1.0;
     Eigen::Map<Eigen::Vector2d>(B) << 0.5 * kDt * kDt, kDt;
@@ -1014,16 +1023,38 @@ struct CountedDoubleIntegrator : DoubleIntegrator {
   }
 };
 
+// The log cut into passes of N calls, each of one kind. Fails if two
+// passes in a row are at the same point unless the first has values only
+// and the second Jacobians (a cache hit would have served anything else).
+void ExpectNoPassRepeated(const std::vector<CountedDoubleIntegrator::Call>& log, int N) {
+  ASSERT_EQ(log.size() % N, 0u);
+  auto same_point = [&](size_t a, size_t b) {
+    for (int k = 0; k < N; ++k) {
+      const auto &p = log[a + k], &q = log[b + k];
+      if (p.x0 != q.x0 || p.x1 != q.x1 || p.u != q.u) return false;
+    }
+    return true;
+  };
+  for (size_t i = 0; i < log.size(); i += N) {
+    for (int k = 1; k < N; ++k) ASSERT_EQ(log[i + k].jacobian, log[i].jacobian) << "pass " << i / N;
+    if (i == 0 || !same_point(i - N, i)) continue;
+    EXPECT_TRUE(!log[i - N].jacobian && log[i].jacobian)
+        << "pass " << i / N << " repeats the point of the pass before it";
+  }
+}
+
 // A closed-loop step (Solve, ShiftWarmStart, input(0)) evaluates the model
-// in the passes its Summary counts (N calls each) and nowhere else: the
-// condensed solve reads its states from its last pass and its shift x_1
-// from it, and the shifted states are simulated only when state() asks
-// (multiple shooting's shift predicts x_N: one call). The states read are
-// the simulation of the inputs from the measurement, by the test's own
-// loop. No bounds: Ipopt moves a solution that lies beyond a bound it has
-// relaxed (bound_relax_factor) back onto it, and the condensed states of
-// those inputs are then a new simulation (measured with |u| <= 0.5: the
-// inputs 6e-9 from the last pass's, one pass more).
+// in the passes its Summary counts (N calls each) and nowhere else, and no
+// pass repeats the point of the one before: the condensed solve reads its
+// states from its last pass and its shift x_1 from it, and the shifted
+// states are simulated only when state() asks (multiple shooting's shift
+// predicts x_N: one call). The first condensed step starts cold (its
+// pass is the solve's; multiple shooting starts from a guess, for its cold
+// start simulates its states outside the NLP's passes). The states read
+// are the simulation of the inputs from the
+// measurement, by the test's own loop. No bounds: Ipopt moves a solution
+// that lies beyond a bound it has relaxed (bound_relax_factor) back onto
+// it, and the condensed states of those inputs are then a new pass.
 TEST(OcpIpoptSetUp, AStepEvaluatesTheModelOnlyInItsCountedPasses) {
   for (Transcription t : kTranscriptions) {
     SCOPED_TRACE(Name(t));
@@ -1035,18 +1066,21 @@ TEST(OcpIpoptSetUp, AStepEvaluatesTheModelOnlyInItsCountedPasses) {
     const CountedDoubleIntegrator problem;
     OcpIpopt<CountedDoubleIntegrator> solver(problem, c, o);
     CountedDoubleIntegrator::Calls& calls = *problem.calls;
-    Eigen::Vector2d x0(0.0, 0.0);
-    // A guess, so that no solve below starts cold (a cold start simulates).
-    solver.SetInitialGuess(
-        std::vector<Eigen::Vector2d>(N + 1, x0),
-        std::vector<Eigen::Matrix<double, 1, 1>>(N, Eigen::Matrix<double, 1, 1>(0.1)));
     // Multiple shooting's states meet the dynamics to Ipopt's tolerance.
     const double tol = t == Transcription::kCondensed ? 1e-14 : 1e-7;
+    Eigen::Vector2d x0(0.0, 0.0);
+    if (t == Transcription::kMultipleShooting) {
+      solver.SetInitialGuess(
+          std::vector<Eigen::Vector2d>(N + 1, x0),
+          std::vector<Eigen::Matrix<double, 1, 1>>(N, Eigen::Matrix<double, 1, 1>(0.1)));
+    }
     for (int step = 0; step < 4; ++step) {
+      SCOPED_TRACE(step);
       calls = {};
       const OcpSummary s = solver.Solve(x0);
       ASSERT_EQ(s.status, Status::kConverged) << s.BriefReport();
-      EXPECT_EQ(calls.values + calls.jacobians, N * s.evaluations) << "step " << step;
+      EXPECT_EQ(calls.values + calls.jacobians, N * s.evaluations);
+      ExpectNoPassRepeated(calls.log, N);
       Eigen::Vector2d x = x0;
       for (int k = 0; k < N; ++k) {
         EXPECT_LT((solver.state(k) - x).norm(), tol) << k;
@@ -1073,30 +1107,37 @@ TEST(OcpIpoptSetUp, AStepEvaluatesTheModelOnlyInItsCountedPasses) {
 }
 
 // OcpIpoptOptions::dynamics_multipliers false: the same condensed solves
-// without the adjoint recursion's pass where it costs one (where Ipopt
-// moved its solution back onto an active bound, off its last evaluated
-// point), the bounds' multipliers the same, the dynamics' zero. Four
-// warm-started steps of a loop.
+// without the adjoint recursion's Jacobians where they cost a pass (where
+// Ipopt moved its solution back onto an active bound, off its last
+// evaluated point; the states then take a pass of values instead), the
+// bounds' multipliers the same, the dynamics' zero. Four warm-started
+// steps of a loop.
 TEST(OcpIpoptSetUp, CondensedWithoutDynamicsMultipliersSkipsTheAdjointPass) {
   const int N = 8;
   OcpIpoptOptions o;
   o.horizon = N;
   o.transcription = Transcription::kCondensed;
-  OcpConstraints<DoubleIntegrator> c;
+  OcpConstraints<CountedDoubleIntegrator> c;
   c.BoundInput(0, -0.5, 0.5);
-  OcpIpopt<DoubleIntegrator> with(DoubleIntegrator{}, c, o);
+  const CountedDoubleIntegrator counted_with, counted_without;
+  OcpIpopt<CountedDoubleIntegrator> with(counted_with, c, o);
   o.dynamics_multipliers = false;
-  OcpIpopt<DoubleIntegrator> without(DoubleIntegrator{}, c, o);
+  OcpIpopt<CountedDoubleIntegrator> without(counted_without, c, o);
   Eigen::Vector2d x0 = Eigen::Vector2d::Zero();
   int saved = 0;
   for (int step = 0; step < 4; ++step) {
     SCOPED_TRACE(step);
+    *counted_with.calls = {};
+    *counted_without.calls = {};
     const OcpSummary a = with.Solve(x0);
     const OcpSummary b = without.Solve(x0);
     ASSERT_EQ(a.status, Status::kConverged) << a.BriefReport();
     ASSERT_EQ(b.status, Status::kConverged) << b.BriefReport();
+    const int jacobian_passes_a = counted_with.calls->jacobians / N;
+    const int jacobian_passes_b = counted_without.calls->jacobians / N;
+    EXPECT_LE(jacobian_passes_b, jacobian_passes_a);
     EXPECT_LE(b.evaluations, a.evaluations);
-    saved += a.evaluations - b.evaluations;
+    saved += jacobian_passes_a - jacobian_passes_b;
     EXPECT_GT(std::abs(with.input_bound_multiplier(0)[0]), 1e-3) << "the bound is active";
     for (int k = 0; k < N; ++k) {
       EXPECT_EQ(without.input(k), with.input(k)) << k;
@@ -1110,6 +1151,7 @@ TEST(OcpIpoptSetUp, CondensedWithoutDynamicsMultipliersSkipsTheAdjointPass) {
   }
   EXPECT_GT(saved, 0);
 }
+
 // DoubleIntegrator's stages without a terminal residual (kNrN = 0).
 struct TerminalFreeDoubleIntegrator {
   static constexpr int kNx = 2, kNu = 1, kNr = 3;
@@ -1198,6 +1240,51 @@ TEST(OcpIpoptSetUp, AModelFailingMidSimulationFailsTheCondensedSolveSafely) {
     EXPECT_NEAR(solver.state(k)[1], 1.0, 1e-12) << k;
   }
   for (int k = 0; k < N; ++k) EXPECT_EQ(solver.input(k)[0], 0.0) << k;
+}
+
+// The double integrator whose model fails at stages where p[0] > 0.
+struct SwitchedDoubleIntegrator : DoubleIntegrator {
+  static constexpr int kNp = 1;
+  template <typename T>
+  bool Dynamics(const T* x, const T* u, const double* p, T* x_next) const {
+    if (p[0] > 0.0) return false;
+    return DoubleIntegrator::Dynamics(x, u, p, x_next);
+  }
+};
+
+// After a shift, a condensed solve that fails (the model fails from stage
+// 3 on) leaves the shifted inputs, with the states simulated from that
+// solve's x0 up to the failure and the last one repeated, whether or not
+// state() was read between the shift and the solve.
+TEST(OcpIpoptSetUp, AfterAShiftAFailedCondensedSolveKeepsItsStartFromItsX0) {
+  const int N = 6;
+  OcpIpoptOptions o;
+  o.horizon = N;
+  o.transcription = Transcription::kCondensed;
+  using P = SwitchedDoubleIntegrator;
+  OcpIpopt<P> read(P{}, OcpConstraints<P>{}, o), unread(P{}, OcpConstraints<P>{}, o);
+  const Eigen::Vector2d x0(0.0, 0.0), x1(0.05, 0.3);
+  for (OcpIpopt<P>* s : {&read, &unread}) {
+    ASSERT_EQ(s->Solve(x0).status, Status::kConverged);
+    s->ShiftWarmStart();
+  }
+  const Eigen::Vector2d predicted = read.state(0);  // read: simulated now
+  EXPECT_GT((predicted - x1).norm(), 0.01);
+  for (OcpIpopt<P>* s : {&read, &unread}) {
+    for (int k = 3; k <= N; ++k) s->SetParameter(k, Eigen::Matrix<double, 1, 1>(1.0));
+    EXPECT_TRUE(IsFailure(s->Solve(x1).status));
+  }
+  Eigen::Vector2d x = x1;
+  for (int k = 0; k <= N; ++k) {
+    EXPECT_LT((read.state(k) - x).norm(), 1e-14) << k;
+    EXPECT_LT((unread.state(k) - x).norm(), 1e-14) << k;
+    if (k < 3) {
+      Eigen::Vector2d next;
+      DoubleIntegrator().Dynamics(x.data(), read.input(k).data(), nullptr, next.data());
+      x = next;
+    }
+  }
+  for (int k = 0; k < N; ++k) EXPECT_EQ(read.input(k), unread.input(k)) << k;
 }
 
 }  // namespace

@@ -558,10 +558,9 @@ struct OcpIpoptOptions {
   // kCondensed: after each solve, the dynamics' multipliers by the adjoint
   // recursion (true, default). It needs the Jacobians at the returned
   // point, a pass more where Ipopt moved its solution back onto a bound it
-  // had relaxed (measured on the torque-limited arm with its GP, the first
-  // 100 steps at 20 %: about 7 % of a step). False leaves
-  // dynamics_multiplier() zero there (the bounds' and rows' multipliers are
-  // still Ipopt's). Multiple shooting has them from Ipopt and ignores this.
+  // had relaxed. False leaves dynamics_multiplier() zero after every
+  // kCondensed solve (the bounds' and rows' multipliers are still Ipopt's).
+  // Multiple shooting has them from Ipopt and ignores this.
   bool dynamics_multipliers = true;
 
   bool IsValid(std::string* why) const {
@@ -653,7 +652,8 @@ class OcpIpopt {
   // first time without either from u = 0 and the states simulated from x0
   // (from where the simulation fails: all at x0, or for kCondensed the last
   // state simulated). On a failure (IsFailure) the states and inputs keep
-  // the start they had (kCondensed's states after a shift: see state()).
+  // the start they had; for kCondensed the start's inputs, and its states
+  // simulated from this solve's x0 (what Ipopt started from).
   // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
   // stationarity and complementarity are Ipopt's final unscaled ones;
   // equality (x_0, the defects and rows with lo = hi; kCondensed has the
@@ -671,12 +671,12 @@ class OcpIpopt {
       s.message = "x0 is not finite";
       return s;
     }
+    nlp_->ResetCounters();  // a cold start's pass is this solve's
     nlp_->SetMeasurement(x0, &w_);
     if (!have_guess_) {
       nlp_->ColdStart(x0, &w_);
       UnpackPrimal();  // what state() and input() keep if this solve fails
     }
-    nlp_->ResetCounters();
     nlp_->InitialiseSlacks(&w_);
     Eigen::VectorXd w = w_;
     const SparseIpoptSolver::Result r = solver_.Solve(nlp_.get(), &w);
@@ -686,12 +686,18 @@ class OcpIpopt {
     if (!IsFailure(r.status)) {
       w_ = w;
       have_guess_ = true;
+      // The multipliers first: a pass with Jacobians they may need at w
+      // serves the states too.
+      if (solver_.has_multipliers()) {
+        nlp_->UnpackMultipliers(solver_.multipliers(), w_, &multipliers_);
+      }
       UnpackPrimal();
-      if (solver_.has_multipliers()) nlp_->UnpackMultipliers(solver_.multipliers(), w_, &multipliers_);
       s.cost = r.cost;
       s.stationarity = r.dual_infeasibility;
       s.complementarity = r.complementarity;
       nlp_->Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
+    } else if (nlp_->StateColumn(0) < 0) {
+      states_stale_ = true;  // kCondensed: simulated from x0 when asked
     }
     s.evaluations = nlp_->evaluations();
     s.linearization_time = nlp_->evaluation_time();
@@ -701,10 +707,12 @@ class OcpIpopt {
 
   // The solution (or the start, before a solve): x_k for k = 0 .. N, u_k
   // for k = 0 .. N-1 (std::out_of_range otherwise).
-  // After ShiftWarmStart, kCondensed simulates the states at the first
-  // call (from the predicted x_1, or from the measurement of a solve that
-  // failed since, with the parameters set by then), so that a loop that
-  // does not ask pays nothing; not safe to call from two threads at once.
+  // After ShiftWarmStart, and after a failed solve, kCondensed simulates
+  // the states at the first call, from the predicted x_1 (after the shift)
+  // or from the failed solve's x0, with the parameters set by then: a loop
+  // that does not ask pays nothing. So a const call may evaluate the model
+  // and change the transcription's cache: not safe from two threads at
+  // once, nor beside a Solve.
   const State& state(int k) const {
     if (states_stale_) {
       nlp_->Unpack(w_, &states_, nullptr);
@@ -732,7 +740,11 @@ class OcpIpopt {
       solver_.SetMultipliers(m);
     }
     nlp_->Unpack(w_, nullptr, &inputs_);
-    states_stale_ = true;
+    if (nlp_->StateColumn(0) < 0) {
+      states_stale_ = true;  // kCondensed: simulated when state() asks
+    } else {
+      nlp_->Unpack(w_, &states_, nullptr);  // multiple shooting: a copy
+    }
   }
 
   // Multipliers of the last solve, numbered as SqpSolver's: the gradient in

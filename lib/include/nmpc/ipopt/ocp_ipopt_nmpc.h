@@ -52,8 +52,9 @@ class OcpIpoptNmpc : public Controller<Model> {
 
   // The transcription: options.transcription, kAuto (the default),
   // kCondensed or kOcpCondensed (all three OcpIpopt's single shooting, the
-  // torques and no states as variables) or kMultipleShooting; the Hessian: options.exact_hessian (the
-  // Lagrangian's, multiple shooting only) or the Gauss-Newton one. Throws
+  // torques and no states as variables) or kMultipleShooting; the Hessian:
+  // options.exact_hessian (the Lagrangian's, multiple shooting only) or the
+  // Gauss-Newton one. Throws
   // std::invalid_argument naming a bad option.
   OcpIpoptNmpc(const Model& nominal, const IpoptNmpcOptions& options,
                std::shared_ptr<const VelocityCorrection<Model>> forward = nullptr)
@@ -75,6 +76,9 @@ class OcpIpoptNmpc : public Controller<Model> {
     has_previous_ = false;
     cold_ = true;  // the next step starts from ColdStart's guess
   }
+  // The solver, for inspection between steps: its condensed state() may
+  // evaluate the model (not beside a Step, nor from another thread), and
+  // its dynamics_multiplier() stays zero here (dynamics_multipliers false).
   const Solver& solver() const { return solver_; }
   const Joints& integral_state() const { return zeta_; }
 
