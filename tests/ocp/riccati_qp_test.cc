@@ -537,7 +537,7 @@ namespace {
 TYPED_TEST(RiccatiQpTest, InputBoxProjectedNewtonEqualsInteriorPoint) {
   using Qp = TypeParam;
   std::mt19937 rng(21);
-  int held = 0;
+  int held = 0, iterations = 0, factorizations = 0;
   for (int trial = 0; trial < 10; ++trial) {
     Qp ipm(kN), box(kN);
     RandomProblem(&ipm, &rng);
@@ -564,6 +564,12 @@ TYPED_TEST(RiccatiQpTest, InputBoxProjectedNewtonEqualsInteriorPoint) {
     ASSERT_TRUE(a.converged) << a.message;
     ASSERT_TRUE(b.converged) << b.message;
     EXPECT_LE(b.iterations, 10);
+    if (!box.condensing()) {
+      EXPECT_GE(b.factorizations, 1);
+      EXPECT_LE(b.factorizations, b.iterations);
+      iterations += b.iterations;
+      factorizations += b.factorizations;
+    }
     for (int k = 0; k <= kN; ++k) {
       EXPECT_LT((ipm.x(k) - box.x(k)).template lpNorm<Eigen::Infinity>(), 1e-7) << "trial " << trial;
       EXPECT_LT((ipm.pi(k) - box.pi(k)).template lpNorm<Eigen::Infinity>(), 1e-6) << "trial " << trial;
@@ -577,6 +583,39 @@ TYPED_TEST(RiccatiQpTest, InputBoxProjectedNewtonEqualsInteriorPoint) {
     }
   }
   EXPECT_GT(held, 10);  // the bounds bind
+  // The iteration that confirms a step keeps its held set and reuses the
+  // factorisation (the recursion's engines).
+  if (!Qp(kN).condensing()) EXPECT_LT(factorizations, iterations);
+}
+
+// A box that never binds: projected Newton takes the LQ step, then
+// confirms it with the same (empty) held set and the same factorisation;
+// its solution is the LQ problem's (Solve without rows).
+TYPED_TEST(RiccatiQpTest, InputBoxThatNeverBindsFactorisesOnce) {
+  using Qp = TypeParam;
+  std::mt19937 rng(5);
+  Qp lq(kN), box(kN);
+  RandomProblem(&lq, &rng);
+  for (int k = 0; k <= kN; ++k) {
+    lq.stage(k).lo.setConstant(-INFINITY);
+    lq.stage(k).hi.setConstant(INFINITY);
+    box.stage(k) = lq.stage(k);
+  }
+  box.initial_state() = lq.initial_state();
+  for (int k = 0; k < kN; ++k) {
+    box.box_lo(k).setConstant(-1e3);
+    box.box_hi(k).setConstant(1e3);
+  }
+  const RiccatiQpInfo a = lq.Solve({});
+  const RiccatiQpInfo b = box.SolveInputBox({}, false);
+  ASSERT_TRUE(a.converged) << a.message;
+  ASSERT_TRUE(b.converged) << b.message;
+  EXPECT_EQ(b.iterations, 2);
+  EXPECT_EQ(b.factorizations, box.condensing() ? 0 : 1);
+  for (int k = 0; k <= kN; ++k) {
+    EXPECT_LT((lq.x(k) - box.x(k)).template lpNorm<Eigen::Infinity>(), 1e-9) << k;
+    if (k < kN) EXPECT_LT((lq.u(k) - box.u(k)).template lpNorm<Eigen::Infinity>(), 1e-9) << k;
+  }
 }
 
 }  // namespace

@@ -82,6 +82,11 @@ struct RiccatiQpOptions {
 struct RiccatiQpInfo {
   bool converged = false;
   int iterations = 0;
+  // Riccati factorisations (backward passes of the matrices) the solve ran:
+  // one per interior-point iteration; in SolveInputBox one per new held
+  // set, fewer than its iterations when a held set repeats. 0 when
+  // condensing.
+  int factorizations = 0;
   double stationarity = 0.0, equality = 0.0, inequality = 0.0, complementarity = 0.0;
   const char* message = "";
 };
@@ -335,6 +340,7 @@ class RiccatiEngine {
   void UpdateGradients();
   bool BuildAndFactorize(const RiccatiQpOptions& o, Mode mode);
   double SimulateAndGradient(bool with_gradient);
+  void CostateGradient();
   void VectorPass();
   void ForwardPass(bool delta);
   void RecoverInequalitySteps();
@@ -531,6 +537,7 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
     // An equality-constrained LQ problem: one factorisation and solve.
     info.iterations = 1;
     if (!BuildAndFactorize(o, Mode::kData)) return Failed(&info, "Riccati factorisation failed");
+    ++info.factorizations;
     VectorPass();
     ForwardPass(false);
     info.converged = true;  // exact (residuals: rounding; not computed)
@@ -559,6 +566,7 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
     // Predictor (affine scaling, sigma = 0).
     SetComplementarityTargets(0.0, /*corrector=*/false);
     if (!BuildAndFactorize(o, Mode::kBarrier)) return Failed(&info, "Riccati factorisation failed");
+    ++info.factorizations;
     VectorPass();
     ForwardPass(true);
     RecoverInequalitySteps();
@@ -597,22 +605,35 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
     w.has.setConstant(false);
   }
   double cost = SimulateAndGradient(true);
+  // The QP's data do not change within a solve: while the held set stays
+  // the one last factorised, its recursion (P, K) serves again and only the
+  // vector passes run (the usual last iteration, which confirms the step).
+  bool factorised = false;
   for (int it = 0; it < o.max_iterations; ++it) {
     info.iterations = it + 1;
     // Held set, and the LQ step about the simulated trajectory (zero
-    // defects and initial residual).
+    // defects and initial residual); the held inputs' gradient entries
+    // leave the LQ problem.
+    bool same_held_set = factorised;
     for (int k = 0; k < n_; ++k) {
       Work& w = work_[k];
       for (int i = 0; i < nu(); ++i) {
         const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
         const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
-        w.free[i] = (at_lo || at_hi) ? 0.0 : 1.0;
+        const double f = (at_lo || at_hi) ? 0.0 : 1.0;
+        same_held_set = same_held_set && f == w.free[i];
+        w.free[i] = f;
+        w.rt[i] *= f;
       }
       w.be.setZero();
     }
     xbar0_work_.setZero();
-    if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
-      return Failed(&info, "Riccati factorisation failed");
+    if (!same_held_set) {
+      if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
+        return Failed(&info, "Riccati factorisation failed");
+      }
+      factorised = true;
+      ++info.factorizations;
     }
     VectorPass();
     ForwardPass(true);
@@ -647,8 +668,11 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
       SimulateAndGradient(true);
       break;
     }
+    // The accepted trial was the last point simulated: only its adjoint
+    // pass is missing.
     const double change = std::abs(cost - trial);
-    cost = SimulateAndGradient(true);
+    cost = trial;
+    CostateGradient();
     if (change <= 1e-15 * std::abs(cost)) {
       info.converged = true;
       break;
@@ -961,7 +985,8 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
       for (int i = 0; i < nu(); ++i) w.Rt(i, i) += o.regularization;
       if (masked) {
         // Held inputs leave the LQ problem: identity rows of R, zero rows
-        // of S and of the gradient, zero columns of B (free: 1 or 0).
+        // of S, zero columns of B (free: 1 or 0; SolveInputBox zeroes
+        // their gradient entries).
         for (int j = 0; j < nu(); ++j) {
           const double fj = w.free[j];
           for (int i = 0; i < nu(); ++i) w.Rt(i, j) *= w.free[i] * fj;
@@ -970,7 +995,6 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
             w.St(j, i) *= fj;
             w.Bw(i, j) *= fj;
           }
-          w.rt[j] *= fj;
         }
       }
     }
@@ -1096,7 +1120,14 @@ double RiccatiEngine<Nx, Nu, Ng>::SimulateAndGradient(bool with_gradient) {
     }
     work_[k].qt = s.qx + st.q;
   }
-  if (!with_gradient) return cost;
+  if (with_gradient) CostateGradient();
+  return cost;
+}
+
+// The adjoint pass at the last simulated point: the costates pi_k and the
+// reduced gradient gu_k = dcost/du_k.
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::CostateGradient() {
   pi_[n_] = work_[n_].qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
@@ -1105,7 +1136,6 @@ double RiccatiEngine<Nx, Nu, Ng>::SimulateAndGradient(bool with_gradient) {
     pi_[k] = w.qt;
     AddAtx(1.0, stages_[k].A, pi_[k + 1], pi_[k]);
   }
-  return cost;
 }
 
 // Backward vector pass: p_k and the feedforward kff from the gradients.
