@@ -588,6 +588,75 @@ TYPED_TEST(RiccatiQpTest, InputBoxProjectedNewtonEqualsInteriorPoint) {
   if (!Qp(kN).condensing()) EXPECT_LT(factorizations, iterations);
 }
 
+// The real-time iteration's split: PrepareInputBox's factorisation serves
+// SolveInputBox's first iteration when the held set is the same, and the
+// iterates are those of a solve without it, bit for bit; writing a stage
+// after the preparation ends it (a stale factorisation would change the
+// solution).
+TYPED_TEST(RiccatiQpTest, PreparedInputBoxGivesTheSameSolution) {
+  using Qp = TypeParam;
+  std::mt19937 rng(33);
+  int reused = 0, changes_mattered = 0;
+  for (int trial = 0; trial < 6; ++trial) {
+    Qp plain(kN), same(kN), moved(kN), changed(kN), changed_plain(kN);
+    RandomProblem(&plain, &rng);
+    for (int k = 0; k < kN; ++k) {
+      plain.stage(k).q *= 3.0;
+      plain.stage(k).r *= 3.0;
+    }
+    for (Qp* q : {&same, &moved, &changed, &changed_plain}) {
+      for (int k = 0; k <= kN; ++k) q->stage(k) = plain.stage(k);
+    }
+    const Eigen::VectorXd x0 = plain.initial_state();
+    for (Qp* q : {&plain, &same, &moved, &changed, &changed_plain}) {
+      for (int k = 0; k < kN; ++k) {
+        q->box_lo(k) << -0.4, -0.3;
+        q->box_hi(k) << 0.5, 0.2;
+      }
+      q->initial_state() = x0;
+    }
+    same.PrepareInputBox({});
+    moved.initial_state().setZero();
+    moved.PrepareInputBox({});
+    moved.initial_state() = x0;
+    changed.PrepareInputBox({});
+    for (Qp* q : {&changed, &changed_plain}) q->stage(1).Q(0, 0) += 2.0;
+
+    const RiccatiQpInfo a = plain.SolveInputBox({}, false);
+    const RiccatiQpInfo b = same.SolveInputBox({}, false);
+    const RiccatiQpInfo c = moved.SolveInputBox({}, false);
+    const RiccatiQpInfo d = changed.SolveInputBox({}, false);
+    const RiccatiQpInfo e = changed_plain.SolveInputBox({}, false);
+    for (const RiccatiQpInfo* i : {&a, &b, &c, &d, &e}) ASSERT_TRUE(i->converged) << i->message;
+    EXPECT_EQ(b.iterations, a.iterations);
+    EXPECT_EQ(c.iterations, a.iterations);
+    EXPECT_EQ(d.iterations, e.iterations);
+    EXPECT_EQ(d.factorizations, e.factorizations);
+    if (plain.condensing()) {
+      EXPECT_EQ(b.factorizations, 0);
+    } else {
+      EXPECT_EQ(b.factorizations, a.factorizations - 1);
+      EXPECT_LE(c.factorizations, a.factorizations);
+      reused += c.factorizations < a.factorizations;
+    }
+    for (int k = 0; k <= kN; ++k) {
+      EXPECT_EQ(same.x(k), plain.x(k)) << "trial " << trial << " k " << k;
+      EXPECT_EQ(moved.x(k), plain.x(k)) << "trial " << trial << " k " << k;
+      EXPECT_EQ(changed.x(k), changed_plain.x(k)) << "trial " << trial << " k " << k;
+      if (k == kN) continue;
+      EXPECT_EQ(same.u(k), plain.u(k)) << "trial " << trial << " k " << k;
+      EXPECT_EQ(moved.u(k), plain.u(k)) << "trial " << trial << " k " << k;
+      EXPECT_EQ(changed.u(k), changed_plain.u(k)) << "trial " << trial << " k " << k;
+    }
+    // The change matters where an input is free: the solution moved.
+    double moved_by = 0.0;
+    for (int k = 0; k < kN; ++k) moved_by += (changed.u(k) - plain.u(k)).norm();
+    changes_mattered += moved_by > 1e-6;
+  }
+  EXPECT_GE(changes_mattered, 3);
+  if (!Qp(kN).condensing()) EXPECT_GT(reused, 0);  // the held set at x0 = 0 often is x0's
+}
+
 // A box that never binds: projected Newton takes the LQ step, then
 // confirms it with the same (empty) held set and the same factorisation;
 // its solution is the LQ problem's (Solve without rows).

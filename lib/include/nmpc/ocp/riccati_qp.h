@@ -192,7 +192,11 @@ class RiccatiEngine {
   RiccatiEngine(int horizon, int nx, int nu, int ng);
 
   int horizon() const { return n_; }
-  Stage& stage(int k) { return stages_[k]; }
+  // Writable access ends a factorisation PrepareInputBox kept.
+  Stage& stage(int k) {
+    held_factorised_ = false;
+    return stages_[k];
+  }
   const Stage& stage(int k) const { return stages_[k]; }
   VecX& initial_state() { return xbar0_; }
 
@@ -223,6 +227,14 @@ class RiccatiEngine {
   // Multipliers of the input box after SolveInputBox (columns: lower, upper).
   const SideU& box_multipliers(int k) const { return work_[k].box_lam; }
   RiccatiQpInfo SolveInputBox(const RiccatiQpOptions& o, bool warm);
+  // The real-time iteration's preparation of SolveInputBox(o, false): the
+  // held set of its first iteration at the present initial state, and
+  // that set's factorisation, kept until a stage is written (stage(k)),
+  // another solve or factorisation runs, or SolveInputBox uses it: when
+  // the first held set there (at the measured initial state) is the same,
+  // its first iteration only runs the vector passes. The same iterates
+  // either way; nothing kept when condensing.
+  void PrepareInputBox(const RiccatiQpOptions& o);
 
   // Condensing (call once, at set-up; it allocates): from then on Solve,
   // SolveInputBox, Factorize and Expand eliminate the states, x_k = c_k +
@@ -341,6 +353,13 @@ class RiccatiEngine {
   bool BuildAndFactorize(const RiccatiQpOptions& o, Mode mode);
   double SimulateAndGradient(bool with_gradient);
   void CostateGradient();
+  // The input box's start (U projected, cold: zero) and its cost, with the
+  // gradient.
+  double StartInputBox(bool warm);
+  // The held set at U and its gradient, the held inputs' gradient entries
+  // taken out of the LQ step (zero defects and initial residual); true
+  // when it is the set of the last call.
+  bool UpdateHeldSet();
   void VectorPass();
   void ForwardPass(bool delta);
   void RecoverInequalitySteps();
@@ -364,6 +383,7 @@ class RiccatiEngine {
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
   VecX xbar0_, xbar0_work_;
+  bool held_factorised_ = false;  // P, K of the held set in work_[k].free (PrepareInputBox)
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
@@ -598,36 +618,16 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
     return info;
   }
   RiccatiQpInfo info;
-  for (int k = 0; k < n_; ++k) {
-    Work& w = work_[k];
-    if (!warm) u_[k].setZero();
-    u_[k] = u_[k].cwiseMax(w.box_lo).cwiseMin(w.box_hi);
-    w.has.setConstant(false);
-  }
-  double cost = SimulateAndGradient(true);
   // The QP's data do not change within a solve: while the held set stays
-  // the one last factorised, its recursion (P, K) serves again and only the
-  // vector passes run (the usual last iteration, which confirms the step).
-  bool factorised = false;
+  // the one last factorised (here or by PrepareInputBox), its recursion
+  // (P, K) serves again and only the vector passes run (the usual last
+  // iteration, which confirms the step).
+  bool factorised = held_factorised_;
+  held_factorised_ = false;
+  double cost = StartInputBox(warm);
   for (int it = 0; it < o.max_iterations; ++it) {
     info.iterations = it + 1;
-    // Held set, and the LQ step about the simulated trajectory (zero
-    // defects and initial residual); the held inputs' gradient entries
-    // leave the LQ problem.
-    bool same_held_set = factorised;
-    for (int k = 0; k < n_; ++k) {
-      Work& w = work_[k];
-      for (int i = 0; i < nu(); ++i) {
-        const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
-        const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
-        const double f = (at_lo || at_hi) ? 0.0 : 1.0;
-        same_held_set = same_held_set && f == w.free[i];
-        w.free[i] = f;
-        w.rt[i] *= f;
-      }
-      w.be.setZero();
-    }
-    xbar0_work_.setZero();
+    const bool same_held_set = UpdateHeldSet() && factorised;
     if (!same_held_set) {
       if (!BuildAndFactorize(o, Mode::kHeldInputs)) {
         return Failed(&info, "Riccati factorisation failed");
@@ -687,7 +687,47 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
     }
   }
   if (!info.converged) info.message = "input-box QP reached its iteration cap";
+  held_factorised_ = factorised;
   return info;
+}
+
+template <int Nx, int Nu, int Ng>
+void RiccatiEngine<Nx, Nu, Ng>::PrepareInputBox(const RiccatiQpOptions& o) {
+  held_factorised_ = false;
+  if (dense_) return;
+  StartInputBox(false);
+  UpdateHeldSet();
+  held_factorised_ = BuildAndFactorize(o, Mode::kHeldInputs);
+}
+
+template <int Nx, int Nu, int Ng>
+double RiccatiEngine<Nx, Nu, Ng>::StartInputBox(bool warm) {
+  for (int k = 0; k < n_; ++k) {
+    Work& w = work_[k];
+    if (!warm) u_[k].setZero();
+    u_[k] = u_[k].cwiseMax(w.box_lo).cwiseMin(w.box_hi);
+    w.has.setConstant(false);
+  }
+  return SimulateAndGradient(true);
+}
+
+template <int Nx, int Nu, int Ng>
+bool RiccatiEngine<Nx, Nu, Ng>::UpdateHeldSet() {
+  bool same = true;
+  for (int k = 0; k < n_; ++k) {
+    Work& w = work_[k];
+    for (int i = 0; i < nu(); ++i) {
+      const bool at_lo = u_[k][i] <= w.box_lo[i] && w.gu[i] > 0.0;
+      const bool at_hi = u_[k][i] >= w.box_hi[i] && w.gu[i] < 0.0;
+      const double f = (at_lo || at_hi) ? 0.0 : 1.0;
+      same = same && f == w.free[i];
+      w.free[i] = f;
+      w.rt[i] *= f;
+    }
+    w.be.setZero();
+  }
+  xbar0_work_.setZero();
+  return same;
 }
 
 template <int Nx, int Nu, int Ng>
@@ -957,6 +997,7 @@ void RiccatiEngine<Nx, Nu, Ng>::UpdateGradients() {
 
 template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
+  held_factorised_ = false;  // P, K are this call's
   const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
   if (barrier) {
     UpdateGradients();

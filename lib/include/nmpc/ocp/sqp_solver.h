@@ -430,6 +430,12 @@ class SqpSolver {
     BuildQp(lin_, x_[0]);
     if (!has_rows_) {
       if (!qp_.Factorize(options_.qp)) return;
+    } else if (input_box_only_) {
+      // The held set at the predicted state and its factorisation: the
+      // feedback's first iteration reuses it when the measurement leaves
+      // that set as it is.
+      SetInputBox();
+      qp_.PrepareInputBox(options_.qp);
     }
     prepared_ = true;
     prepare_time_ = Seconds(start);
@@ -776,10 +782,7 @@ class SqpSolver {
       return elastic;
     }
     box_multipliers_valid_ = true;
-    for (int k = 0; k < n_; ++k) {
-      qp_.box_lo(k) = qp_.stage(k).lo.template segment<kNu>(kRowU);
-      qp_.box_hi(k) = qp_.stage(k).hi.template segment<kNu>(kRowU);
-    }
+    SetInputBox();
     const RiccatiQpInfo box = qp_.SolveInputBox(options_.qp, /*warm=*/false);
     if (box.converged) return box;
     // Projected Newton can cycle between held sets (a long horizon of an
@@ -789,6 +792,15 @@ class SqpSolver {
     RiccatiQpInfo ipm = qp_.Solve(options_.qp);
     ipm.iterations += box.iterations;
     return ipm;
+  }
+  // The input box of the QP's rows (read through a const reference: a
+  // writable stage access would end a prepared factorisation).
+  void SetInputBox() {
+    const Qp& qp = qp_;
+    for (int k = 0; k < n_; ++k) {
+      qp_.box_lo(k) = qp.stage(k).lo.template segment<kNu>(kRowU);
+      qp_.box_hi(k) = qp.stage(k).hi.template segment<kNu>(kRowU);
+    }
   }
   // After a solve that needed the elastic QP: kInfeasible while hard rows
   // stay violated.
