@@ -9,6 +9,12 @@
 //
 //   build/tests/bench/nmpc_horizon_bench [--passes 2] [--steps 1000] [--horizons 10,20,40,80]
 //   (scripts/bench.sh runs it)
+//
+// One configuration, one line (for callgrind: each controller's count on
+// its own), at each horizon of --horizons:
+//   build/tests/bench/nmpc_horizon_bench --one SOLVER,MODE,SCENARIO
+//   SOLVER condensed | riccati | condensed_qp, MODE converged | rti,
+//   SCENARIO paper | torque_limited
 #include <algorithm>
 #include <cstdio>
 #include <cstdlib>
@@ -68,13 +74,35 @@ Timing Measure(Solver solver, bool rti, bool limited, int horizon, int steps, in
   return best;
 }
 
+// "SOLVER,MODE,SCENARIO" of --one; false when a word is unknown.
+bool ParseOne(const std::string& spec, Solver* solver, bool* rti, bool* limited) {
+  std::stringstream ss(spec);
+  std::string w[3];
+  for (std::string& x : w) {
+    if (!std::getline(ss, x, ',')) return false;
+  }
+  std::string rest;
+  if (std::getline(ss, rest)) return false;
+  if (w[0] == "condensed") *solver = Solver::kCondensed;
+  else if (w[0] == "riccati") *solver = Solver::kRiccati;
+  else if (w[0] == "condensed_qp") *solver = Solver::kCondensedQp;
+  else return false;
+  if (w[1] != "converged" && w[1] != "rti") return false;
+  if (w[2] != "paper" && w[2] != "torque_limited") return false;
+  *rti = w[1] == "rti";
+  *limited = w[2] == "torque_limited";
+  return true;
+}
+
 }  // namespace
 
 int main(int argc, char** argv) {
   int passes = 2, steps = 1000;
   std::vector<int> horizons = {10, 20, 40, 80};
+  std::string one;
   for (int i = 1; i + 1 < argc; i += 2) {
     if (!std::strcmp(argv[i], "--passes")) passes = std::atoi(argv[i + 1]);
+    else if (!std::strcmp(argv[i], "--one")) one = argv[i + 1];
     else if (!std::strcmp(argv[i], "--steps")) steps = std::atoi(argv[i + 1]);
     else if (!std::strcmp(argv[i], "--horizons")) {
       horizons.clear();
@@ -88,8 +116,24 @@ int main(int argc, char** argv) {
   }
   if ((argc - 1) % 2 != 0 || passes < 1 || steps < 10 || horizons.empty() ||
       *std::min_element(horizons.begin(), horizons.end()) < 1) {
-    std::fprintf(stderr, "usage: nmpc_horizon_bench [--passes N>=1] [--steps N>=10] [--horizons 10,20,...]\n");
+    std::fprintf(stderr, "usage: nmpc_horizon_bench [--passes N>=1] [--steps N>=10] [--horizons 10,20,...] "
+                 "[--one condensed|riccati|condensed_qp,converged|rti,paper|torque_limited]\n");
     return 2;
+  }
+  if (!one.empty()) {
+    Solver solver;
+    bool rti = false, limited = false;
+    if (!ParseOne(one, &solver, &rti, &limited)) {
+      std::fprintf(stderr, "--one: '%s' is not SOLVER,MODE,SCENARIO (condensed|riccati|condensed_qp, "
+                   "converged|rti, paper|torque_limited)\n", one.c_str());
+      return 2;
+    }
+    for (int n : horizons) {
+      const Timing t = Measure(solver, rti, limited, n, steps, passes);
+      std::printf("%s horizon %d: median %.1f us, feedback %.1f us, %.2f iterations, rmse_q1 %.9f\n",
+                  one.c_str(), n, t.median_us, t.feedback_us, t.iterations, t.rmse_q1);
+    }
+    return 0;
   }
   std::printf("machine: %s; paper scenario, delta = 0.1, %d steps, best median of %d passes\n",
               nmpc::testing::CpuName().c_str(), steps, passes);
