@@ -696,8 +696,8 @@ class OcpIpopt {
       s.stationarity = r.dual_infeasibility;
       s.complementarity = r.complementarity;
       nlp_->Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
-    } else if (nlp_->StateColumn(0) < 0) {
-      states_stale_ = true;  // kCondensed: simulated from x0 when asked
+    } else if (SimulatesStates()) {
+      states_stale_ = true;  // simulated from x0 when asked
     }
     s.evaluations = nlp_->evaluations();
     s.linearization_time = nlp_->evaluation_time();
@@ -740,8 +740,8 @@ class OcpIpopt {
       solver_.SetMultipliers(m);
     }
     nlp_->Unpack(w_, nullptr, &inputs_);
-    if (nlp_->StateColumn(0) < 0) {
-      states_stale_ = true;  // kCondensed: simulated when state() asks
+    if (SimulatesStates()) {
+      states_stale_ = true;  // simulated when state() asks
     } else {
       nlp_->Unpack(w_, &states_, nullptr);  // multiple shooting: a copy
     }
@@ -778,6 +778,12 @@ class OcpIpopt {
   using StateMatrix = typename Traits::StateMatrix;
   using InputMatrix = typename Traits::InputMatrix;
   using Multipliers = SparseIpoptSolver::Multipliers;
+
+  // kCondensed: the inputs are the variables, and the states a simulation
+  // of them (no state columns).
+  bool SimulatesStates() const {
+    return options_.transcription == OcpIpoptOptions::Transcription::kCondensed;
+  }
 
   static const OcpIpoptOptions& Validated(const OcpIpoptOptions& o,
                                           const OcpConstraints<Problem>& c) {
@@ -1034,10 +1040,18 @@ class OcpIpopt {
   struct PointCache {
     Eigen::VectorXd x;
     bool valid = false, have_values = false, have_derivatives = false, failed = false;
+    // Whether the cache is at the point whose first `compared` entries are
+    // `at`, and (HasValuesAt) holds a pass that succeeded there.
+    bool At(const double* at, int compared) const {
+      return valid && std::equal(at, at + compared, x.data());
+    }
+    bool HasValuesAt(const double* at, int compared) const {
+      return At(at, compared) && have_values && !failed;
+    }
     template <class Evaluate>
     bool Prepare(const double* at, int n, int compared, bool derivatives, int* evaluations,
                  double* time, Evaluate evaluate) {
-      if (!valid || !std::equal(at, at + compared, x.data())) {
+      if (!At(at, compared)) {
         x = Eigen::Map<const Eigen::VectorXd>(at, n);
         valid = true;
         have_values = have_derivatives = failed = false;
@@ -1717,7 +1731,7 @@ class OcpIpopt {
     Eigen::VectorXd ShiftPrimal(const Eigen::VectorXd& w) override {
       Eigen::VectorXd out = this->Shifted(w);
       State next;
-      if (SimulatedAt(w)) {
+      if (cache_.HasValuesAt(w.data(), nu_all_)) {  // xs_: the simulation at w
         x0_ = xs_[1];
         cache_.valid = false;
       } else if (eval_.Dynamics(x0_, Input(w.template segment<kNu>(0)), parameters_[0].data(),
@@ -1762,13 +1776,6 @@ class OcpIpopt {
     }
 
    private:
-    // Whether xs_ holds the whole simulation at the inputs of w (the cache
-    // is at w, with values, and the pass did not fail).
-    bool SimulatedAt(const Eigen::VectorXd& w) const {
-      return cache_.valid && cache_.have_values && !cache_.failed &&
-             std::equal(w.data(), w.data() + nu_all_, cache_.x.data());
-    }
-
     // dx_k / du_j (zero for j >= k), and its column for input column c.
     InputMatrix& Sensitivity(int k, int j) { return S_[k * N_ + j]; }
     auto Column(int k, int c) const { return S_[k * N_ + c / kNu].col(c % kNu); }
