@@ -74,5 +74,45 @@ TEST(OcpJacobianCheck, PassesJetsAndFindsAWrongAnalyticJacobian) {
   EXPECT_LT(Worst(entries, "residual_x"), 1e-8);
 }
 
+// The same problem with the residual's Jacobian by hand and no path row:
+// the evaluator then runs no Jets for a stage, and the check compares the
+// hand-written residual Jacobian with the Jets and with differences.
+struct ToyWithResidualJacobian : Toy {
+  static constexpr int kNh = 0;
+  double wrong_r = 0.0;  // added to dr0/dx0
+  bool ResidualJacobian(const double* x, const double* u, const double* p, double* r, double* Jx,
+                        double* Ju) const {
+    Residual(x, u, p, r);
+    // Column-major 3 x 2 and 3 x 1.
+    Jx[0] = x[1] + wrong_r;
+    Jx[1] = 0.0;
+    Jx[2] = 0.0;
+    Jx[3] = x[0];
+    Jx[4] = 1.0;
+    Jx[5] = 0.0;
+    Ju[0] = 0.0;
+    Ju[1] = 0.0;
+    Ju[2] = 2.0 * u[0];
+    return true;
+  }
+};
+
+TEST(OcpJacobianCheck, FindsAWrongResidualJacobian) {
+  static_assert(OcpTraits<ToyWithResidualJacobian>::kHasResidualJacobian);
+  const Eigen::Vector2d x(0.7, -0.4);
+  const Eigen::Matrix<double, 1, 1> u(1.3);
+  const auto good = CheckOcpJacobians(ToyWithResidualJacobian{}, x, u, {});
+  EXPECT_EQ(good.size(), 9u);  // dynamics, residual, both jet-vs-analytic (x and u each), terminal
+  for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
+  EXPECT_LT(Worst(good, "residual_jet_vs_analytic_u"), 1e-8);
+  ToyWithResidualJacobian bad;
+  bad.wrong_r = 1e-3;
+  const auto entries = CheckOcpJacobians(bad, x, u, {});
+  EXPECT_GT(Worst(entries, "residual_x"), 5e-4);
+  EXPECT_GT(Worst(entries, "residual_jet_vs_analytic_x"), 5e-4);
+  EXPECT_LT(Worst(entries, "residual_u"), 1e-8);
+  EXPECT_LT(Worst(entries, "dynamics_x"), 1e-8);
+}
+
 }  // namespace
 }  // namespace nmpc

@@ -654,6 +654,27 @@ TYPED_TEST(RiccatiQpTest, PreparedInputBoxGivesTheSameSolution) {
     changes_mattered += moved_by > 1e-6;
   }
   EXPECT_GE(changes_mattered, 3);
+  // Prepared with one regularisation, solved with another: not reused.
+  {
+    Qp prepared(kN), fresh(kN);
+    RandomProblem(&prepared, &rng);
+    for (int k = 0; k <= kN; ++k) fresh.stage(k) = prepared.stage(k);
+    fresh.initial_state() = prepared.initial_state();
+    for (Qp* q : {&prepared, &fresh}) {
+      for (int k = 0; k < kN; ++k) {
+        q->box_lo(k) << -0.4, -0.3;
+        q->box_hi(k) << 0.5, 0.2;
+      }
+    }
+    RiccatiQpOptions o;
+    o.regularization = 1e-3;
+    prepared.PrepareInputBox({});
+    const RiccatiQpInfo p = prepared.SolveInputBox(o, false);
+    const RiccatiQpInfo f = fresh.SolveInputBox(o, false);
+    ASSERT_TRUE(p.converged && f.converged);
+    EXPECT_EQ(p.factorizations, f.factorizations);
+    for (int k = 0; k < kN; ++k) EXPECT_EQ(prepared.u(k), fresh.u(k)) << k;
+  }
   if (!Qp(kN).condensing()) EXPECT_GT(reused, 0);  // the held set at x0 = 0 often is x0's
 }
 

@@ -109,6 +109,24 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
       out.push_back({"dynamics_jet_vs_analytic_u", failed()});
     }
   }
+  if constexpr (Traits::kHasResidualJacobian) {
+    // The hand-written residual Jacobian against the Jets of Residual.
+    using Jet = ceres::Jet<double, kNx + kNu>;
+    Eigen::Matrix<Jet, kNx, 1> xj;
+    Eigen::Matrix<Jet, kNu, 1> uj;
+    Eigen::Matrix<Jet, kNr, 1> rj;
+    for (int i = 0; i < kNx; ++i) xj[i] = Jet(x[i], i);
+    for (int i = 0; i < kNu; ++i) uj[i] = Jet(u[i], kNx + i);
+    if (ok && problem.Residual(xj.data(), uj.data(), pd, rj.data())) {
+      Eigen::MatrixXd jets(kNr, kNx + kNu);
+      for (int i = 0; i < kNr; ++i) jets.row(i) = rj[i].v.transpose();
+      out.push_back({"residual_jet_vs_analytic_x", CompareJacobians(Jx, jets.leftCols(kNx))});
+      out.push_back({"residual_jet_vs_analytic_u", CompareJacobians(Ju, jets.rightCols(kNu))});
+    } else {
+      out.push_back({"residual_jet_vs_analytic_x", failed()});
+      out.push_back({"residual_jet_vs_analytic_u", failed()});
+    }
+  }
   if constexpr (kNrN > 0 || kNhN > 0) {
     typename Ev::TerminalResidual rN;
     typename Ev::Terminal hN;

@@ -130,6 +130,21 @@ class TrackingProblem {
     for (int i = 0; i < kNq; ++i) r[3 * kNq + i] = T(sqrt_r_[i]) * u[i];
     return true;
   }
+  // The residual is linear in (x, u): its Jacobian is the weights' roots on
+  // a diagonal (-sqrt(Q) for the errors, sqrt(Q) for zeta, sqrt(R) for
+  // tau), the Jets' own values, without the Jets.
+  bool ResidualJacobian(const double* x, const double* u, const double* p, double* r,
+                        double* Jx, double* Ju) const {
+    Residual(x, u, p, r);
+    Eigen::Map<Eigen::Matrix<double, kNr, kNx>> jx(Jx);
+    Eigen::Map<Eigen::Matrix<double, kNr, kNu>> ju(Ju);
+    jx.setZero();
+    ju.setZero();
+    for (int i = 0; i < 2 * kNq; ++i) jx(i, i) = -sqrt_q_[i];
+    for (int i = 2 * kNq; i < 3 * kNq; ++i) jx(i, i) = sqrt_q_[i];
+    for (int i = 0; i < kNq; ++i) ju(3 * kNq + i, i) = sqrt_r_[i];
+    return true;
+  }
   template <typename T>
   bool TerminalResidual(const T* x, const double* p, T* r) const {
     ErrorResidual(x, p, r);

@@ -43,7 +43,13 @@
 // for f, and tests check it against them):
 //   bool DynamicsJacobian(const double* x, const double* u, const double* p,
 //                         double* x_next, double* A, double* B) const;
-// with A (kNx x kNx) and B (kNx x kNu) column-major, as Eigen stores them.
+// with A (kNx x kNx) and B (kNx x kNu) column-major, as Eigen stores them;
+// and the stage residual's (a linear residual's are constants, acados'
+// LINEAR_LS cost):
+//   bool ResidualJacobian(const double* x, const double* u, const double* p,
+//                         double* r, double* Jx, double* Ju) const;
+// with Jx (kNr x kNx) and Ju (kNr x kNu) column-major. With both and no
+// path constraint a stage's linearisation runs no Jets.
 #ifndef NMPC_OCP_PROBLEM_H_
 #define NMPC_OCP_PROBLEM_H_
 
@@ -126,6 +132,15 @@ struct HasDynamicsJacobian<P, std::void_t<decltype(std::declval<const P&>().Dyna
                                   std::declval<double*>(), std::declval<double*>()))>>
     : std::true_type {};
 
+template <class P, class = void>
+struct HasResidualJacobian : std::false_type {};
+template <class P>
+struct HasResidualJacobian<P, std::void_t<decltype(std::declval<const P&>().ResidualJacobian(
+                                  std::declval<const double*>(), std::declval<const double*>(),
+                                  std::declval<const double*>(), std::declval<double*>(),
+                                  std::declval<double*>(), std::declval<double*>()))>>
+    : std::true_type {};
+
 }  // namespace ocp_detail
 
 // Sizes and fixed-size types of a problem, with a compile-time check that
@@ -162,6 +177,8 @@ struct OcpTraits {
                 "const double* p, T* h) const");
   static constexpr bool kHasDynamicsJacobian =
       ocp_detail::HasDynamicsJacobian<Problem>::value;
+  static constexpr bool kHasResidualJacobian =
+      ocp_detail::HasResidualJacobian<Problem>::value;
 
   using State = Eigen::Matrix<double, kNx, 1>;
   using Input = Eigen::Matrix<double, kNu, 1>;

@@ -192,7 +192,8 @@ class RiccatiEngine {
   RiccatiEngine(int horizon, int nx, int nu, int ng);
 
   int horizon() const { return n_; }
-  // Writable access ends a factorisation PrepareInputBox kept.
+  // Writable access ends a factorisation PrepareInputBox kept (so do not
+  // keep the reference across PrepareInputBox: write through a new one).
   Stage& stage(int k) {
     held_factorised_ = false;
     return stages_[k];
@@ -231,9 +232,11 @@ class RiccatiEngine {
   // held set of its first iteration at the present initial state, and
   // that set's factorisation, kept until a stage is written (stage(k)),
   // another solve or factorisation runs, or SolveInputBox uses it: when
-  // the first held set there (at the measured initial state) is the same,
-  // its first iteration only runs the vector passes. The same iterates
-  // either way; nothing kept when condensing.
+  // the first held set there (at the measured initial state) and
+  // o.regularization are the same, its first iteration only runs the
+  // vector passes. The same iterates either way (a factorisation depends
+  // on the stages' matrices, the regularisation and the held set only);
+  // nothing kept when condensing.
   void PrepareInputBox(const RiccatiQpOptions& o);
 
   // Condensing (call once, at set-up; it allocates): from then on Solve,
@@ -383,7 +386,10 @@ class RiccatiEngine {
   std::vector<VecX, Eigen::aligned_allocator<VecX>> x_, pi_;
   std::vector<VecU, Eigen::aligned_allocator<VecU>> u_;
   VecX xbar0_, xbar0_work_;
-  bool held_factorised_ = false;  // P, K of the held set in work_[k].free (PrepareInputBox)
+  // PrepareInputBox's: P, K of the held set in work_[k].free, with this
+  // regularisation.
+  bool held_factorised_ = false;
+  double held_regularization_ = 0.0;
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
@@ -545,6 +551,7 @@ RiccatiEngine<Nx, Nu, Ng>::RiccatiEngine(int horizon, int nx, int nu, int ng)
 
 template <int Nx, int Nu, int Ng>
 RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::Solve(const RiccatiQpOptions& o) {
+  held_factorised_ = false;
   if (dense_) {
     ToDense(false, false);
     const RiccatiQpInfo info = dense_->Solve(o);
@@ -622,7 +629,7 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
   // the one last factorised (here or by PrepareInputBox), its recursion
   // (P, K) serves again and only the vector passes run (the usual last
   // iteration, which confirms the step).
-  bool factorised = held_factorised_;
+  bool factorised = held_factorised_ && held_regularization_ == o.regularization;
   held_factorised_ = false;
   double cost = StartInputBox(warm);
   for (int it = 0; it < o.max_iterations; ++it) {
@@ -687,7 +694,6 @@ RiccatiQpInfo RiccatiEngine<Nx, Nu, Ng>::SolveInputBox(const RiccatiQpOptions& o
     }
   }
   if (!info.converged) info.message = "input-box QP reached its iteration cap";
-  held_factorised_ = factorised;
   return info;
 }
 
@@ -698,6 +704,7 @@ void RiccatiEngine<Nx, Nu, Ng>::PrepareInputBox(const RiccatiQpOptions& o) {
   StartInputBox(false);
   UpdateHeldSet();
   held_factorised_ = BuildAndFactorize(o, Mode::kHeldInputs);
+  held_regularization_ = o.regularization;
 }
 
 template <int Nx, int Nu, int Ng>
@@ -732,6 +739,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::UpdateHeldSet() {
 
 template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::Factorize(const RiccatiQpOptions& o) {
+  held_factorised_ = false;
   if (dense_) {
     ToDense(false, false);
     if (!dense_->Factorize(o)) return false;

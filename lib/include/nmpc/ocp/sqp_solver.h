@@ -47,6 +47,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <utility>
 #include <vector>
 
 #include <Eigen/Core>
@@ -676,7 +677,7 @@ class SqpSolver {
         internal::AddAx(1.0, l.JxN, qp_.x(k), r);
         v += 0.5 * r.squaredNorm();
       }
-      const typename Qp::Stage& st = qp_.stage(k);
+      const typename Qp::Stage& st = std::as_const(qp_).stage(k);
       for (int i = 0; i < kNg; ++i) {
         if (!st.soft[i]) continue;
         double g = st.C.row(i).dot(qp_.x(k));
@@ -819,7 +820,7 @@ class SqpSolver {
            comp = 0.0, soft = 0.0;
     for (int k = 0; k <= n_; ++k) {
       const Linearization& l = lin[k];
-      const typename Qp::Stage& st = qp_.stage(k);
+      const typename Qp::Stage& st = std::as_const(qp_).stage(k);
       const Eigen::Matrix<double, kNg, 1> mult = lam_[k].col(0) - lam_[k].col(1);
       if (k < n_) {
         State gx = -pi_[k];

@@ -73,8 +73,10 @@ class StageEvaluator {
       }
       return x_next->allFinite() && r->allFinite();
     }
-    for (int i = 0; i < kNx; ++i) xj_[i] = Jet(x[i], i);
-    for (int j = 0; j < kNu; ++j) uj_[j] = Jet(u[j], kNx + j);
+    if constexpr (!Traits::kHasDynamicsJacobian || !Traits::kHasResidualJacobian || kNh > 0) {
+      for (int i = 0; i < kNx; ++i) xj_[i] = Jet(x[i], i);
+      for (int j = 0; j < kNu; ++j) uj_[j] = Jet(u[j], kNx + j);
+    }
     if constexpr (Traits::kHasDynamicsJacobian) {
       if (!problem_.DynamicsJacobian(x.data(), u.data(), p, x_next->data(), A->data(),
                                      B->data())) {
@@ -85,8 +87,15 @@ class StageEvaluator {
       if (!problem_.Dynamics(xj_.data(), uj_.data(), p, fj_.data())) return false;
       if (!Unpack(fj_, x_next, A, B)) return false;
     }
-    if (!problem_.Residual(xj_.data(), uj_.data(), p, rj_.data())) return false;
-    if (!Unpack(rj_, r, Jx, Ju)) return false;
+    if constexpr (Traits::kHasResidualJacobian) {
+      if (!problem_.ResidualJacobian(x.data(), u.data(), p, r->data(), Jx->data(), Ju->data())) {
+        return false;
+      }
+      if (!r->allFinite() || !Jx->allFinite() || !Ju->allFinite()) return false;
+    } else {
+      if (!problem_.Residual(xj_.data(), uj_.data(), p, rj_.data())) return false;
+      if (!Unpack(rj_, r, Jx, Ju)) return false;
+    }
     if constexpr (kNh > 0) {
       if (!problem_.PathConstraint(xj_.data(), uj_.data(), p, hj_.data())) return false;
       if (!Unpack(hj_, h, Hx, Hu)) return false;
