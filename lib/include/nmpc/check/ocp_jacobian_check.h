@@ -15,6 +15,7 @@
 #define NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include <Eigen/Core>
@@ -92,40 +93,38 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
       return problem.PathConstraint(xs, us, pd, y);
     });
   }
-  if constexpr (Traits::kHasDynamicsJacobian) {
-    // The hand-written Jacobian against the Jets of Dynamics itself.
-    using Jet = ceres::Jet<double, kNx + kNu>;
-    Eigen::Matrix<Jet, kNx, 1> xj, fj;
-    Eigen::Matrix<Jet, kNu, 1> uj;
-    for (int i = 0; i < kNx; ++i) xj[i] = Jet(x[i], i);
-    for (int i = 0; i < kNu; ++i) uj[i] = Jet(u[i], kNx + i);
-    if (ok && problem.Dynamics(xj.data(), uj.data(), pd, fj.data())) {
-      Eigen::MatrixXd jets(kNx, kNx + kNu);
-      for (int i = 0; i < kNx; ++i) jets.row(i) = fj[i].v.transpose();
-      out.push_back({"dynamics_jet_vs_analytic_x", CompareJacobians(A, jets.leftCols(kNx))});
-      out.push_back({"dynamics_jet_vs_analytic_u", CompareJacobians(B, jets.rightCols(kNu))});
-    } else {
-      out.push_back({"dynamics_jet_vs_analytic_x", failed()});
-      out.push_back({"dynamics_jet_vs_analytic_u", failed()});
-    }
-  }
-  if constexpr (Traits::kHasResidualJacobian) {
-    // The hand-written residual Jacobian against the Jets of Residual.
-    using Jet = ceres::Jet<double, kNx + kNu>;
+  // A hand-written Jacobian (dx, du) against the Jets of the functor fn
+  // itself (rows outputs), as `<name>_jet_vs_analytic_x` and `_u`.
+  using Jet [[maybe_unused]] = ceres::Jet<double, kNx + kNu>;
+  [[maybe_unused]] auto jet_vs_analytic = [&](const std::string& name, auto rows, const Eigen::MatrixXd& dx,
+                             const Eigen::MatrixXd& du, auto&& fn) {
+    constexpr int kRows = decltype(rows)::value;
     Eigen::Matrix<Jet, kNx, 1> xj;
     Eigen::Matrix<Jet, kNu, 1> uj;
-    Eigen::Matrix<Jet, kNr, 1> rj;
+    Eigen::Matrix<Jet, kRows, 1> yj;
     for (int i = 0; i < kNx; ++i) xj[i] = Jet(x[i], i);
     for (int i = 0; i < kNu; ++i) uj[i] = Jet(u[i], kNx + i);
-    if (ok && problem.Residual(xj.data(), uj.data(), pd, rj.data())) {
-      Eigen::MatrixXd jets(kNr, kNx + kNu);
-      for (int i = 0; i < kNr; ++i) jets.row(i) = rj[i].v.transpose();
-      out.push_back({"residual_jet_vs_analytic_x", CompareJacobians(Jx, jets.leftCols(kNx))});
-      out.push_back({"residual_jet_vs_analytic_u", CompareJacobians(Ju, jets.rightCols(kNu))});
+    if (ok && fn(xj.data(), uj.data(), yj.data())) {
+      Eigen::MatrixXd jets(kRows, kNx + kNu);
+      for (int i = 0; i < kRows; ++i) jets.row(i) = yj[i].v.transpose();
+      out.push_back({name + "_jet_vs_analytic_x", CompareJacobians(dx, jets.leftCols(kNx))});
+      out.push_back({name + "_jet_vs_analytic_u", CompareJacobians(du, jets.rightCols(kNu))});
     } else {
-      out.push_back({"residual_jet_vs_analytic_x", failed()});
-      out.push_back({"residual_jet_vs_analytic_u", failed()});
+      out.push_back({name + "_jet_vs_analytic_x", failed()});
+      out.push_back({name + "_jet_vs_analytic_u", failed()});
     }
+  };
+  if constexpr (Traits::kHasDynamicsJacobian) {
+    jet_vs_analytic("dynamics", std::integral_constant<int, kNx>{}, A, B,
+                    [&](const Jet* xs, const Jet* us, Jet* y) {
+                      return problem.Dynamics(xs, us, pd, y);
+                    });
+  }
+  if constexpr (Traits::kHasResidualJacobian) {
+    jet_vs_analytic("residual", std::integral_constant<int, kNr>{}, Jx, Ju,
+                    [&](const Jet* xs, const Jet* us, Jet* y) {
+                      return problem.Residual(xs, us, pd, y);
+                    });
   }
   if constexpr (kNrN > 0 || kNhN > 0) {
     typename Ev::TerminalResidual rN;
