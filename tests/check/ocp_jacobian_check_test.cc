@@ -63,7 +63,8 @@ TEST(OcpJacobianCheck, PassesJetsAndFindsAWrongAnalyticJacobian) {
   const Eigen::Vector2d x(0.7, -0.4);
   const Eigen::Matrix<double, 1, 1> u(1.3);
   const auto good = CheckOcpJacobians(Toy{}, x, u, {});
-  EXPECT_EQ(good.size(), 9u);  // dynamics, residual, path, jet-vs-analytic (x and u each), terminal
+  // dynamics, residual, path, jet-vs-analytic (x, u and value), terminal
+  EXPECT_EQ(good.size(), 10u);
   for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
   Toy bad;
   bad.wrong = 1e-3;
@@ -79,10 +80,12 @@ TEST(OcpJacobianCheck, PassesJetsAndFindsAWrongAnalyticJacobian) {
 // hand-written residual Jacobian with the Jets and with differences.
 struct ToyWithResidualJacobian : Toy {
   static constexpr int kNh = 0;
-  double wrong_r = 0.0;  // added to dr0/dx0
+  double wrong_r = 0.0;      // added to dr0/dx0
+  double wrong_value = 0.0;  // added to r1
   bool ResidualJacobian(const double* x, const double* u, const double* p, double* r, double* Jx,
                         double* Ju) const {
-    Residual(x, u, p, r);
+    if (!Residual(x, u, p, r)) return false;
+    r[1] += wrong_value;
     // Column-major 3 x 2 and 3 x 1.
     Jx[0] = x[1] + wrong_r;
     Jx[1] = 0.0;
@@ -102,9 +105,13 @@ TEST(OcpJacobianCheck, FindsAWrongResidualJacobian) {
   const Eigen::Vector2d x(0.7, -0.4);
   const Eigen::Matrix<double, 1, 1> u(1.3);
   const auto good = CheckOcpJacobians(ToyWithResidualJacobian{}, x, u, {});
-  EXPECT_EQ(good.size(), 9u);  // dynamics, residual, both jet-vs-analytic (x and u each), terminal
+  // dynamics, residual, both jet-vs-analytic (x and u each, and value), terminal
+  EXPECT_EQ(good.size(), 11u);
   for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
-  EXPECT_LT(Worst(good, "residual_jet_vs_analytic_u"), 1e-8);
+  EXPECT_LT(Worst(good, "residual_jet_vs_analytic_value"), 1e-8);
+  ToyWithResidualJacobian off;
+  off.wrong_value = 1e-3;
+  EXPECT_GT(Worst(CheckOcpJacobians(off, x, u, {}), "residual_jet_vs_analytic_value"), 5e-4);
   ToyWithResidualJacobian bad;
   bad.wrong_r = 1e-3;
   const auto entries = CheckOcpJacobians(bad, x, u, {});
@@ -112,6 +119,23 @@ TEST(OcpJacobianCheck, FindsAWrongResidualJacobian) {
   EXPECT_GT(Worst(entries, "residual_jet_vs_analytic_x"), 5e-4);
   EXPECT_LT(Worst(entries, "residual_u"), 1e-8);
   EXPECT_LT(Worst(entries, "dynamics_x"), 1e-8);
+}
+
+// Both hooks and a path row: the evaluator seeds Jets for the path row only.
+struct ToyWithResidualJacobianAndPath : ToyWithResidualJacobian {
+  static constexpr int kNh = 1;
+};
+
+TEST(OcpJacobianCheck, ResidualJacobianBesideAPathRow) {
+  const Eigen::Vector2d x(0.7, -0.4);
+  const Eigen::Matrix<double, 1, 1> u(1.3);
+  const auto good = CheckOcpJacobians(ToyWithResidualJacobianAndPath{}, x, u, {});
+  EXPECT_EQ(good.size(), 13u);  // the above and path_x, path_u
+  for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
+  EXPECT_LT(Worst(good, "path_x"), 1e-8);
+  ToyWithResidualJacobianAndPath bad;
+  bad.wrong_r = 1e-3;
+  EXPECT_GT(Worst(CheckOcpJacobians(bad, x, u, {}), "residual_x"), 5e-4);
 }
 
 }  // namespace

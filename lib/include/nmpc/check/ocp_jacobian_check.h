@@ -1,7 +1,8 @@
 // The Jacobian check of any optimal-control problem (ocp/problem.h): what
 // the solvers use (the Jets of StageEvaluator, or the problem's own
-// DynamicsJacobian) against central differences of the problem's functors
-// on doubles (check/jacobian_check.h), at one point (x, u, p).
+// DynamicsJacobian and ResidualJacobian) against central differences of the
+// problem's functors on doubles (check/jacobian_check.h), at one point
+// (x, u, p).
 //
 //   for (const auto& e : nmpc::CheckOcpJacobians(problem, x, u, p))
 //     if (e.cmp.max_rel_err > 1e-6) std::printf("%s: %g\n", e.name.c_str(), e.cmp.max_rel_err);
@@ -9,8 +10,10 @@
 // Entries: dynamics_x, dynamics_u, residual_x, residual_u, path_x, path_u
 // (kNh > 0), terminal_residual_x (kNrN > 0), terminal_constraint_x
 // (kNhN > 0), and with a DynamicsJacobian also dynamics_jet_vs_analytic_x/u
-// (the hand-written Jacobian against the Jets of Dynamics). An entry whose
-// functor fails at the point or a perturbed one has infinite errors.
+// (the hand-written Jacobian against the Jets of Dynamics) and
+// dynamics_jet_vs_analytic_value (its x_next against Dynamics' value), with
+// a ResidualJacobian residual_jet_vs_analytic_x/u/value alike. An entry
+// whose functor fails at the point or a perturbed one has infinite errors.
 #ifndef NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 #define NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 
@@ -93,11 +96,13 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
       return problem.PathConstraint(xs, us, pd, y);
     });
   }
-  // A hand-written Jacobian (dx, du) against the Jets of the functor fn
-  // itself (rows outputs), as `<name>_jet_vs_analytic_x` and `_u`.
+  // A hand-written Jacobian (dx, du) and its value against the Jets of the
+  // functor fn itself (rows outputs), as `<name>_jet_vs_analytic_x`, `_u`
+  // and `_value` (the solvers take values from both paths: they must agree).
   using Jet [[maybe_unused]] = ceres::Jet<double, kNx + kNu>;
-  [[maybe_unused]] auto jet_vs_analytic = [&](const std::string& name, auto rows, const Eigen::MatrixXd& dx,
-                             const Eigen::MatrixXd& du, auto&& fn) {
+  [[maybe_unused]] auto jet_vs_analytic = [&](const std::string& name, auto rows,
+                                              const Eigen::MatrixXd& value, const Eigen::MatrixXd& dx,
+                                              const Eigen::MatrixXd& du, auto&& fn) {
     constexpr int kRows = decltype(rows)::value;
     Eigen::Matrix<Jet, kNx, 1> xj;
     Eigen::Matrix<Jet, kNu, 1> uj;
@@ -106,22 +111,28 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
     for (int i = 0; i < kNu; ++i) uj[i] = Jet(u[i], kNx + i);
     if (ok && fn(xj.data(), uj.data(), yj.data())) {
       Eigen::MatrixXd jets(kRows, kNx + kNu);
-      for (int i = 0; i < kRows; ++i) jets.row(i) = yj[i].v.transpose();
+      Eigen::MatrixXd values(kRows, 1);
+      for (int i = 0; i < kRows; ++i) {
+        jets.row(i) = yj[i].v.transpose();
+        values(i, 0) = yj[i].a;
+      }
       out.push_back({name + "_jet_vs_analytic_x", CompareJacobians(dx, jets.leftCols(kNx))});
       out.push_back({name + "_jet_vs_analytic_u", CompareJacobians(du, jets.rightCols(kNu))});
+      out.push_back({name + "_jet_vs_analytic_value", CompareJacobians(value, values)});
     } else {
-      out.push_back({name + "_jet_vs_analytic_x", failed()});
-      out.push_back({name + "_jet_vs_analytic_u", failed()});
+      for (const char* part : {"_x", "_u", "_value"}) {
+        out.push_back({name + "_jet_vs_analytic" + part, failed()});
+      }
     }
   };
   if constexpr (Traits::kHasDynamicsJacobian) {
-    jet_vs_analytic("dynamics", std::integral_constant<int, kNx>{}, A, B,
+    jet_vs_analytic("dynamics", std::integral_constant<int, kNx>{}, f, A, B,
                     [&](const Jet* xs, const Jet* us, Jet* y) {
                       return problem.Dynamics(xs, us, pd, y);
                     });
   }
   if constexpr (Traits::kHasResidualJacobian) {
-    jet_vs_analytic("residual", std::integral_constant<int, kNr>{}, Jx, Ju,
+    jet_vs_analytic("residual", std::integral_constant<int, kNr>{}, r, Jx, Ju,
                     [&](const Jet* xs, const Jet* us, Jet* y) {
                       return problem.Residual(xs, us, pd, y);
                     });

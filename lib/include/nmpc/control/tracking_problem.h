@@ -135,7 +135,7 @@ class TrackingProblem {
   // tau), the Jets' own values, without the Jets.
   bool ResidualJacobian(const double* x, const double* u, const double* p, double* r,
                         double* Jx, double* Ju) const {
-    Residual(x, u, p, r);
+    if (!Residual(x, u, p, r)) return false;
     Eigen::Map<Eigen::Matrix<double, kNr, kNx>> jx(Jx);
     Eigen::Map<Eigen::Matrix<double, kNr, kNu>> ju(Ju);
     jx.setZero();

@@ -26,8 +26,8 @@
 //                 forward-over-forward second-order jets (SecondOrderJet
 //                 below) through the problem's templated members.
 // First derivatives come from ocp/stage_evaluator.h (ceres::Jet, or the
-// problem's DynamicsJacobian; the exact Hessian still runs Dynamics on
-// SecondOrderJets).
+// problem's DynamicsJacobian and ResidualJacobian; the exact Hessian still
+// runs Dynamics and Residual on SecondOrderJets).
 //
 //   nmpc::OcpConstraints<Unicycle> c;
 //   c.BoundInput(0, -1.0, 1.0);

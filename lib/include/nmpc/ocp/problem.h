@@ -48,8 +48,11 @@
 // LINEAR_LS cost):
 //   bool ResidualJacobian(const double* x, const double* u, const double* p,
 //                         double* r, double* Jx, double* Ju) const;
-// with Jx (kNr x kNx) and Ju (kNr x kNu) column-major. With both and no
-// path constraint a stage's linearisation runs no Jets.
+// with Jx (kNr x kNx) and Ju (kNr x kNu) column-major. Each writes its
+// functor's value too (x_next, r), which must equal Dynamics' and
+// Residual's: the solvers take values from both (CheckOcpJacobians
+// compares them). With both and no path constraint a stage's linearisation
+// runs no Jets.
 #ifndef NMPC_OCP_PROBLEM_H_
 #define NMPC_OCP_PROBLEM_H_
 

@@ -7,7 +7,8 @@
 // and at the terminal stage r_N, h_N and their dx (on the same Jets, u's
 // part of the seed left out: one instantiation of a user's helpers, say a
 // forward kinematics shared by r and r_N, serves both).
-// A problem's own DynamicsJacobian replaces the Jets for f. Without
+// A problem's own DynamicsJacobian replaces the Jets for f, its
+// ResidualJacobian those for r (with both and kNh == 0 no Jets run). Without
 // Jacobians (null pointers) every functor runs on doubles. Each call returns
 // false when a functor does or a value or derivative is not finite.
 //
