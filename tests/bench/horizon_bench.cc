@@ -76,6 +76,7 @@ Timing Measure(Solver solver, bool rti, bool limited, int horizon, int steps, in
 
 // "SOLVER,MODE,SCENARIO" of --one; false when a word is unknown.
 bool ParseOne(const std::string& spec, Solver* solver, bool* rti, bool* limited) {
+  if (std::count(spec.begin(), spec.end(), ',') != 2) return false;  // "a,b,c," too
   std::stringstream ss(spec);
   std::string w[3];
   for (std::string& x : w) {

@@ -72,6 +72,65 @@ TEST(OcpNmpc, RealTimeIterationTracksLikeTheConvergedController) {
   }
 }
 
+// OcpNmpc's real-time iteration against the SQP driven as its header
+// shows (parameters, Solve, command, ShiftWarmStart at once), written here:
+// OcpNmpc shifts in the next Prepare and its Feedback leaves the rest of
+// the step to the solver's next call; the closed loops are the same to the
+// bit, with and without torque limits.
+class ShiftAtOnce : public Controller<TwoLinkArm> {
+ public:
+  using Solver = SqpSolver<TrackingProblem<TwoLinkArm>>;
+  ShiftAtOnce(const TwoLinkArm& nominal, const GaussNewtonNmpcOptions& o)
+      : nominal_(nominal),
+        o_(o),
+        limit_(TorqueLimitOrInfinity<2>(o.torque_limit)),
+        solver_(TrackingProblem<TwoLinkArm>(nominal, o.discretization, o.weights),
+                TrackingTorqueBounds<TwoLinkArm>(o.torque_limit), TrackingSqpOptions(o)) {}
+  int horizon() const override { return o_.horizon; }
+  void Reset() override {}
+  StepSummary Step(const State& x, const ReferencePreview<TwoLinkArm>& preview,
+                   Joints* tau) override {
+    SetTrackingParameters(preview, o_.horizon, &solver_);
+    if (first_) {
+      solver_.SetInitialGuess(Joints(
+          nominal_.Gravity(Joints(x.head<2>())).cwiseMax(-limit_).cwiseMin(limit_)));
+      first_ = false;
+    }
+    Solver::State x0;
+    x0 << x, zeta_;
+    StepSummary s;
+    s.status = solver_.Solve(x0).status;
+    *tau = solver_.command().cwiseMax(-limit_).cwiseMin(limit_);
+    zeta_ += preview[0].q - x.head<2>();
+    solver_.ShiftWarmStart();
+    return s;
+  }
+
+ private:
+  TwoLinkArm nominal_;
+  GaussNewtonNmpcOptions o_;
+  Joints limit_, zeta_ = Joints::Zero();
+  Solver solver_;
+  bool first_ = true;
+};
+
+TEST(OcpNmpc, RealTimeIterationEqualsTheSolverShiftedAtOnce) {
+  for (const char* scenario : {"paper", "torque_limited"}) {
+    GaussNewtonNmpcOptions o;
+    o.torque_limit = ScenarioTorqueLimit(scenario);
+    o.real_time_iteration = true;
+    const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.1));
+    OcpNmpc<TwoLinkArm> rti(nominal, o);
+    ShiftAtOnce reference(nominal, o);
+    const auto a = testing::RunScenarioLoop(&rti, scenario, 300);
+    const auto b = testing::RunScenarioLoop(&reference, scenario, 300);
+    EXPECT_EQ(a.failures, 0) << scenario;
+    EXPECT_EQ(a.rmse[0], b.rmse[0]) << scenario;
+    EXPECT_EQ(a.rmse[1], b.rmse[1]) << scenario;
+    EXPECT_EQ(a.max_abs_tau, b.max_abs_tau) << scenario;
+  }
+}
+
 // With a learned forward correction (small GPs), the multiple-shooting
 // transcription and the condensed GaussNewtonNmpc converge to the same
 // optimum each step: the same closed loop.

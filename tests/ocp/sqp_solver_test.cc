@@ -136,6 +136,47 @@ TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {
   }
 }
 
+// Without inequality rows the real-time Feedback computes u_0 alone and
+// leaves the rest of its step to the next call that reads or changes the
+// plan; with rti_residuals it expands the whole step at once, as it did
+// before. The two agree to the bit over a closed loop whose plan is read
+// through the accessors, shifted, or fed back twice without a Prepare.
+TEST(SqpSolver, DeferredFeedbackStepEqualsTheExpandedOne) {
+  const PendulumTracking problem;
+  SqpOptions eager_options = Options(/*rti=*/true);
+  eager_options.rti_residuals = true;
+  Solver lazy(problem, {}, Options(/*rti=*/true)), eager(problem, {}, eager_options);
+  Eigen::Vector2d x(-0.6, 0.3);
+  for (int step = 0; step < 30; ++step) {
+    for (Solver* s : {&lazy, &eager}) SetTarget(s, 0.5 + 0.02 * step);
+    if (step % 7 != 3) {
+      lazy.Prepare();
+      eager.Prepare();
+    }
+    ASSERT_EQ(lazy.Feedback(x).status, Status::kSuccess) << step;
+    ASSERT_EQ(eager.Feedback(x).status, Status::kSuccess) << step;
+    ASSERT_EQ(lazy.command()[0], eager.command()[0]) << step;
+    if (step % 2 == 0) {
+      for (int k = 0; k <= kN; ++k) {
+        ASSERT_EQ(lazy.state(k), eager.state(k)) << step << " " << k;
+        ASSERT_EQ(lazy.dynamics_multiplier(k), eager.dynamics_multiplier(k)) << step << " " << k;
+        if (k < kN) ASSERT_EQ(lazy.input(k), eager.input(k)) << step << " " << k;
+      }
+      ASSERT_EQ(lazy.input(0)[0], lazy.command()[0]);
+      ASSERT_EQ(lazy.state(0), x);
+    }
+    Eigen::Vector2d next;
+    ASSERT_TRUE(problem.Dynamics(x.data(), lazy.command().data(), nullptr, next.data()));
+    x = next;
+    if (step % 5 != 4) {
+      lazy.ShiftWarmStart();
+      eager.ShiftWarmStart();
+    }
+  }
+  EXPECT_LT(std::abs(x[0] - 0.5 - 0.02 * 29), 0.1) << "the loop should track its target";
+  for (int k = 0; k <= kN; ++k) EXPECT_EQ(lazy.state(k), eager.state(k)) << k;
+}
+
 TEST(SqpSolver, WarmStartAfterShiftTakesFewerIterations) {
   Solver s(PendulumTracking{}, Rows(), Options());
   SetTarget(&s, 0.8);

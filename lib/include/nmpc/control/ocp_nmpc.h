@@ -57,6 +57,7 @@ class OcpNmpc : public Controller<Model> {
 
   int horizon() const override { return options_.horizon; }
   void Reset() override {
+    shift_pending_ = false;
     zeta_.setZero();
     has_warm_start_ = false;
     has_previous_ = false;
@@ -67,6 +68,7 @@ class OcpNmpc : public Controller<Model> {
 
   void Prepare(const ReferencePreview<Model>& preview) override {
     if (!options_.real_time_iteration || !has_warm_start_) return;
+    ShiftIfPending();  // with the last step's parameters
     if (!SetParameters(preview)) return;
     solver_.Prepare();
   }
@@ -103,7 +105,9 @@ class OcpNmpc : public Controller<Model> {
       s.message = "non-finite state or reference, or preview too short";
       return Fail(x, preview, tau, s);
     }
-    SetParameters(preview);  // again in a real-time iteration: a few copies
+    ShiftIfPending();
+    // A prepared feedback needs no parameters: the law holds them.
+    if (!feedback || !solver_.prepared()) SetParameters(preview);
     if (!has_warm_start_) {
       // Gravity compensation at the measured q, as GravityPlan.
       guess_ = nominal_.Gravity(Joints(x.template head<kNq>())).cwiseMax(-limit_).cwiseMin(limit_);
@@ -125,8 +129,18 @@ class OcpNmpc : public Controller<Model> {
     previous_ = *tau;
     has_previous_ = true;
     has_warm_start_ = true;
-    solver_.ShiftWarmStart();
+    // The real-time iteration shifts in the next Prepare, so that the
+    // feedback is the law for u_0 alone (SqpSolver::Feedback).
+    if (feedback) {
+      shift_pending_ = true;
+    } else {
+      solver_.ShiftWarmStart();
+    }
     return s;
+  }
+  void ShiftIfPending() {
+    if (shift_pending_) solver_.ShiftWarmStart();
+    shift_pending_ = false;
   }
 
   StepSummary Fail(const State& x, const ReferencePreview<Model>& preview, Joints* tau,
@@ -143,7 +157,7 @@ class OcpNmpc : public Controller<Model> {
   Solver solver_;
   Joints limit_, zeta_ = Joints::Zero(), previous_ = Joints::Zero(), guess_ = Joints::Zero();
   typename Solver::State x0_ = Solver::State::Zero();
-  bool has_warm_start_ = false, has_previous_ = false;
+  bool has_warm_start_ = false, has_previous_ = false, shift_pending_ = false;
 };
 
 // Compiled once for the toolkit's arm (lib/src/control/ocp_nmpc.cc).

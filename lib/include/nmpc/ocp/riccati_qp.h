@@ -222,7 +222,8 @@ class RiccatiEngine {
   // the LQ step on the rest, a projected backtracking search on the cost.
   // Converged when the free step vanishes (the KKT conditions). Warm: it
   // starts from the previous solve's inputs, projected. Each iteration is
-  // one Riccati pass; the held set usually settles in a few.
+  // one Riccati pass, or only its vector passes when the held set is the
+  // one last factorised; the held set usually settles in a few.
   VecU& box_lo(int k) { return work_[k].box_lo; }
   VecU& box_hi(int k) { return work_[k].box_hi; }
   // Multipliers of the input box after SolveInputBox (columns: lower, upper).
@@ -251,13 +252,14 @@ class RiccatiEngine {
 
   // The LQ split of the real-time iteration (no inequality rows): Factorize()
   // before x_0 is known (P_k, K_k, and the feedforward k_k), then
-  // FeedbackInput(xbar0, &u0): u_0 = K_0 xbar0 + k_0, and Expand(xbar0) the
-  // whole solution. False when R + B'PB is not positive definite.
+  // FeedbackInput(xbar0, &u0): u_0 = K_0 xbar0 + k_0 (without condensing
+  // the value Expand gives u_0, to the bit), and Expand(xbar0) the whole
+  // solution. False when R + B'PB is not positive definite.
   bool Factorize(const RiccatiQpOptions& o);
-  template <class Derived>
-  void FeedbackInput(const Eigen::MatrixBase<Derived>& xbar0, VecU* u0) const {
-    u0->noalias() = work_[0].K * xbar0;
-    *u0 += work_[0].kff;
+  template <class Derived, class U0>
+  void FeedbackInput(const Eigen::MatrixBase<Derived>& xbar0, U0* u0) const {
+    *u0 = work_[0].kff;
+    AddAx(1.0, work_[0].K, xbar0, *u0);
   }
   template <class Derived>
   void Expand(const Eigen::MatrixBase<Derived>& xbar0) {
@@ -1005,7 +1007,7 @@ void RiccatiEngine<Nx, Nu, Ng>::UpdateGradients() {
 
 template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
-  held_factorised_ = false;  // P, K are this call's
+  // (Every caller has ended a prepared factorisation: held_factorised_.)
   const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
   if (barrier) {
     UpdateGradients();

@@ -26,8 +26,11 @@
 //   Prepare():     linearise at the warm start (x_0 = the state predicted
 //                  from the last measurement and command), factorise;
 //   Feedback(x0):  dx_0 = x0 - x_0; without inequality rows u_0 from the
-//                  feedback law u_0 + K_0 dx_0 + k_0 (microseconds), then the
-//                  full step; with rows the interior-point QP.
+//                  feedback law u_0 + K_0 dx_0 + k_0 (microseconds); the
+//                  rest of the step (the other stages' states, inputs and
+//                  multipliers) waits for the next call that reads or
+//                  changes the plan, as the shift and the next Prepare do;
+//                  with rows the QP.
 //
 //   nmpc::SqpSolver<CartPoleSwingUp> sqp(problem, constraints, options);
 //   for each control step:
@@ -234,6 +237,7 @@ class SqpSolver {
   // A user's initial guess: x_0 .. x_N and u_0 .. u_{N-1}. Throws
   // std::invalid_argument on wrong sizes.
   void SetInitialGuess(const std::vector<State>& x, const std::vector<Input>& u) {
+    Settle();
     if (static_cast<int>(x.size()) != n_ + 1 || static_cast<int>(u.size()) != n_) {
       throw std::invalid_argument("SqpSolver::SetInitialGuess: needs N + 1 states and N inputs");
     }
@@ -244,6 +248,7 @@ class SqpSolver {
   }
   // A constant input guess; the states follow by simulation at the next solve.
   void SetInitialGuess(const Input& u) {
+    Settle();
     for (int k = 0; k < n_; ++k) u_[k] = u.cwiseMax(u_lo_).cwiseMin(u_hi_);
     has_guess_ = false;
     rollout_pending_ = true;
@@ -251,6 +256,7 @@ class SqpSolver {
   }
   // Forget the warm start (the next solve starts from u = 0, simulated).
   void Reset() {
+    Settle();
     for (auto& u : u_) u.setZero();
     for (auto& p : pi_) p.setZero();
     has_guess_ = false;
@@ -258,13 +264,30 @@ class SqpSolver {
     prepared_ = false;
   }
 
-  const State& state(int k) const { return x_[k]; }
-  const Input& input(int k) const { return u_[k]; }
+  // The plan and the multipliers (after a real-time Feedback these complete
+  // its step first: not to be called from two threads at once, as no
+  // other member is).
+  const State& state(int k) const {
+    Settle();
+    return x_[k];
+  }
+  const Input& input(int k) const {
+    Settle();
+    return u_[k];
+  }
   // Multipliers of the last QP: pi_k (k >= 1: of the dynamics of interval
   // k-1), and per QP row its lower/upper side's (rows: inputs, states, then
   // path or terminal).
-  const State& dynamics_multiplier(int k) const { return pi_[k]; }
-  const RowSides& inequality_multipliers(int k) const { return lam_[k]; }
+  const State& dynamics_multiplier(int k) const {
+    Settle();
+    return pi_[k];
+  }
+  const RowSides& inequality_multipliers(int k) const {
+    Settle();
+    return lam_[k];
+  }
+  // Whether a real-time Prepare() has linearised for the next Feedback().
+  bool prepared() const { return prepared_; }
   // The command of the last solve: u_0 of the solution, or the fallback.
   const Input& command() const { return command_; }
   const OcpSummary& summary() const { return summary_; }
@@ -274,6 +297,7 @@ class SqpSolver {
   // (the state predicted from this step's measurement and command), x_N by
   // one more step of the dynamics (repeated if that fails).
   void ShiftWarmStart() {
+    Settle();
     State x0_next;
     const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
     for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
@@ -290,6 +314,7 @@ class SqpSolver {
   // Converged SQP from the warm start, or (real_time_iteration) Prepare()
   // and Feedback(x0). Never throws.
   const OcpSummary& Solve(const State& x0) {
+    Settle();
     if (options_.real_time_iteration) {
       Prepare();
       return Feedback(x0);
@@ -421,6 +446,7 @@ class SqpSolver {
   // Real-time iteration, preparation: linearise at the warm start and, with
   // no inequality rows, factorise the QP. Needs the parameters of this step.
   void Prepare() {
+    Settle();
     const auto start = Clock::now();
     prepared_ = false;
     prepare_time_ = 0.0;
@@ -444,6 +470,7 @@ class SqpSolver {
 
   // Real-time iteration, feedback: the QP step from the measured x0.
   const OcpSummary& Feedback(const State& x0) {
+    Settle();
     const auto start = Clock::now();
     summary_ = OcpSummary();
     elastic_used_ = false;
@@ -473,9 +500,21 @@ class SqpSolver {
     const auto t_qp = Clock::now();
     const State dx0 = x0 - x_[0];
     if (!has_rows_) {
+      summary_.qp_iterations = 1;
+      if (!qp_.condensing() && !options_.rti_residuals) {
+        // The feedback law for u_0 only (the value the forward pass gives
+        // it, to the bit); the rest of the step waits (Settle).
+        Input du0;
+        qp_.FeedbackInput(dx0, &du0);
+        pending_dx0_ = dx0;
+        pending_x0_ = x0;
+        step_pending_ = true;
+        summary_.qp_time = Seconds(t_qp);
+        summary_.status = Status::kSuccess;
+        return AcceptCommand(u_[0] + du0, start);
+      }
       // The feedback law: the whole step in one forward pass.
       qp_.Expand(dx0);
-      summary_.qp_iterations = 1;
     } else {
       qp_.initial_state() = dx0;
       const RiccatiQpInfo qi = SolveQp();
@@ -699,6 +738,7 @@ class SqpSolver {
 
   // The QP of the step at the linearisation, dx_0 = x0 - x_0.
   void BuildQp(const Linearizations& lin, const State& x0) {
+    box_current_ = false;
     qp_.initial_state() = x0 - x_[0];
     for (int k = 0; k <= n_; ++k) {
       typename Qp::Stage& st = qp_.stage(k);
@@ -783,7 +823,7 @@ class SqpSolver {
       return elastic;
     }
     box_multipliers_valid_ = true;
-    SetInputBox();
+    if (!box_current_) SetInputBox();  // (a real-time Prepare set it)
     const RiccatiQpInfo box = qp_.SolveInputBox(options_.qp, /*warm=*/false);
     if (box.converged) return box;
     // Projected Newton can cycle between held sets (a long horizon of an
@@ -802,6 +842,7 @@ class SqpSolver {
       qp_.box_lo(k) = qp.stage(k).lo.template segment<kNu>(kRowU);
       qp_.box_hi(k) = qp.stage(k).hi.template segment<kNu>(kRowU);
     }
+    box_current_ = true;
   }
   // After a solve that needed the elastic QP: kInfeasible while hard rows
   // stay violated.
@@ -882,6 +923,21 @@ class SqpSolver {
     return true;
   }
 
+  // The real-time step that Feedback left pending: its expansion over the
+  // horizon, the multipliers, and the plan moved by it, x_0 the measured
+  // state (as Feedback does when it does not defer). It can only be pending
+  // after a non-const Feedback, so the object it writes is not const.
+  void Settle() const {
+    if (step_pending_) const_cast<SqpSolver*>(this)->CompleteStep();
+  }
+  void CompleteStep() {
+    step_pending_ = false;
+    qp_.Expand(pending_dx0_);
+    CopyMultipliers();
+    Apply(1.0, &x_, &u_);
+    x_[0] = pending_x0_;
+  }
+
   void SaveWarmStart() {
     x_saved_ = x_;
     u_saved_ = u_;
@@ -892,7 +948,10 @@ class SqpSolver {
       Kkt(lin_, x_[0]);  // the violation at the linearisation
     }
     MarkInfeasible();
-    command_ = u_[0].cwiseMax(u_lo_).cwiseMin(u_hi_);
+    return AcceptCommand(u_[0], start);
+  }
+  const OcpSummary& AcceptCommand(const Input& u0, Clock::time_point start) {
+    command_ = u0.cwiseMax(u_lo_).cwiseMin(u_hi_);
     if (!command_.allFinite()) {
       return Fail(Status::kSolverFailure, "solution is not finite", start);
     }
@@ -912,6 +971,7 @@ class SqpSolver {
     summary_.status = status;
     summary_.message = why;
     prepared_ = false;
+    step_pending_ = false;
     Input u = u_[0];
     if (options_.fallback) {
       Input out = u;
@@ -947,7 +1007,11 @@ class SqpSolver {
   std::vector<std::vector<Row>> rows_;  // per stage, fixed at set-up
   bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;
   bool has_hard_state_rows_ = false, elastic_used_ = false;
+  bool box_current_ = false;  // the input box is that of the last BuildQp
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
+  // A real-time step of which only u_0 is computed (Settle).
+  bool step_pending_ = false;
+  State pending_dx0_ = State::Zero(), pending_x0_ = State::Zero();
   double prepare_time_ = 0.0;
   OcpSummary summary_;
 };
