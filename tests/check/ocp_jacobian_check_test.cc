@@ -138,5 +138,36 @@ TEST(OcpJacobianCheck, ResidualJacobianBesideAPathRow) {
   EXPECT_GT(Worst(CheckOcpJacobians(bad, x, u, {}), "residual_x"), 5e-4);
 }
 
+// A residual declared linear (kConstantResidualJacobian): the check
+// compares its Jacobian at a second point, and catches Toy's nonlinear
+// residual declared so.
+struct LinearResidualToy : Toy {
+  static constexpr bool kConstantResidualJacobian = true;
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double*, T* r) const {
+    r[0] = T(2.0) * x[0] - x[1];
+    r[1] = x[1];
+    r[2] = T(0.5) * u[0];
+    return true;
+  }
+};
+struct ClaimsAConstantJacobian : Toy {
+  static constexpr bool kConstantResidualJacobian = true;
+};
+
+TEST(OcpJacobianCheck, ChecksAClaimedConstantResidualJacobian) {
+  static_assert(OcpTraits<LinearResidualToy>::kConstantResidualJacobian);
+  static_assert(!OcpTraits<Toy>::kConstantResidualJacobian);
+  const Eigen::Vector2d x(0.7, -0.4);
+  const Eigen::Matrix<double, 1, 1> u(1.3);
+  const auto good = CheckOcpJacobians(LinearResidualToy{}, x, u, {});
+  EXPECT_EQ(good.size(), 11u);  // Toy's and residual_jacobian_constant
+  for (const auto& e : good) EXPECT_LT(e.cmp.max_rel_err, 1e-8) << e.name;
+  EXPECT_EQ(Worst(good, "residual_jacobian_constant"), 0.0);
+  const auto bad = CheckOcpJacobians(ClaimsAConstantJacobian{}, x, u, {});
+  EXPECT_GT(Worst(bad, "residual_jacobian_constant"), 0.1);
+  EXPECT_LT(Worst(bad, "residual_x"), 1e-8);  // its Jets are right at the point
+}
+
 }  // namespace
 }  // namespace nmpc

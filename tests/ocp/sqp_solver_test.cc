@@ -177,6 +177,59 @@ TEST(SqpSolver, DeferredFeedbackStepEqualsTheExpandedOne) {
   for (int k = 0; k <= kN; ++k) EXPECT_EQ(lazy.state(k), eager.state(k)) << k;
 }
 
+// The pendulum with a weight a user changes between solves, its residual's
+// Jacobian declared constant or not: the SQP keeps the stages' J'J blocks
+// from its first QP in the first case, builds them again after
+// mutable_problem(), and gives the same iterates as when it builds them at
+// every QP.
+template <bool kConstant>
+struct WeightedPendulum : PendulumTracking {
+  static constexpr bool kConstantResidualJacobian = kConstant;
+  double w = 3.0;
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double* p, T* r) const {
+    r[0] = T(w) * (x[0] - T(p[0]));
+    r[1] = T(0.5) * x[1];
+    r[2] = T(0.3) * u[0];
+    return true;
+  }
+};
+
+template <class P>
+void TargetOf(SqpSolver<P>* s, double angle) {
+  for (int k = 0; k <= kN; ++k) s->SetParameter(k, Eigen::Matrix<double, 1, 1>(angle));
+}
+
+TEST(SqpSolver, ConstantResidualJacobianGivesTheSameIterates) {
+  OcpConstraints<WeightedPendulum<true>> ca;
+  OcpConstraints<WeightedPendulum<false>> cb;
+  ca.BoundInput(0, -8.0, 8.0);
+  cb.BoundInput(0, -8.0, 8.0);
+  SqpSolver<WeightedPendulum<true>> a(WeightedPendulum<true>{}, ca, Options());
+  SqpSolver<WeightedPendulum<false>> b(WeightedPendulum<false>{}, cb, Options());
+  TargetOf(&a, 1.0);
+  TargetOf(&b, 1.0);
+  Eigen::Vector2d x(-0.5, 0.0);
+  for (int step = 0; step < 12; ++step) {
+    if (step == 6) {
+      a.mutable_problem().w = 6.0;
+      b.mutable_problem().w = 6.0;
+    }
+    const OcpSummary& sa = a.Solve(x);
+    const OcpSummary& sb = b.Solve(x);
+    ASSERT_EQ(sa.status, Status::kConverged) << step;
+    ASSERT_EQ(sb.status, Status::kConverged) << step;
+    ASSERT_EQ(sa.iterations, sb.iterations) << step;
+    ASSERT_EQ(a.command()[0], b.command()[0]) << step;
+    for (int k = 0; k <= kN; ++k) ASSERT_EQ(a.state(k), b.state(k)) << step << " " << k;
+    Eigen::Vector2d next;
+    ASSERT_TRUE(a.problem().Dynamics(x.data(), a.command().data(), nullptr, next.data()));
+    x = next;
+    a.ShiftWarmStart();
+    b.ShiftWarmStart();
+  }
+}
+
 TEST(SqpSolver, WarmStartAfterShiftTakesFewerIterations) {
   Solver s(PendulumTracking{}, Rows(), Options());
   SetTarget(&s, 0.8);

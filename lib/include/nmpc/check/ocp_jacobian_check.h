@@ -12,8 +12,11 @@
 // (kNhN > 0), and with a DynamicsJacobian also dynamics_jet_vs_analytic_x/u
 // (the hand-written Jacobian against the Jets of Dynamics) and
 // dynamics_jet_vs_analytic_value (its x_next against Dynamics' value), with
-// a ResidualJacobian residual_jet_vs_analytic_x/u/value alike. An entry
-// whose functor fails at the point or a perturbed one has infinite errors.
+// a ResidualJacobian residual_jet_vs_analytic_x/u/value alike; with
+// kConstantResidualJacobian residual_jacobian_constant (the residual's
+// Jacobian at a second point, x, u and p moved by 0.5 (1 + |.|), against the
+// first). An entry whose functor fails at the point or a perturbed one has
+// infinite errors.
 #ifndef NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 #define NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 
@@ -136,6 +139,28 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
                     [&](const Jet* xs, const Jet* us, Jet* y) {
                       return problem.Residual(xs, us, pd, y);
                     });
+  }
+  if constexpr (Traits::kConstantResidualJacobian) {
+    const typename Traits::State x2 = x + 0.5 * (1.0 + x.array().abs()).matrix();
+    const typename Traits::Input u2 = u - 0.5 * (1.0 + u.array().abs()).matrix();
+    const typename Traits::Parameter p2 = p + 0.5 * (1.0 + p.array().abs()).matrix();
+    typename Traits::State f2;
+    typename Ev::Residual r2;
+    typename Ev::Path h2;
+    typename Ev::StateMatrix A2;
+    typename Ev::InputMatrix B2;
+    typename Ev::ResidualX Jx2;
+    typename Ev::ResidualU Ju2;
+    typename Ev::PathX Hx2;
+    typename Ev::PathU Hu2;
+    if (ok && ev.Evaluate(x2, u2, Traits::kNp > 0 ? p2.data() : nullptr, &f2, &r2, &h2, &A2, &B2,
+                          &Jx2, &Ju2, &Hx2, &Hu2)) {
+      Eigen::MatrixXd R2(kNr, kNx + kNu);
+      R2 << Jx2, Ju2;
+      out.push_back({"residual_jacobian_constant", CompareJacobians(R2, R)});
+    } else {
+      out.push_back({"residual_jacobian_constant", failed()});
+    }
   }
   if constexpr (kNrN > 0 || kNhN > 0) {
     typename Ev::TerminalResidual rN;

@@ -63,6 +63,8 @@ class TrackingProblem {
  public:
   static constexpr int kNq = Model::kNq;
   static constexpr int kNx = 3 * kNq, kNu = kNq, kNr = 4 * kNq, kNrN = 3 * kNq, kNp = 2 * kNq;
+  // Its residual is linear in (x, u), with the weights' roots as Jacobian.
+  static constexpr bool kConstantResidualJacobian = true;
   using Joints = JointVector<Model, double>;
 
   TrackingProblem(const Model& nominal, const Discretization& discretization,

@@ -52,7 +52,12 @@
 // functor's value too (x_next, r), which must equal Dynamics' and
 // Residual's: the solvers take values from both (CheckOcpJacobians
 // compares them). With both and no path constraint a stage's linearisation
-// runs no Jets.
+// runs no Jets. A residual whose Jacobian is the same at every x, u and p
+// (r = Vx x + Vu u + c(p), as acados' LINEAR_LS) may say so:
+//   static constexpr bool kConstantResidualJacobian = true;
+// the SQP then builds the stage blocks J'J of its QPs once, and again after
+// each mutable_problem() (CheckOcpJacobians checks the claim at a second
+// point).
 #ifndef NMPC_OCP_PROBLEM_H_
 #define NMPC_OCP_PROBLEM_H_
 
@@ -79,6 +84,12 @@ NMPC_OCP_OPTIONAL_SIZE(ParameterSize, kNp)
 NMPC_OCP_OPTIONAL_SIZE(PathConstraintSize, kNh)
 NMPC_OCP_OPTIONAL_SIZE(TerminalConstraintSize, kNhN)
 #undef NMPC_OCP_OPTIONAL_SIZE
+
+template <class P, class = void>
+struct ConstantResidualJacobian : std::false_type {};
+template <class P>
+struct ConstantResidualJacobian<P, std::void_t<decltype(P::kConstantResidualJacobian)>>
+    : std::integral_constant<bool, P::kConstantResidualJacobian> {};
 
 template <class P, class = void>
 struct HasSizes : std::false_type {};
@@ -182,6 +193,8 @@ struct OcpTraits {
       ocp_detail::HasDynamicsJacobian<Problem>::value;
   static constexpr bool kHasResidualJacobian =
       ocp_detail::HasResidualJacobian<Problem>::value;
+  static constexpr bool kConstantResidualJacobian =
+      ocp_detail::ConstantResidualJacobian<Problem>::value;
 
   using State = Eigen::Matrix<double, kNx, 1>;
   using Input = Eigen::Matrix<double, kNu, 1>;

@@ -225,7 +225,11 @@ class SqpSolver {
   const SqpOptions& options() const { return options_; }
   const Problem& problem() const { return eval_.problem(); }
   // The problem, to change its own data between solves (weights, a target).
-  Problem& mutable_problem() { return eval_.mutable_problem(); }
+  // A constant residual Jacobian's blocks are built again at the next QP.
+  Problem& mutable_problem() {
+    blocks_built_ = false;
+    return eval_.mutable_problem();
+  }
 
   // p_k for k = 0 .. N. Throws std::out_of_range for another k.
   void SetParameter(int k, const Parameter& p) {
@@ -748,10 +752,13 @@ class SqpSolver {
         st.B = l.B;
         st.b = l.f - x_[k + 1];
         // Lazy (coefficient-based) products: fixed small sizes, no GEMM
-        // set-up; Q's lower triangle, mirrored.
-        SetGram(l.Jx, &st.Q);
-        st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
-        st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
+        // set-up; Q's lower triangle, mirrored. Kept from the first QP when
+        // the problem declares its residual's Jacobian constant.
+        if (!Traits::kConstantResidualJacobian || !blocks_built_) {
+          SetGram(l.Jx, &st.Q);
+          st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
+          st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
+        }
         st.q.setZero();
         internal::AddAtx(1.0, l.Jx, l.r, st.q);
         st.r.setZero();
@@ -778,6 +785,7 @@ class SqpSolver {
         st.hi[row] = b.enforced_hi() - g;
       });
     }
+    blocks_built_ = true;
   }
 
   double StepNorm() const {
@@ -1008,6 +1016,7 @@ class SqpSolver {
   bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;
   bool has_hard_state_rows_ = false, elastic_used_ = false;
   bool box_current_ = false;  // the input box is that of the last BuildQp
+  bool blocks_built_ = false;  // the stages' J'J blocks (kConstantResidualJacobian)
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
   // A real-time step of which only u_0 is computed (Settle).
   bool step_pending_ = false;
