@@ -140,7 +140,8 @@ TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {
 // leaves the rest of its step to the next call that reads or changes the
 // plan; with rti_residuals it expands the whole step at once, as it did
 // before. The two agree to the bit over a closed loop whose plan is read
-// through the accessors, shifted, or fed back twice without a Prepare.
+// through the accessors, shifted, fed back twice without a Prepare, reset
+// or given a new guess.
 TEST(SqpSolver, DeferredFeedbackStepEqualsTheExpandedOne) {
   const PendulumTracking problem;
   SqpOptions eager_options = Options(/*rti=*/true);
@@ -171,6 +172,15 @@ TEST(SqpSolver, DeferredFeedbackStepEqualsTheExpandedOne) {
     if (step % 5 != 4) {
       lazy.ShiftWarmStart();
       eager.ShiftWarmStart();
+    }
+    // A pending step (odd steps read nothing, steps 4, 9, ... do not shift)
+    // must not survive a reset or a new guess.
+    if (step == 19) {
+      lazy.Reset();
+      eager.Reset();
+    } else if (step == 9) {
+      lazy.SetInitialGuess(Eigen::Matrix<double, 1, 1>(0.5));
+      eager.SetInitialGuess(Eigen::Matrix<double, 1, 1>(0.5));
     }
   }
   EXPECT_LT(std::abs(x[0] - 0.5 - 0.02 * 29), 0.1) << "the loop should track its target";

@@ -15,8 +15,8 @@
 // a ResidualJacobian residual_jet_vs_analytic_x/u/value alike; with
 // kConstantResidualJacobian residual_jacobian_constant (the residual's
 // Jacobian at a second point, x, u and p moved by 0.5 (1 + |.|), against the
-// first). An entry whose functor fails at the point or a perturbed one has
-// infinite errors.
+// first; infinite also when a functor fails there). An entry whose functor
+// fails at the point or a perturbed one has infinite errors.
 #ifndef NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 #define NMPC_CHECK_OCP_JACOBIAN_CHECK_H_
 

@@ -63,6 +63,8 @@ class OcpNmpc : public Controller<Model> {
     has_previous_ = false;
     solver_.Reset();
   }
+  // The solver (its plan between real-time steps is the last step's,
+  // unshifted: the shift runs in the next Prepare).
   const Solver& solver() const { return solver_; }
   const Joints& integral_state() const { return zeta_; }
 

@@ -55,9 +55,10 @@
 // runs no Jets. A residual whose Jacobian is the same at every x, u and p
 // (r = Vx x + Vu u + c(p), as acados' LINEAR_LS) may say so:
 //   static constexpr bool kConstantResidualJacobian = true;
-// the SQP then builds the stage blocks J'J of its QPs once, and again after
-// each mutable_problem() (CheckOcpJacobians checks the claim at a second
-// point).
+// the SQP then builds the stage blocks J'J of its QPs once (the terminal
+// stage's at every QP), and again after each mutable_problem(): call it for
+// every change of the problem's data (keeping its reference does not
+// count). CheckOcpJacobians checks the claim at a second point.
 #ifndef NMPC_OCP_PROBLEM_H_
 #define NMPC_OCP_PROBLEM_H_
 

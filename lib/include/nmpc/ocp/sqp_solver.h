@@ -29,8 +29,9 @@
 //                  feedback law u_0 + K_0 dx_0 + k_0 (microseconds); the
 //                  rest of the step (the other stages' states, inputs and
 //                  multipliers) waits for the next call that reads or
-//                  changes the plan, as the shift and the next Prepare do;
-//                  with rows the QP.
+//                  changes the plan, as the shift and the next Prepare do
+//                  (at once with condensing or rti_residuals; its time
+//                  counts in the next summary); with rows the QP.
 //
 //   nmpc::SqpSolver<CartPoleSwingUp> sqp(problem, constraints, options);
 //   for each control step:
@@ -126,7 +127,8 @@ struct SqpOptions {
   // step fails (kSolverFailure) and returns the fallback.
   double elastic_penalty = 1e4;
   // Real-time iteration: also compute the KKT residuals in Feedback (a few
-  // small products per stage after the command is known; off, they are 0).
+  // small products per stage after the command is known, and the step over
+  // the whole horizon before Feedback returns; off, they are 0).
   bool rti_residuals = false;
   // The command after a failed solve: if set and it returns true with a
   // finite input u[0 .. kNu), that input (clipped to the input bounds);
@@ -225,7 +227,8 @@ class SqpSolver {
   const SqpOptions& options() const { return options_; }
   const Problem& problem() const { return eval_.problem(); }
   // The problem, to change its own data between solves (weights, a target).
-  // A constant residual Jacobian's blocks are built again at the next QP.
+  // A constant residual Jacobian's blocks are built again at the next QP:
+  // call this for every change, not once to keep the reference.
   Problem& mutable_problem() {
     blocks_built_ = false;
     return eval_.mutable_problem();
@@ -268,9 +271,9 @@ class SqpSolver {
     prepared_ = false;
   }
 
-  // The plan and the multipliers (after a real-time Feedback these complete
-  // its step first: not to be called from two threads at once, as no
-  // other member is).
+  // The plan and the multipliers. After a real-time Feedback they complete
+  // its step first, so that even these const reads must not run in two
+  // threads at once.
   const State& state(int k) const {
     Settle();
     return x_[k];
@@ -453,7 +456,7 @@ class SqpSolver {
     Settle();
     const auto start = Clock::now();
     prepared_ = false;
-    prepare_time_ = 0.0;
+    prepare_time_ = TakeDeferredTime();
     // Nothing to linearise about before the first measurement: Feedback
     // then linearises at it.
     if (!has_guess_ || rollout_pending_ || !ParametersFinite()) return;
@@ -469,7 +472,7 @@ class SqpSolver {
       qp_.PrepareInputBox(options_.qp);
     }
     prepared_ = true;
-    prepare_time_ = Seconds(start);
+    prepare_time_ += Seconds(start);
   }
 
   // Real-time iteration, feedback: the QP step from the measured x0.
@@ -517,7 +520,8 @@ class SqpSolver {
         summary_.status = Status::kSuccess;
         return AcceptCommand(u_[0] + du0, start);
       }
-      // The feedback law: the whole step in one forward pass.
+      // The feedback law for the whole step (the forward pass, or the
+      // condensed QP's expansion).
       qp_.Expand(dx0);
     } else {
       qp_.initial_state() = dx0;
@@ -802,7 +806,7 @@ class SqpSolver {
       if (k < n_) (*u)[k] += alpha * qp_.u(k);
     }
   }
-  void CopyMultipliers() {
+  void CopyMultipliers() const {
     for (int k = 0; k <= n_; ++k) {
       pi_[k] = qp_.pi(k);
       if (input_box_only_ && box_multipliers_valid_) {
@@ -933,17 +937,23 @@ class SqpSolver {
 
   // The real-time step that Feedback left pending: its expansion over the
   // horizon, the multipliers, and the plan moved by it, x_0 the measured
-  // state (as Feedback does when it does not defer). It can only be pending
-  // after a non-const Feedback, so the object it writes is not const.
+  // state (as Feedback does when it does not defer). What it writes is
+  // mutable, so that the const accessors may complete it. Its time counts
+  // in the next summary (TakeDeferredTime).
   void Settle() const {
-    if (step_pending_) const_cast<SqpSolver*>(this)->CompleteStep();
-  }
-  void CompleteStep() {
+    if (!step_pending_) return;
+    const auto start = Clock::now();
     step_pending_ = false;
     qp_.Expand(pending_dx0_);
     CopyMultipliers();
     Apply(1.0, &x_, &u_);
     x_[0] = pending_x0_;
+    deferred_time_ += Seconds(start);
+  }
+  double TakeDeferredTime() {
+    const double t = deferred_time_;
+    deferred_time_ = 0.0;
+    return t;
   }
 
   void SaveWarmStart() {
@@ -995,7 +1005,8 @@ class SqpSolver {
   }
 
   const OcpSummary& Finish(Clock::time_point start) {
-    summary_.total_time = Seconds(start) + (options_.real_time_iteration ? prepare_time_ : 0.0);
+    summary_.total_time = Seconds(start) + (options_.real_time_iteration ? prepare_time_ : 0.0) +
+                          TakeDeferredTime();
     return summary_;
   }
 
@@ -1003,13 +1014,17 @@ class SqpSolver {
   OcpConstraints<Problem> constraints_;
   Evaluator eval_;
   int n_;
-  Qp qp_;
-  States x_, x_trial_, x_saved_;
-  Inputs u_, u_trial_, u_saved_;
+  // mutable: a pending real-time step (Settle) writes qp_'s solution, the
+  // plan and the multipliers from the const accessors.
+  mutable Qp qp_;
+  mutable States x_;
+  States x_trial_, x_saved_;
+  mutable Inputs u_;
+  Inputs u_trial_, u_saved_;
   std::vector<Parameter, Eigen::aligned_allocator<Parameter>> p_;
   Linearizations lin_, lin_trial_;
-  States pi_;
-  std::vector<RowSides, Eigen::aligned_allocator<RowSides>> lam_;
+  mutable States pi_;
+  mutable std::vector<RowSides, Eigen::aligned_allocator<RowSides>> lam_;
   Input u_lo_, u_hi_;
   Input command_ = Input::Zero();
   std::vector<std::vector<Row>> rows_;  // per stage, fixed at set-up
@@ -1018,8 +1033,10 @@ class SqpSolver {
   bool box_current_ = false;  // the input box is that of the last BuildQp
   bool blocks_built_ = false;  // the stages' J'J blocks (kConstantResidualJacobian)
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
-  // A real-time step of which only u_0 is computed (Settle).
-  bool step_pending_ = false;
+  // A real-time step of which only u_0 is computed (Settle), and the time
+  // of the last one completed, for the next summary.
+  mutable bool step_pending_ = false;
+  mutable double deferred_time_ = 0.0;
   State pending_dx0_ = State::Zero(), pending_x0_ = State::Zero();
   double prepare_time_ = 0.0;
   OcpSummary summary_;

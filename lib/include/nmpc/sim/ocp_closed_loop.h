@@ -68,6 +68,8 @@ struct OcpLoopStep {
   State x;            // measured at t
   Input u;            // held over [t, t + dt)
   OcpSummary summary;
+  // The step's parameters, Prepare, Feedback (or Solve) and ShiftWarmStart;
+  // Feedback (or Solve) alone.
   double control_ms = 0.0, feedback_ms = 0.0;
   EIGEN_MAKE_ALIGNED_OPERATOR_NEW
 };
@@ -164,12 +166,15 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
     }
     rec.u = solver->command();
     const auto stop = Clock::now();
-    rec.control_ms = std::chrono::duration<double, std::milli>(stop - start).count();
+    // The shift (and what a real-time feedback left of its step) is the
+    // step's work too, done after the command is out.
+    solver->ShiftWarmStart();
+    const auto shifted = Clock::now();
+    rec.control_ms = std::chrono::duration<double, std::milli>(shifted - start).count();
     rec.feedback_ms = std::chrono::duration<double, std::milli>(stop - measured).count();
     control.push_back(rec.control_ms);
     feedback.push_back(rec.feedback_ms);
     if (IsFailure(rec.summary.status)) ++out.failures;
-    solver->ShiftWarmStart();
     if (!plant(x, rec.u, &next) || !next.allFinite()) {
       out.plant_failed = true;
       break;
