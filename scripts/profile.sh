@@ -34,10 +34,16 @@ trap 'rm -rf "$work"' EXIT
 # (nmpc_compare's loop calls Prepare, then Feedback); the others' Step (their
 # Feedback is the base class's call of Step). Callgrind toggles collection at
 # each entry of a matched function: a matched function calling another
-# matched one would turn it off, which none of these does.
+# matched one would turn it off. So the NMPCs' patterns name the controller
+# classes on the arm (GaussNewtonNmpc<nmpc::TwoLinkArm>, OcpNmpc<...>), not
+# OcpNmpc's solver (SqpSolver<...>::Prepare and ::Feedback, which it calls).
+# (The looser '*Nmpc<*::Prepare(*' matched something around the loop and
+# counted 80 instructions in all.)
+nmpc_prepare='*Nmpc<nmpc::TwoLinkArm>::Prepare(*'
+nmpc_feedback='*Nmpc<nmpc::TwoLinkArm>::Feedback(*'
 step_functions() {
   case $1 in
-    nmpc | nmpc_rti | gp_nmpc*) echo '*::Prepare(*' '*::Feedback(*' ;;
+    nmpc | nmpc_rti | gp_nmpc*) echo "$nmpc_prepare" "$nmpc_feedback" ;;
     *) echo '*::Step(*' ;;
   esac
 }
@@ -67,7 +73,7 @@ for scenario in paper torque_limited; do
     # shellcheck disable=SC2046  # the patterns are words
     whole=$(instructions "$c" "$scenario" $(step_functions "$c"))
     feedback=-
-    case $c in *_rti) feedback=$(instructions "$c" "$scenario" '*::Feedback(*') ;; esac
+    case $c in *_rti) feedback=$(instructions "$c" "$scenario" "$nmpc_feedback") ;; esac
     printf '%-12s %-16s %14s %14s\n' "$c" "$scenario" "$whole" "$feedback"
   done
 done
