@@ -131,7 +131,7 @@ int main(int argc, char** argv) {
     }
     for (int n : horizons) {
       const Timing t = Measure(solver, rti, limited, n, steps, passes);
-      std::printf("%s horizon %d: median %.1f us, feedback %.1f us, %.2f iterations, rmse_q1 %.9f\n",
+      std::printf("%s horizon %d: median %.1f us, feedback %.2f us, %.2f iterations, rmse_q1 %.9f\n",
                   one.c_str(), n, t.median_us, t.feedback_us, t.iterations, t.rmse_q1);
     }
     return 0;

@@ -240,6 +240,44 @@ TEST(SqpSolver, ConstantResidualJacobianGivesTheSameIterates) {
   }
 }
 
+// measure_time = false reads no clock: every time in the summary is 0, and
+// nothing else changes (converged solves with rows, then real-time steps).
+TEST(SqpSolver, WithoutTimingTheSameIteratesAndNoTimes) {
+  for (bool rti : {false, true}) {
+    SqpOptions untimed_options = Options(rti);
+    untimed_options.measure_time = false;
+    Solver timed(PendulumTracking{}, Rows(), Options(rti));
+    Solver untimed(PendulumTracking{}, Rows(), untimed_options);
+    Eigen::Vector2d x(-0.6, 0.3);
+    double timed_total = 0.0;
+    for (int step = 0; step < 15; ++step) {
+      for (Solver* s : {&timed, &untimed}) {
+        SetTarget(s, 0.5 + 0.03 * step);
+        if (rti) s->Prepare();
+      }
+      const OcpSummary& a = rti ? timed.Feedback(x) : timed.Solve(x);
+      const OcpSummary& b = rti ? untimed.Feedback(x) : untimed.Solve(x);
+      ASSERT_FALSE(IsFailure(a.status)) << rti << " " << step;
+      ASSERT_EQ(a.status, b.status) << rti << " " << step;
+      ASSERT_EQ(a.iterations, b.iterations) << rti << " " << step;
+      ASSERT_EQ(a.qp_iterations, b.qp_iterations) << rti << " " << step;
+      ASSERT_EQ(timed.command()[0], untimed.command()[0]) << rti << " " << step;
+      for (int k = 0; k <= kN; ++k) ASSERT_EQ(timed.state(k), untimed.state(k)) << step << " " << k;
+      EXPECT_EQ(b.total_time, 0.0);
+      EXPECT_EQ(b.linearization_time, 0.0);
+      EXPECT_EQ(b.qp_time, 0.0);
+      EXPECT_EQ(b.line_search_time, 0.0);
+      timed_total += a.total_time;
+      Eigen::Vector2d next;
+      ASSERT_TRUE(timed.problem().Dynamics(x.data(), timed.command().data(), nullptr, next.data()));
+      x = next;
+      timed.ShiftWarmStart();
+      untimed.ShiftWarmStart();
+    }
+    EXPECT_GT(timed_total, 0.0) << "the timed solver should have measured its steps";
+  }
+}
+
 TEST(SqpSolver, WarmStartAfterShiftTakesFewerIterations) {
   Solver s(PendulumTracking{}, Rows(), Options());
   SetTarget(&s, 0.8);

@@ -15,6 +15,11 @@ SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
   // iterations a step at horizon 80, the same at 10 (nmpc_horizon_bench).
   s.warm_start = SqpOptions::WarmStart::kShift;
   s.condensing = o.condensed_qp;
+  // StepSummary has no times (the closed loop times each step from
+  // outside): no clock in the step, which is about 0.06 us of the 0.16 us
+  // real-time feedback at horizon 10 (docs/ocp.md). solver().summary()'s
+  // times are 0.
+  s.measure_time = false;
   return s;
 }
 

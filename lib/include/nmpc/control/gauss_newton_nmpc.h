@@ -75,18 +75,23 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   // kCondensed is this class (single shooting, a dense Gauss-Newton system:
   // its work grows with the cube of the horizon); kMultipleShooting is
   // OcpNmpc (control/ocp_nmpc.h: the OCP layer's SQP on a Riccati
-  // recursion, linear in the horizon); kAuto takes the condensed one below
-  // horizon 20, where it measured faster (nmpc_horizon_bench, docs/ocp.md).
-  // The two give the same closed loop to 6 digits.
+  // recursion, linear in the horizon); kAuto takes OcpNmpc from horizon 20
+  // on, and for the real-time iteration without a GP from horizon 10 on,
+  // the condensed one below, where each measured faster on the arm
+  // (nmpc_horizon_bench and callgrind, docs/ocp.md). The two give the same
+  // closed loop to 6 digits.
   enum class Transcription { kAuto, kCondensed, kMultipleShooting };
   Transcription transcription = Transcription::kAuto;
   // OcpNmpc only: condense each of its QPs (SqpOptions::condensing: the
   // same steps, the dense QP in the inputs instead of the Riccati
   // recursion). Default false.
   bool condensed_qp = false;
-  bool UsesMultipleShooting() const {
-    return transcription == Transcription::kMultipleShooting ||
-           (transcription == Transcription::kAuto && horizon >= 20);
+  // with_gp: the controller carries a GP forward correction (gp_nmpc*).
+  bool UsesMultipleShooting(bool with_gp) const {
+    if (transcription != Transcription::kAuto) {
+      return transcription == Transcription::kMultipleShooting;
+    }
+    return horizon >= 20 || (real_time_iteration && !with_gp && horizon >= 10);
   }
 
   bool IsValid(int joints, std::string* why) const;

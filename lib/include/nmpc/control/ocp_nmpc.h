@@ -64,7 +64,8 @@ class OcpNmpc : public Controller<Model> {
     solver_.Reset();
   }
   // The solver (its plan between real-time steps is the last step's,
-  // unshifted: the shift runs in the next Prepare).
+  // unshifted: the shift runs in the next Prepare; its summary's times are
+  // 0, SqpOptions::measure_time false).
   const Solver& solver() const { return solver_; }
   const Joints& integral_state() const { return zeta_; }
 

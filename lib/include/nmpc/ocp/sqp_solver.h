@@ -130,6 +130,12 @@ struct SqpOptions {
   // small products per stage after the command is known, and the step over
   // the whole horizon before Feedback returns; off, they are 0).
   bool rti_residuals = false;
+  // Time the phases into the summary (OcpSummary's *_time). Each reading of
+  // the clock costs about 20 ns on this project's machine, against about
+  // 100 ns for the whole real-time feedback without rows (three readings:
+  // 0.16 against 0.10 us, docs/ocp.md); false reads no clock and leaves
+  // the times 0. Default true.
+  bool measure_time = true;
   // The command after a failed solve: if set and it returns true with a
   // finite input u[0 .. kNu), that input (clipped to the input bounds);
   // otherwise the warm start's first input (the previous plan shifted),
@@ -326,7 +332,7 @@ class SqpSolver {
       Prepare();
       return Feedback(x0);
     }
-    const auto start = Clock::now();
+    const auto start = Now();
     summary_ = OcpSummary();
     elastic_used_ = false;
     if (!BeginSolve(x0)) return Finish(start);
@@ -334,7 +340,7 @@ class SqpSolver {
     // the QP's dx_0 = x0 - x_0 embeds the measurement, and the linearised
     // dynamics carry it along the whole trajectory in the first step.
     summary_.status = Status::kMaxIterations;
-    const auto t_lin = Clock::now();
+    const auto t_lin = Now();
     ++summary_.evaluations;
     if (!Linearize(x_, u_, &lin_)) {
       summary_.linearization_time += Seconds(t_lin);
@@ -367,7 +373,7 @@ class SqpSolver {
         }
       }
       // QP at the current linearisation.
-      const auto t_qp = Clock::now();
+      const auto t_qp = Now();
       BuildQp(lin_, x0);
       const RiccatiQpInfo qi = SolveQp();
       summary_.qp_iterations += qi.iterations;
@@ -406,7 +412,7 @@ class SqpSolver {
       // predicting a decrease) the cost decreases by Armijo's condition, or
       // theta or the cost decreases by a fraction of theta.
       const bool cost_step = m0.infeasibility <= theta_min && pred > 0.0;
-      const auto t_ls = Clock::now();
+      const auto t_ls = Now();
       double alpha = 1.0;
       bool accepted = false;
       for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
@@ -454,7 +460,7 @@ class SqpSolver {
   // no inequality rows, factorise the QP. Needs the parameters of this step.
   void Prepare() {
     Settle();
-    const auto start = Clock::now();
+    const auto start = Now();
     prepared_ = false;
     prepare_time_ = TakeDeferredTime();
     // Nothing to linearise about before the first measurement: Feedback
@@ -478,7 +484,7 @@ class SqpSolver {
   // Real-time iteration, feedback: the QP step from the measured x0.
   const OcpSummary& Feedback(const State& x0) {
     Settle();
-    const auto start = Clock::now();
+    const auto start = Now();
     summary_ = OcpSummary();
     elastic_used_ = false;
     summary_.iterations = 1;
@@ -488,7 +494,7 @@ class SqpSolver {
       // linearise at the measurement now.
       if (!BeginSolve(x0)) return Finish(start);
       x_[0] = x0;
-      const auto t = Clock::now();
+      const auto t = Now();
       ++summary_.evaluations;
       if (!Linearize(x_, u_, &lin_)) {
         return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
@@ -504,7 +510,7 @@ class SqpSolver {
       if (!x0.allFinite()) return Fail(Status::kInvalidInput, "non-finite state", start);
     }
     prepared_ = false;
-    const auto t_qp = Clock::now();
+    const auto t_qp = Now();
     const State dx0 = x0 - x_[0];
     if (!has_rows_) {
       summary_.qp_iterations = 1;
@@ -546,7 +552,12 @@ class SqpSolver {
 
  private:
   using Clock = std::chrono::steady_clock;
-  static double Seconds(Clock::time_point since) {
+  // The clock, or nothing when the options say not to measure time.
+  Clock::time_point Now() const {
+    return options_.measure_time ? Clock::now() : Clock::time_point();
+  }
+  double Seconds(Clock::time_point since) const {
+    if (!options_.measure_time) return 0.0;
     return std::chrono::duration<double>(Clock::now() - since).count();
   }
 
@@ -942,7 +953,7 @@ class SqpSolver {
   // in the next summary (TakeDeferredTime).
   void Settle() const {
     if (!step_pending_) return;
-    const auto start = Clock::now();
+    const auto start = Now();
     step_pending_ = false;
     qp_.Expand(pending_dx0_);
     CopyMultipliers();
