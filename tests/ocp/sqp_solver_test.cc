@@ -5,6 +5,7 @@
 // and each failure mapped to a status and a safe command.
 #include "nmpc/ocp/sqp_solver.h"
 
+#include <algorithm>
 #include <cmath>
 #include <vector>
 
@@ -79,9 +80,13 @@ std::vector<double> Variables(const Solver& s) {
   return w;
 }
 
-TEST(SqpSolver, SolutionSatisfiesKktByDifferences) {
+class SqpShooting : public ::testing::TestWithParam<SqpOptions::Shooting> {};
+
+TEST_P(SqpShooting, SolutionSatisfiesKktByDifferences) {
   const PendulumTracking problem;
-  Solver s(problem, Rows(), Options());
+  SqpOptions o = Options();
+  o.shooting = GetParam();
+  Solver s(problem, Rows(), o);
   SetTarget(&s, 1.2);  // a swing up from hanging (-pi/2) against the rate bound
   const Eigen::Vector2d x0(-M_PI / 2, 0.0);
   const OcpSummary& sum = s.Solve(x0);
@@ -116,6 +121,58 @@ TEST(SqpSolver, SolutionSatisfiesKktByDifferences) {
   for (int k = 0; k <= kN; ++k) {
     EXPECT_GE(s.inequality_multipliers(k).minCoeff(), -1e-9);
   }
+}
+
+INSTANTIATE_TEST_SUITE_P(SqpSolver, SqpShooting,
+                         ::testing::Values(SqpOptions::Shooting::kMultiple,
+                                           SqpOptions::Shooting::kSingle));
+
+// Single shooting: every iterate's states are the simulation of its inputs
+// from x0, so the infeasibility at each iterate (the log's record: |x0 -
+// x_0|_1 + defects + hard violations, with only an input box here) is 0 to
+// the bit, where multiple shooting's iterates have defects; both reach the
+// same solution, over a closed loop with shifts, and a functor that fails
+// on the simulated trajectory is a model failure.
+TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
+  const PendulumTracking problem;
+  OcpConstraints<PendulumTracking> box;
+  box.BoundInput(0, -8.0, 8.0);
+  std::vector<double> single_theta, multiple_theta;
+  SqpOptions so = Options(), mo = Options();
+  so.shooting = SqpOptions::Shooting::kSingle;
+  so.log = [&](const SqpIteration& r) { single_theta.push_back(r.infeasibility); };
+  mo.log = [&](const SqpIteration& r) { multiple_theta.push_back(r.infeasibility); };
+  Solver single(problem, box, so), multiple(problem, box, mo);
+  Eigen::Vector2d x(-M_PI / 2, 0.0);
+  for (int step = 0; step < 10; ++step) {
+    for (Solver* s : {&single, &multiple}) SetTarget(s, 1.0 + 0.05 * step);
+    ASSERT_EQ(single.Solve(x).status, Status::kConverged) << step;
+    ASSERT_EQ(multiple.Solve(x).status, Status::kConverged) << step;
+    EXPECT_NEAR(single.command()[0], multiple.command()[0], 1e-7) << step;
+    for (int k = 1; k <= kN; ++k) {
+      EXPECT_LT((single.state(k) - multiple.state(k)).lpNorm<Eigen::Infinity>(), 1e-7) << step;
+    }
+    Eigen::Vector2d next;
+    ASSERT_TRUE(problem.Dynamics(x.data(), single.command().data(), nullptr, next.data()));
+    x = next + Eigen::Vector2d(0.01, -0.02);  // a plant a little off the model
+    single.ShiftWarmStart();
+    multiple.ShiftWarmStart();
+  }
+  ASSERT_FALSE(single_theta.empty());
+  for (double t : single_theta) EXPECT_EQ(t, 0.0);
+  EXPECT_GT(*std::max_element(multiple_theta.begin(), multiple_theta.end()), 1e-6)
+      << "multiple shooting's iterates should have had defects";
+  // The pendulum's functors fail above q = 2 (fail_above): a start below it
+  // whose inputs drive the simulation there fails as a model failure.
+  PendulumTracking failing;
+  failing.fail_above = true;
+  Solver s(failing, box, so);
+  SetTarget(&s, 0.5);
+  s.SetInitialGuess(Eigen::Matrix<double, 1, 1>(8.0));
+  const OcpSummary& r = s.Solve(Eigen::Vector2d(1.9, 3.0));
+  EXPECT_EQ(r.status, Status::kModelFailure) << r.BriefReport();
+  EXPECT_TRUE(s.command().allFinite());
+  EXPECT_LE(std::abs(s.command()[0]), 8.0);
 }
 
 TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {

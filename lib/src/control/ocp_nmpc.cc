@@ -11,12 +11,22 @@ SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
   s.armijo = o.armijo;
   s.cost_resolution = o.cost_resolution;
   s.real_time_iteration = o.real_time_iteration;
-  // The shifted states (not re-simulated): measured 3.0 against 3.9
-  // iterations a step at horizon 80, the same at 10 (nmpc_horizon_bench).
+  // Converged solves by single shooting up to horizon 40 (every iterate's
+  // states simulated from the measured state: no iteration to close the
+  // defects that multiple shooting's first step leaves), by multiple
+  // shooting beyond. Instructions over the first 200 steps (callgrind on
+  // nmpc_horizon_bench --one riccati,converged,..., docs/ocp.md), single
+  // against multiple: paper 62.7 / 66.3 M at horizon 10, 124 / 142 M at 20,
+  // 247 / 266 M at 40, 513 / 496 M at 80; torque-limited 79.9 / 85.0,
+  // 258 / 375, 587 / 700, 1379 / 1374 M. The real-time iteration keeps its
+  // states (SqpOptions::shooting).
+  s.shooting = o.horizon <= 40 ? SqpOptions::Shooting::kSingle : SqpOptions::Shooting::kMultiple;
+  // (Multiple shooting's warm start: the shifted states, not re-simulated:
+  // measured 3.0 against 3.9 iterations a step at horizon 80.)
   s.warm_start = SqpOptions::WarmStart::kShift;
   s.condensing = o.condensed_qp;
   // StepSummary has no times (the closed loop times each step from
-  // outside): no clock in the step, which is about 0.06 us of the 0.16 us
+  // outside): no clock in the step, which is about 0.08 us of the 0.18 us
   // real-time feedback at horizon 10 (docs/ocp.md). solver().summary()'s
   // times are 0.
   s.measure_time = false;

@@ -104,6 +104,20 @@ struct SqpOptions {
   // kShift; an unstable open loop over a long horizon makes kSimulate's
   // start worse still. The real-time iteration always keeps the states.
   enum class WarmStart { kShift, kSimulate } warm_start = WarmStart::kShift;
+  // What a converged solve's iterates are. kMultiple (default): multiple
+  // shooting, the states variables of their own; the QP's step moves them,
+  // and the defects x_{k+1} - f(x_k, u_k) close as the SQP converges.
+  // kSingle: single shooting on the same stages; every iterate's states are
+  // the simulation of its inputs from the measured x0, written as each stage
+  // is linearised (no evaluation more), so every iterate is dynamically
+  // feasible; each QP is still solved over the stages (dx_0 = 0), and
+  // warm_start is then irrelevant. Single shooting needs no iteration to
+  // close the defects that multiple shooting's first step leaves (the
+  // paper's arm at horizon 10: 3.00 against 3.12 iterations a step), and
+  // suffers where the open loop is unstable over a long horizon (docs/ocp.md).
+  // The real-time iteration always keeps the states (it linearises before
+  // x0 is known).
+  enum class Shooting { kMultiple, kSingle } shooting = Shooting::kMultiple;
   RiccatiQpOptions qp;
   // The QP method when the only inequalities are hard input bounds:
   // projected Newton on the Riccati recursion (riccati_qp.h SolveInputBox:
@@ -193,6 +207,8 @@ class SqpSolver {
         n_(options.horizon),
         qp_(options.horizon) {
     if (options_.condensing) qp_.EnableCondensing();
+    single_shooting_ =
+        options_.shooting == SqpOptions::Shooting::kSingle && !options_.real_time_iteration;
     x_.assign(n_ + 1, State::Zero());
     u_.assign(n_, Input::Zero());
     x_trial_ = x_;
@@ -311,6 +327,15 @@ class SqpSolver {
   // one more step of the dynamics (repeated if that fails).
   void ShiftWarmStart() {
     Settle();
+    if (single_shooting_) {
+      // The next solve simulates the states from its x0: the shifted ones
+      // (x_N kept) are only the plan shown until then.
+      for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
+      for (int k = 0; k < n_; ++k) x_[k] = x_[k + 1];
+      for (int k = 0; k < n_; ++k) pi_[k] = pi_[k + 1];
+      prepared_ = false;
+      return;
+    }
     State x0_next;
     const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
     for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
@@ -342,7 +367,7 @@ class SqpSolver {
     summary_.status = Status::kMaxIterations;
     const auto t_lin = Now();
     ++summary_.evaluations;
-    if (!Linearize(x_, u_, &lin_)) {
+    if (!Linearize(&x_, u_, &lin_, single_shooting_)) {
       summary_.linearization_time += Seconds(t_lin);
       return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
     }
@@ -420,7 +445,7 @@ class SqpSolver {
         u_trial_ = u_;
         Apply(alpha, &x_trial_, &u_trial_);
         ++summary_.evaluations;
-        if (!Linearize(x_trial_, u_trial_, &lin_trial_)) continue;
+        if (!Linearize(&x_trial_, u_trial_, &lin_trial_, single_shooting_)) continue;
         const Merit mt = MeritOf(lin_trial_, x_trial_, u_trial_, x0);
         // A few ulps of slack so that rounding alone never rejects a step.
         const double slack = 8.0 * std::numeric_limits<double>::epsilon() * std::abs(phi0);
@@ -466,7 +491,7 @@ class SqpSolver {
     // Nothing to linearise about before the first measurement: Feedback
     // then linearises at it.
     if (!has_guess_ || rollout_pending_ || !ParametersFinite()) return;
-    if (!Linearize(x_, u_, &lin_)) return;
+    if (!Linearize(&x_, u_, &lin_, false)) return;
     BuildQp(lin_, x_[0]);
     if (!has_rows_) {
       if (!qp_.Factorize(options_.qp)) return;
@@ -496,7 +521,7 @@ class SqpSolver {
       x_[0] = x0;
       const auto t = Now();
       ++summary_.evaluations;
-      if (!Linearize(x_, u_, &lin_)) {
+      if (!Linearize(&x_, u_, &lin_, false)) {
         return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
       }
       BuildQp(lin_, x0);
@@ -683,13 +708,17 @@ class SqpSolver {
     return std::max({0.0, b.enforced_lo() - g, g - b.enforced_hi()});
   }
 
-  bool Linearize(const States& x, const Inputs& u, Linearizations* lin) {
+  // simulate (single shooting): x_{k+1} = f(x_k, u_k) from x_0 on, each set
+  // once its stage is evaluated; otherwise x is only read.
+  bool Linearize(States* xs, const Inputs& u, Linearizations* lin, bool simulate) {
+    States& x = *xs;
     for (int k = 0; k < n_; ++k) {
       Linearization& l = (*lin)[k];
       if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, &l.A, &l.B, &l.Jx,
                           &l.Ju, &l.Hx, &l.Hu)) {
         return false;
       }
+      if (simulate) x[k + 1] = l.f;
     }
     Linearization& l = (*lin)[n_];
     return eval_.EvaluateTerminal(x[n_], ParameterData(n_), &l.rN, &l.hN, &l.JxN, &l.HxN);
@@ -934,6 +963,13 @@ class SqpSolver {
       return false;
     }
     SaveWarmStart();
+    if (single_shooting_) {
+      // The first linearisation simulates the states.
+      x_[0] = x0;
+      has_guess_ = true;
+      rollout_pending_ = false;
+      return true;
+    }
     const bool simulate = !options_.real_time_iteration && options_.warm_start == SqpOptions::WarmStart::kSimulate;
     if (!has_guess_ || rollout_pending_ || simulate) {
       x_[0] = x0;
@@ -1022,6 +1058,7 @@ class SqpSolver {
   }
 
   SqpOptions options_;
+  bool single_shooting_ = false;  // options_.shooting kSingle, converged
   OcpConstraints<Problem> constraints_;
   Evaluator eval_;
   int n_;
