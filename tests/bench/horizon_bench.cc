@@ -76,14 +76,13 @@ Timing Measure(Solver solver, bool rti, bool limited, int horizon, int steps, in
 
 // "SOLVER,MODE,SCENARIO" of --one; false when a word is unknown.
 bool ParseOne(const std::string& spec, Solver* solver, bool* rti, bool* limited) {
-  if (std::count(spec.begin(), spec.end(), ',') != 2) return false;  // "a,b,c," too
+  // Exactly two commas (so "a,b,c," too is refused), then three words.
+  if (std::count(spec.begin(), spec.end(), ',') != 2) return false;
   std::stringstream ss(spec);
   std::string w[3];
   for (std::string& x : w) {
     if (!std::getline(ss, x, ',')) return false;
   }
-  std::string rest;
-  if (std::getline(ss, rest)) return false;
   if (w[0] == "condensed") *solver = Solver::kCondensed;
   else if (w[0] == "riccati") *solver = Solver::kRiccati;
   else if (w[0] == "condensed_qp") *solver = Solver::kCondensedQp;
