@@ -1,7 +1,8 @@
 // How the paper's NMPC step grows with the horizon: the condensed
 // single-shooting GaussNewtonNmpc (dense Gauss-Newton system, its work cubic
-// in the horizon) against the OCP layer's multiple-shooting SQP (OcpNmpc)
-// with its QPs by the Riccati recursion (linear) or condensed (the dense QP
+// in the horizon) against the OCP layer's SQP on the stages (OcpNmpc: single
+// shooting converged up to horizon 40, else multiple shooting) with its QPs
+// by the Riccati recursion (linear) or condensed (the dense QP
 // in the inputs, cubic), converged and real-time iteration,
 // without and with the torque limits. Paper scenario at delta = 0.1, 1000
 // closed-loop steps per run; medians per step (and of the real-time

@@ -81,11 +81,13 @@ class ShiftAtOnce : public Controller<TwoLinkArm> {
  public:
   using Solver = SqpSolver<TrackingProblem<TwoLinkArm>>;
   ShiftAtOnce(const TwoLinkArm& nominal, const GaussNewtonNmpcOptions& o)
+      : ShiftAtOnce(nominal, o, TrackingSqpOptions(o)) {}
+  ShiftAtOnce(const TwoLinkArm& nominal, const GaussNewtonNmpcOptions& o, const SqpOptions& s)
       : nominal_(nominal),
         o_(o),
         limit_(TorqueLimitOrInfinity<2>(o.torque_limit)),
         solver_(TrackingProblem<TwoLinkArm>(nominal, o.discretization, o.weights),
-                TrackingTorqueBounds<TwoLinkArm>(o.torque_limit), TrackingSqpOptions(o)) {}
+                TrackingTorqueBounds<TwoLinkArm>(o.torque_limit), s) {}
   int horizon() const override { return o_.horizon; }
   void Reset() override {}
   StepSummary Step(const State& x, const ReferencePreview<TwoLinkArm>& preview,
@@ -114,6 +116,22 @@ class ShiftAtOnce : public Controller<TwoLinkArm> {
   bool first_ = true;
 };
 
+// OcpNmpc's converged solves are single shooting at horizon 10
+// (TrackingSqpOptions); multiple shooting, which it uses beyond horizon 40,
+// reaches the same figures of the two independent solvers at this horizon.
+TEST(OcpNmpc, ConvergedMultipleShootingMatchesTwoIndependentSolvers) {
+  testing::ExpectIndependentFigures(
+      [](const TwoLinkArm& nominal, const Eigen::VectorXd& limit) {
+        GaussNewtonNmpcOptions o;
+        o.torque_limit = limit;
+        SqpOptions s = TrackingSqpOptions(o);
+        EXPECT_EQ(s.shooting, SqpOptions::Shooting::kSingle);
+        s.shooting = SqpOptions::Shooting::kMultiple;
+        return std::make_unique<ShiftAtOnce>(nominal, o, s);
+      },
+      "SqpSolver by multiple shooting");
+}
+
 TEST(OcpNmpc, RealTimeIterationEqualsTheSolverShiftedAtOnce) {
   for (const char* scenario : {"paper", "torque_limited"}) {
     GaussNewtonNmpcOptions o;
@@ -131,9 +149,9 @@ TEST(OcpNmpc, RealTimeIterationEqualsTheSolverShiftedAtOnce) {
   }
 }
 
-// With a learned forward correction (small GPs), the multiple-shooting
-// transcription and the condensed GaussNewtonNmpc converge to the same
-// optimum each step: the same closed loop.
+// With a learned forward correction (small GPs), OcpNmpc (single shooting
+// on the stages at this horizon) and the condensed GaussNewtonNmpc converge
+// to the same optimum each step: the same closed loop.
 TEST(OcpNmpc, GpNmpcEqualsTheCondensedSolver) {
   const TwoLinkArm nominal(TwoLinkArmParameters().Scaled(0.2));
   ExcitationOptions e;

@@ -155,8 +155,14 @@ TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
     Eigen::Vector2d next;
     ASSERT_TRUE(problem.Dynamics(x.data(), single.command().data(), nullptr, next.data()));
     x = next + Eigen::Vector2d(0.01, -0.02);  // a plant a little off the model
+    std::vector<double> before(kN);
+    for (int k = 0; k < kN; ++k) before[k] = single.input(k)[0];
     single.ShiftWarmStart();
     multiple.ShiftWarmStart();
+    // The single-shooting shift moves the inputs as multiple shooting's.
+    for (int k = 0; k < kN; ++k) {
+      EXPECT_EQ(single.input(k)[0], before[std::min(k + 1, kN - 1)]) << step << " " << k;
+    }
   }
   ASSERT_FALSE(single_theta.empty());
   for (double t : single_theta) EXPECT_EQ(t, 0.0);
@@ -173,6 +179,27 @@ TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
   EXPECT_EQ(r.status, Status::kModelFailure) << r.BriefReport();
   EXPECT_TRUE(s.command().allFinite());
   EXPECT_LE(std::abs(s.command()[0]), 8.0);
+  for (int k = 0; k < kN; ++k) EXPECT_EQ(s.input(k)[0], 8.0) << "the guess, restored";
+  // The real-time iteration ignores the option: the same steps to the bit.
+  SqpOptions rs = Options(/*rti=*/true), rm = Options(/*rti=*/true);
+  rs.shooting = SqpOptions::Shooting::kSingle;
+  Solver rti_single(problem, box, rs), rti_multiple(problem, box, rm);
+  Eigen::Vector2d xr(-0.4, 0.2);
+  for (int step = 0; step < 10; ++step) {
+    for (Solver* t : {&rti_single, &rti_multiple}) {
+      SetTarget(t, 0.5);
+      t->Prepare();
+    }
+    ASSERT_FALSE(IsFailure(rti_single.Feedback(xr).status)) << step;
+    ASSERT_FALSE(IsFailure(rti_multiple.Feedback(xr).status)) << step;
+    ASSERT_EQ(rti_single.command()[0], rti_multiple.command()[0]) << step;
+    for (int k = 0; k <= kN; ++k) ASSERT_EQ(rti_single.state(k), rti_multiple.state(k)) << step;
+    Eigen::Vector2d next;
+    ASSERT_TRUE(problem.Dynamics(xr.data(), rti_single.command().data(), nullptr, next.data()));
+    xr = next;
+    rti_single.ShiftWarmStart();
+    rti_multiple.ShiftWarmStart();
+  }
 }
 
 TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {
@@ -300,11 +327,15 @@ TEST(SqpSolver, ConstantResidualJacobianGivesTheSameIterates) {
 // measure_time = false reads no clock: every time in the summary is 0, and
 // nothing else changes (converged solves with rows, then real-time steps).
 TEST(SqpSolver, WithoutTimingTheSameIteratesAndNoTimes) {
-  for (bool rti : {false, true}) {
+  // Without rows the real-time feedback defers its step (Settle, timed too).
+  for (int variant = 0; variant < 3; ++variant) {
+    const bool rti = variant > 0;
+    const OcpConstraints<PendulumTracking> rows =
+        variant == 2 ? OcpConstraints<PendulumTracking>() : Rows();
     SqpOptions untimed_options = Options(rti);
     untimed_options.measure_time = false;
-    Solver timed(PendulumTracking{}, Rows(), Options(rti));
-    Solver untimed(PendulumTracking{}, Rows(), untimed_options);
+    Solver timed(PendulumTracking{}, rows, Options(rti));
+    Solver untimed(PendulumTracking{}, rows, untimed_options);
     Eigen::Vector2d x(-0.6, 0.3);
     double timed_total = 0.0;
     for (int step = 0; step < 15; ++step) {
@@ -378,6 +409,19 @@ TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
     EXPECT_EQ(r.status, Status::kModelFailure);
     EXPECT_TRUE(s.command().allFinite());
     EXPECT_LE(std::abs(s.command()[0]), 8.0);
+    // The fallback is called with the measured state, not the warm start's.
+    SqpOptions o = Options();
+    Eigen::Vector2d seen(NAN, NAN);
+    o.fallback = [&seen](const double* x, double* u) {
+      seen << x[0], x[1];
+      u[0] = -1.0;
+      return true;
+    };
+    Solver f(p, Rows(), o);
+    SetTarget(&f, 0.5);
+    EXPECT_EQ(f.Solve(Eigen::Vector2d(2.5, 0.25)).status, Status::kModelFailure);
+    EXPECT_EQ(seen, Eigen::Vector2d(2.5, 0.25));
+    EXPECT_EQ(f.command()[0], -1.0);
   }
   {  // a hard rate bound the start violates beyond what the input can fix
     OcpConstraints<PendulumTracking> c = Rows();

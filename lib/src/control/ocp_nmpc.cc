@@ -20,13 +20,14 @@ SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
   // 247 / 266 M at 40, 513 / 496 M at 80; torque-limited 79.9 / 85.0,
   // 258 / 375, 587 / 700, 1379 / 1374 M. The real-time iteration keeps its
   // states (SqpOptions::shooting).
-  s.shooting = o.horizon <= 40 ? SqpOptions::Shooting::kSingle : SqpOptions::Shooting::kMultiple;
+  s.shooting = !o.real_time_iteration && o.horizon <= 40 ? SqpOptions::Shooting::kSingle
+                                                         : SqpOptions::Shooting::kMultiple;
   // (Multiple shooting's warm start: the shifted states, not re-simulated:
   // measured 3.0 against 3.9 iterations a step at horizon 80.)
   s.warm_start = SqpOptions::WarmStart::kShift;
   s.condensing = o.condensed_qp;
   // StepSummary has no times (the closed loop times each step from
-  // outside): no clock in the step, which is about 0.08 us of the 0.18 us
+  // outside): no clock in the step, which was about 0.1 us of the 0.19 us
   // real-time feedback at horizon 10 (docs/ocp.md). solver().summary()'s
   // times are 0.
   s.measure_time = false;

@@ -1,7 +1,9 @@
 // The paper's NMPC (section IV-A) and GP-NMPC (V-B) as instances of the
 // general optimal-control layer: TrackingProblem (tracking_problem.h)
-// solved by the multiple-shooting Gauss-Newton SQP (ocp/sqp_solver.h),
-// converged or as a real-time iteration, behind the manipulator Controller
+// solved by the Gauss-Newton SQP on its stages (ocp/sqp_solver.h: the
+// converged solves by single shooting up to horizon 40, otherwise multiple
+// shooting; TrackingSqpOptions), converged or as a real-time iteration,
+// behind the manipulator Controller
 // interface. Options are GaussNewtonNmpc's (the paper's tuning); torque
 // limits become input bounds of the QP.
 //

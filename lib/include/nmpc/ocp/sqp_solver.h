@@ -1,4 +1,5 @@
-// Gauss-Newton SQP over multiple shooting for the optimal-control problem of
+// Gauss-Newton SQP over multiple shooting (or single shooting on the same
+// stages: SqpOptions::shooting) for the optimal-control problem of
 // problem.h, its QPs solved by a Riccati recursion (riccati_qp.h), so that
 // the work per iteration grows linearly with the horizon.
 //
@@ -111,9 +112,12 @@ struct SqpOptions {
   // the simulation of its inputs from the measured x0, written as each stage
   // is linearised (no evaluation more), so every iterate is dynamically
   // feasible; each QP is still solved over the stages (dx_0 = 0), and
-  // warm_start is then irrelevant. Single shooting needs no iteration to
-  // close the defects that multiple shooting's first step leaves (the
-  // paper's arm at horizon 10: 3.00 against 3.12 iterations a step), and
+  // warm_start and a guess's states are then unused. A solve that stops on a
+  // small step takes it without a new linearisation: the plan's states are
+  // then the QP step's (defects second order in it). Single shooting needs
+  // no iteration to close the defects that multiple shooting's first step
+  // leaves (the paper's arm at horizon 10, 1000 steps: 2.98 against 3.02
+  // iterations a step, 2.66 against 3.00 with its torque limits), and
   // suffers where the open loop is unstable over a long horizon (docs/ocp.md).
   // The real-time iteration always keeps the states (it linearises before
   // x0 is known).
@@ -146,9 +150,9 @@ struct SqpOptions {
   bool rti_residuals = false;
   // Time the phases into the summary (OcpSummary's *_time). Each reading of
   // the clock costs about 20 ns on this project's machine, against about
-  // 100 ns for the whole real-time feedback without rows (three readings:
-  // 0.16 against 0.10 us, docs/ocp.md); false reads no clock and leaves
-  // the times 0. Default true.
+  // 100 ns for the whole real-time feedback without rows, which reads it
+  // four times (0.19 against 0.09 us at horizon 10, docs/ocp.md); false
+  // reads no clock and leaves the times 0. Default true.
   bool measure_time = true;
   // The command after a failed solve: if set and it returns true with a
   // finite input u[0 .. kNu), that input (clipped to the input bounds);
@@ -263,8 +267,8 @@ class SqpSolver {
   }
   const Parameter& parameter(int k) const { return p_[k]; }
 
-  // A user's initial guess: x_0 .. x_N and u_0 .. u_{N-1}. Throws
-  // std::invalid_argument on wrong sizes.
+  // A user's initial guess: x_0 .. x_N and u_0 .. u_{N-1} (single shooting
+  // uses the inputs only). Throws std::invalid_argument on wrong sizes.
   void SetInitialGuess(const std::vector<State>& x, const std::vector<Input>& u) {
     Settle();
     if (static_cast<int>(x.size()) != n_ + 1 || static_cast<int>(u.size()) != n_) {
@@ -324,7 +328,9 @@ class SqpSolver {
   // Shifts the solution by one interval for the next control step: u_k <-
   // u_{k+1} (last repeated), x_k <- x_{k+1} for k >= 1, x_0 <- f(x_0, u_0, p_0)
   // (the state predicted from this step's measurement and command), x_N by
-  // one more step of the dynamics (repeated if that fails).
+  // one more step of the dynamics (repeated if that fails). Single shooting
+  // (converged) simulates nothing: x_k <- x_{k+1} for k < N, x_N kept, since
+  // the next solve simulates the states from its x0 anyway.
   void ShiftWarmStart() {
     Settle();
     if (single_shooting_) {
@@ -360,10 +366,13 @@ class SqpSolver {
     const auto start = Now();
     summary_ = OcpSummary();
     elastic_used_ = false;
-    if (!BeginSolve(x0)) return Finish(start);
-    // x_0 stays the warm start's (the state predicted at the last step):
-    // the QP's dx_0 = x0 - x_0 embeds the measurement, and the linearised
-    // dynamics carry it along the whole trajectory in the first step.
+    x_measured_ = x0;
+    if (!BeginSolve(x0, single_shooting_)) return Finish(start);
+    // Multiple shooting: x_0 stays the warm start's (the state predicted at
+    // the last step): the QP's dx_0 = x0 - x_0 embeds the measurement, and
+    // the linearised dynamics carry it along the whole trajectory in the
+    // first step. Single shooting: x_0 = x0, and the first linearisation
+    // simulates the states from it.
     summary_.status = Status::kMaxIterations;
     const auto t_lin = Now();
     ++summary_.evaluations;
@@ -510,6 +519,7 @@ class SqpSolver {
   const OcpSummary& Feedback(const State& x0) {
     Settle();
     const auto start = Now();
+    x_measured_ = x0;
     summary_ = OcpSummary();
     elastic_used_ = false;
     summary_.iterations = 1;
@@ -517,7 +527,7 @@ class SqpSolver {
     if (!prepared_) {
       // Nothing prepared (first step, or the preparation failed):
       // linearise at the measurement now.
-      if (!BeginSolve(x0)) return Finish(start);
+      if (!BeginSolve(x0, false)) return Finish(start);
       x_[0] = x0;
       const auto t = Now();
       ++summary_.evaluations;
@@ -953,7 +963,9 @@ class SqpSolver {
 
   // Input checks and the starting plan (states by simulation when there is
   // no guess). False: the summary holds the failure, the command is safe.
-  bool BeginSolve(const State& x0) {
+  // simulated_by_linearisation: the caller's first Linearize simulates the
+  // states (converged single shooting), so only x_0 = x0 is set here.
+  bool BeginSolve(const State& x0, bool simulated_by_linearisation) {
     if (!x0.allFinite()) {
       SetFailure(Status::kInvalidInput, "non-finite state", x0);
       return false;
@@ -963,8 +975,7 @@ class SqpSolver {
       return false;
     }
     SaveWarmStart();
-    if (single_shooting_) {
-      // The first linearisation simulates the states.
+    if (simulated_by_linearisation) {
       x_[0] = x0;
       has_guess_ = true;
       rollout_pending_ = false;
@@ -1028,7 +1039,7 @@ class SqpSolver {
     // starts from something sane.
     x_ = x_saved_;
     u_ = u_saved_;
-    SetFailure(status, why, x_[0]);
+    SetFailure(status, why, x_measured_);  // the fallback gets the measurement
     return Finish(start);
   }
 
@@ -1059,6 +1070,7 @@ class SqpSolver {
 
   SqpOptions options_;
   bool single_shooting_ = false;  // options_.shooting kSingle, converged
+  State x_measured_ = State::Zero();  // the x0 of the last Solve or Feedback
   OcpConstraints<Problem> constraints_;
   Evaluator eval_;
   int n_;

@@ -13,6 +13,7 @@
 
 #include <memory>
 #include <string>
+#include <type_traits>
 #include <vector>
 
 #include "nmpc/control/controller.h"
@@ -115,7 +116,7 @@ std::unique_ptr<Controller<Model>> MakePaperController(const std::string& name,
   if (base == "nmpc" || base == "gp_nmpc") {
     std::shared_ptr<const VelocityCorrection<Model>> forward;
     if (base == "gp_nmpc") forward = gps->template ForwardCorrection<Model>();
-    if (gn.UsesMultipleShooting(forward != nullptr)) {
+    if (gn.UsesMultipleShooting(forward != nullptr, std::is_same_v<Model, TwoLinkArm>)) {
       c = std::make_unique<OcpNmpc<Model>>(nominal, gn, forward);
     } else {
       c = std::make_unique<GaussNewtonNmpc<Model>>(nominal, gn, forward);
