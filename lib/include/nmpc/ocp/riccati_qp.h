@@ -254,7 +254,8 @@ class RiccatiEngine {
   // before x_0 is known (P_k, K_k, and the feedforward k_k), then
   // FeedbackInput(xbar0, &u0): u_0 = K_0 xbar0 + k_0 (without condensing
   // the value Expand gives u_0, to the bit), and Expand(xbar0) the whole
-  // solution. False when R + B'PB is not positive definite.
+  // solution. False when R + B'PB is not positive definite. Expand reads
+  // the stages' A, B and b: write no stage between the two.
   bool Factorize(const RiccatiQpOptions& o);
   template <class Derived, class U0>
   void FeedbackInput(const Eigen::MatrixBase<Derived>& xbar0, U0* u0) const {
@@ -392,6 +393,10 @@ class RiccatiEngine {
   // regularisation.
   bool held_factorised_ = false;
   double held_regularization_ = 0.0;
+  // The last factorisation read the stages' Q, S, R, B, q, r and b in place
+  // (data mode without regularisation: its Work copies would be the same
+  // values), and the passes after it read them there too.
+  bool in_place_ = false;
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
@@ -1009,9 +1014,10 @@ template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
   // (Every caller has ended a prepared factorisation: held_factorised_.)
   const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
+  in_place_ = mode == Mode::kData && o.regularization == 0.0;
   if (barrier) {
     UpdateGradients();
-  } else if (mode == Mode::kData) {
+  } else if (mode == Mode::kData && !in_place_) {
     for (int k = 0; k <= n_; ++k) {
       Work& w = work_[k];
       const Stage& st = stages_[k];
@@ -1024,7 +1030,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     xbar0_work_ = xbar0_;
   }
   Scratch& s = s_;
-  for (int k = 0; k <= n_; ++k) {
+  for (int k = 0; k <= n_ && !in_place_; ++k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     w.Qt = st.Q;
@@ -1068,18 +1074,18 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
   // barrier weights of nearly active rows grow large (the short form loses
   // definiteness there and the next Cholesky fails). The short form has a
   // fifth fewer products (the paper's arm: 6 states, 2 inputs).
-  work_[n_].P = work_[n_].Qt;
+  work_[n_].P = in_place_ ? stages_[n_].Q : work_[n_].Qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const MatXX& Pn = work_[k + 1].P;
-    const MatXU& B = w.Bw;  // B, or with held inputs' columns zero
+    const MatXU& B = in_place_ ? st.B : w.Bw;  // B, or with held inputs' columns zero
     s.PB.noalias() = Pn * B;
     MatUU& Quu = s.Quu;
-    Quu = w.Rt;
+    Quu = in_place_ ? st.R : w.Rt;
     Quu.noalias() += B.transpose() * s.PB;
     MatUX& Qux = s.Qux;
-    Qux = w.St;
+    Qux = in_place_ ? st.S : w.St;
     if (barrier) {
       Qux.noalias() += s.PB.transpose() * st.A;
     } else {
@@ -1108,7 +1114,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
       w.K = -Qux;
       w.llt.solveInPlace(w.K);
     }
-    w.P = w.Qt;
+    w.P = in_place_ ? st.Q : w.Qt;
     if (!barrier) {
       // The lower triangle of A'(P A) + Qux'K, mirrored (P symmetric).
       bool finite = true;
@@ -1193,16 +1199,16 @@ void RiccatiEngine<Nx, Nu, Ng>::CostateGradient() {
 template <int Nx, int Nu, int Ng>
 void RiccatiEngine<Nx, Nu, Ng>::VectorPass() {
   Scratch& s = s_;
-  work_[n_].p = work_[n_].qt;
+  work_[n_].p = in_place_ ? stages_[n_].q : work_[n_].qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const Work& nx = work_[k + 1];
     s.v = nx.p;
-    AddAx(1.0, nx.P, w.be, s.v);
-    s.qu = w.rt;
-    AddAtx(1.0, w.Bw, s.v, s.qu);
-    s.qx = w.qt;
+    AddAx(1.0, nx.P, in_place_ ? st.b : w.be, s.v);
+    s.qu = in_place_ ? st.r : w.rt;
+    AddAtx(1.0, in_place_ ? st.B : w.Bw, s.v, s.qu);
+    s.qx = in_place_ ? st.q : w.qt;
     AddAtx(1.0, st.A, s.v, s.qx);
     if (w.use_inverse) {
       w.kff.setZero();
@@ -1231,7 +1237,7 @@ void RiccatiEngine<Nx, Nu, Ng>::ForwardPass(bool delta) {
     w.du = w.kff;
     AddAx(1.0, w.K, w.dx, w.du);
     VecX& next = work_[k + 1].dx;
-    next = w.be;
+    next = in_place_ ? st.b : w.be;
     AddAx(1.0, st.A, w.dx, next);
     AddAx(1.0, st.B, w.du, next);
   }

@@ -52,6 +52,7 @@
 #include <limits>
 #include <stdexcept>
 #include <string>
+#include <type_traits>
 #include <utility>
 #include <vector>
 
@@ -257,6 +258,7 @@ class SqpSolver {
   // call this for every change, not once to keep the reference.
   Problem& mutable_problem() {
     blocks_built_ = false;
+    jacobian_held_ = false;
     return eval_.mutable_problem();
   }
 
@@ -385,13 +387,13 @@ class SqpSolver {
     // filter line search, with the current iterate as the only filter entry):
     // never above theta_max; cost-decrease (Armijo) steps while below
     // theta_min.
-    const double theta_first = MeritOf(lin_, x_, u_, x0).infeasibility;
-    const double theta_max = 1e4 * std::max(1.0, theta_first);
-    const double theta_min = 1e-4 * std::max(1.0, theta_first);
+    // m0: the merit at the iterate (after a step, the accepted trial's).
+    Merit m0 = MeritOf(lin_, x_, u_, x0);
+    const double theta_max = 1e4 * std::max(1.0, m0.infeasibility);
+    const double theta_min = 1e-4 * std::max(1.0, m0.infeasibility);
     double last_step = INFINITY;
     for (int it = 1; it <= options_.max_iterations; ++it) {
       summary_.iterations = it;
-      const Merit m0 = MeritOf(lin_, x_, u_, x0);
       summary_.cost = m0.cost;
       // The KKT test once the steps are small (far from a solution it
       // cannot pass, and it costs a pass over the stages).
@@ -449,13 +451,14 @@ class SqpSolver {
       const auto t_ls = Now();
       double alpha = 1.0;
       bool accepted = false;
+      Merit mt;
       for (int ls = 0; ls <= options_.max_line_search_steps; ++ls, alpha *= 0.5) {
         x_trial_ = x_;
         u_trial_ = u_;
         Apply(alpha, &x_trial_, &u_trial_);
         ++summary_.evaluations;
         if (!Linearize(&x_trial_, u_trial_, &lin_trial_, single_shooting_)) continue;
-        const Merit mt = MeritOf(lin_trial_, x_trial_, u_trial_, x0);
+        mt = MeritOf(lin_trial_, x_trial_, u_trial_, x0);
         // A few ulps of slack so that rounding alone never rejects a step.
         const double slack = 8.0 * std::numeric_limits<double>::epsilon() * std::abs(phi0);
         const double theta = m0.infeasibility;
@@ -480,6 +483,7 @@ class SqpSolver {
       x_.swap(x_trial_);
       u_.swap(u_trial_);
       lin_.swap(lin_trial_);
+      m0 = mt;
       last_step = alpha * step;
       if (alpha * step <= options_.step_tolerance) {
         summary_.status = Status::kConverged;
@@ -596,14 +600,21 @@ class SqpSolver {
     return std::chrono::duration<double>(Clock::now() - since).count();
   }
 
+  // A constant residual Jacobian is held once (JacobianX, JacobianU), not
+  // per stage.
+  static constexpr bool kHeldJacobian = Traits::kConstantResidualJacobian;
+  struct NoBlock {};
+  template <class M>
+  using PerStage = std::conditional_t<kHeldJacobian, NoBlock, M>;
+
   // One stage's linearisation (k = N: only the terminal parts).
   struct Linearization {
     State f;                                     // f(x_k, u_k, p_k)
     typename Evaluator::StateMatrix A;
     typename Evaluator::InputMatrix B;
     typename Evaluator::Residual r;
-    typename Evaluator::ResidualX Jx;
-    typename Evaluator::ResidualU Ju;
+    PerStage<typename Evaluator::ResidualX> Jx;
+    PerStage<typename Evaluator::ResidualU> Ju;
     typename Evaluator::Path h;
     typename Evaluator::PathX Hx;
     typename Evaluator::PathU Hu;
@@ -668,11 +679,14 @@ class SqpSolver {
     if (k == n_) add(Row::kTerminal, kNhN, kRowH);
   }
 
-  // The rows' fixed structure: unit rows for the bounds, softness.
+  // The rows' fixed structure: unit rows for the bounds, softness, and
+  // infinite sides but on the active rows (BuildQp writes only those).
   void SetRowStructure(int k) {
     typename Qp::Stage& st = qp_.stage(k);
     st.C.setZero();
     st.D.setZero();
+    st.lo.setConstant(-INFINITY);
+    st.hi.setConstant(INFINITY);
     if (k < n_) st.D.template middleRows<kNu>(kRowU).setIdentity();
     if (k > 0) st.C.template middleRows<kNx>(kRowX).setIdentity();
     SetSoftness(k, /*elastic=*/false);
@@ -724,14 +738,43 @@ class SqpSolver {
     States& x = *xs;
     for (int k = 0; k < n_; ++k) {
       Linearization& l = (*lin)[k];
-      if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, &l.A, &l.B, &l.Jx,
-                          &l.Ju, &l.Hx, &l.Hu)) {
+      typename Evaluator::ResidualX* jx = nullptr;
+      typename Evaluator::ResidualU* ju = nullptr;
+      if constexpr (kHeldJacobian) {
+        // Once (until mutable_problem()), at the first stage evaluated.
+        if (!jacobian_held_) {
+          jx = &jx_held_;
+          ju = &ju_held_;
+        }
+      } else {
+        jx = &l.Jx;
+        ju = &l.Ju;
+      }
+      if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, &l.A, &l.B, jx, ju,
+                          &l.Hx, &l.Hu)) {
         return false;
       }
+      if constexpr (kHeldJacobian) jacobian_held_ = true;
       if (simulate) x[k + 1] = l.f;
     }
     Linearization& l = (*lin)[n_];
     return eval_.EvaluateTerminal(x[n_], ParameterData(n_), &l.rN, &l.hN, &l.JxN, &l.HxN);
+  }
+
+  // The stage residual's Jacobian: the stage's own, or the one held.
+  const typename Evaluator::ResidualX& JacobianX(const Linearization& l) const {
+    if constexpr (kHeldJacobian) {
+      return jx_held_;
+    } else {
+      return l.Jx;
+    }
+  }
+  const typename Evaluator::ResidualU& JacobianU(const Linearization& l) const {
+    if constexpr (kHeldJacobian) {
+      return ju_held_;
+    } else {
+      return l.Ju;
+    }
   }
 
   Merit MeritOf(const Linearizations& lin, const States& x, const Inputs& u,
@@ -766,8 +809,8 @@ class SqpSolver {
       const Linearization& l = lin[k];
       if (k < n_) {
         typename Evaluator::Residual r = l.r;
-        internal::AddAx(1.0, l.Jx, qp_.x(k), r);
-        internal::AddAx(1.0, l.Ju, qp_.u(k), r);
+        internal::AddAx(1.0, JacobianX(l), qp_.x(k), r);
+        internal::AddAx(1.0, JacobianU(l), qp_.u(k), r);
         v += 0.5 * r.squaredNorm();
       } else if (kNrN > 0) {
         typename Evaluator::TerminalResidual r = l.rN;
@@ -808,15 +851,17 @@ class SqpSolver {
         // Lazy (coefficient-based) products: fixed small sizes, no GEMM
         // set-up; Q's lower triangle, mirrored. Kept from the first QP when
         // the problem declares its residual's Jacobian constant.
+        const auto& Jx = JacobianX(l);
+        const auto& Ju = JacobianU(l);
         if (!Traits::kConstantResidualJacobian || !blocks_built_) {
-          SetGram(l.Jx, &st.Q);
-          st.S.noalias() = l.Ju.transpose().lazyProduct(l.Jx);
-          st.R.noalias() = l.Ju.transpose().lazyProduct(l.Ju);
+          SetGram(Jx, &st.Q);
+          st.S.noalias() = Ju.transpose().lazyProduct(Jx);
+          st.R.noalias() = Ju.transpose().lazyProduct(Ju);
         }
         st.q.setZero();
-        internal::AddAtx(1.0, l.Jx, l.r, st.q);
+        internal::AddAtx(1.0, Jx, l.r, st.q);
         st.r.setZero();
-        internal::AddAtx(1.0, l.Ju, l.r, st.r);
+        internal::AddAtx(1.0, Ju, l.r, st.r);
         for (int i = 0; i < kNh; ++i) {
           st.C.row(kRowH + i) = l.Hx.row(i);
           st.D.row(kRowH + i) = l.Hu.row(i);
@@ -832,8 +877,7 @@ class SqpSolver {
         }
         for (int i = 0; i < kNhN; ++i) st.C.row(kRowH + i) = l.HxN.row(i);
       }
-      st.lo.setConstant(-INFINITY);
-      st.hi.setConstant(INFINITY);
+      // (The other rows' sides stay infinite from SetRowStructure.)
       ForEachRow(l, x_, u_, k, [&](int row, double g, const InequalityBound& b) {
         st.lo[row] = b.enforced_lo() - g;
         st.hi[row] = b.enforced_hi() - g;
@@ -859,6 +903,7 @@ class SqpSolver {
   void CopyMultipliers() const {
     for (int k = 0; k <= n_; ++k) {
       pi_[k] = qp_.pi(k);
+      if (rows_[k].empty()) continue;  // lam_[k] stays 0, as the QP's is
       if (input_box_only_ && box_multipliers_valid_) {
         lam_[k].setZero();
         if (k < n_) lam_[k].template middleRows<kNu>(kRowU) = qp_.box_multipliers(k);
@@ -924,23 +969,26 @@ class SqpSolver {
     for (int k = 0; k <= n_; ++k) {
       const Linearization& l = lin[k];
       const typename Qp::Stage& st = std::as_const(qp_).stage(k);
-      const Eigen::Matrix<double, kNg, 1> mult = lam_[k].col(0) - lam_[k].col(1);
+      // The rows' term (C'mult, D'mult); a stage without rows has none.
+      const bool rows = !rows_[k].empty();
+      Eigen::Matrix<double, kNg, 1> mult;
+      if (rows) mult = lam_[k].col(0) - lam_[k].col(1);
       if (k < n_) {
         State gx = -pi_[k];
-        internal::AddAtx(1.0, l.Jx, l.r, gx);
+        internal::AddAtx(1.0, JacobianX(l), l.r, gx);
         internal::AddAtx(1.0, l.A, pi_[k + 1], gx);
-        internal::AddAtx(-1.0, st.C, mult, gx);
+        if (rows) internal::AddAtx(-1.0, st.C, mult, gx);
         Input gu = Input::Zero();
-        internal::AddAtx(1.0, l.Ju, l.r, gu);
+        internal::AddAtx(1.0, JacobianU(l), l.r, gu);
         internal::AddAtx(1.0, l.B, pi_[k + 1], gu);
-        internal::AddAtx(-1.0, st.D, mult, gu);
+        if (rows) internal::AddAtx(-1.0, st.D, mult, gu);
         if (k > 0) stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
         stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
         eq = std::max(eq, (l.f - x_[k + 1]).template lpNorm<Eigen::Infinity>());
       } else {
         State gx = -pi_[k];
         if constexpr (kNrN > 0) internal::AddAtx(1.0, l.JxN, l.rN, gx);
-        internal::AddAtx(-1.0, st.C, mult, gx);
+        if (rows) internal::AddAtx(-1.0, st.C, mult, gx);
         stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
       }
       ForEachRow(l, x_, u_, k, [&](int row, double g, const InequalityBound& b) {
@@ -1092,6 +1140,11 @@ class SqpSolver {
   bool has_hard_state_rows_ = false, elastic_used_ = false;
   bool box_current_ = false;  // the input box is that of the last BuildQp
   bool blocks_built_ = false;  // the stages' J'J blocks (kConstantResidualJacobian)
+  // The residual's Jacobian, held once (kHeldJacobian): computed at the
+  // first stage linearised, again after mutable_problem().
+  typename Evaluator::ResidualX jx_held_ = Evaluator::ResidualX::Zero();
+  typename Evaluator::ResidualU ju_held_ = Evaluator::ResidualU::Zero();
+  bool jacobian_held_ = false;
   bool has_guess_ = false, rollout_pending_ = false, prepared_ = false;
   // A real-time step of which only u_0 is computed (Settle), and the time
   // of the last one completed, for the next summary.

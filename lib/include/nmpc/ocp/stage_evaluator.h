@@ -9,7 +9,9 @@
 // forward kinematics shared by r and r_N, serves both).
 // A problem's own DynamicsJacobian replaces the Jets for f, its
 // ResidualJacobian those for r (with both and kNh == 0 no Jets run). Without
-// Jacobians (null pointers) every functor runs on doubles. Each call returns
+// Jacobians (null pointers) every functor runs on doubles; with A and B but
+// Jx and Ju null, r alone runs on doubles (a constant residual Jacobian that
+// the caller holds, kConstantResidualJacobian). Each call returns
 // false when a functor does or a value or derivative is not finite.
 //
 // Shared by the SQP (sqp_solver.h), the Ipopt transcription
@@ -88,7 +90,9 @@ class StageEvaluator {
       if (!problem_.Dynamics(xj_.data(), uj_.data(), p, fj_.data())) return false;
       if (!Unpack(fj_, x_next, A, B)) return false;
     }
-    if constexpr (Traits::kHasResidualJacobian) {
+    if (Jx == nullptr) {
+      if (!problem_.Residual(x.data(), u.data(), p, r->data()) || !r->allFinite()) return false;
+    } else if constexpr (Traits::kHasResidualJacobian) {
       if (!problem_.ResidualJacobian(x.data(), u.data(), p, r->data(), Jx->data(), Ju->data())) {
         return false;
       }
