@@ -308,6 +308,9 @@ class RiccatiEngine {
     VecU du;
     VecX pi_new;
     MatXU Bw;                     // B as the recursion uses it
+    // Qt, St, Rt and Bw would equal the stage's Q, S, R and B (no barrier,
+    // regularisation or held input): the recursion reads those instead.
+    bool matrices_in_place = false;
     VecU free;                    // input box: 1 free, 0 held at a bound
     VecU box_lo, box_hi;          // input box
     SideU box_lam;                // its multipliers (lower, upper)
@@ -393,10 +396,11 @@ class RiccatiEngine {
   // regularisation.
   bool held_factorised_ = false;
   double held_regularization_ = 0.0;
-  // The last factorisation read the stages' Q, S, R, B, q, r and b in place
-  // (data mode without regularisation: its Work copies would be the same
-  // values), and the passes after it read them there too.
-  bool in_place_ = false;
+  // The last factorisation read the stages' q, r and b in place (data mode
+  // without regularisation: its Work copies would be the same values), and
+  // the passes after it read them there too (Work::matrices_in_place: the
+  // same for Q, S, R and B, per stage).
+  bool vectors_in_place_ = false;
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
   mutable Scratch s_;
@@ -1014,10 +1018,10 @@ template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
   // (Every caller has ended a prepared factorisation: held_factorised_.)
   const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
-  in_place_ = mode == Mode::kData && o.regularization == 0.0;
+  vectors_in_place_ = mode == Mode::kData && o.regularization == 0.0;
   if (barrier) {
     UpdateGradients();
-  } else if (mode == Mode::kData && !in_place_) {
+  } else if (mode == Mode::kData && !vectors_in_place_) {
     for (int k = 0; k <= n_; ++k) {
       Work& w = work_[k];
       const Stage& st = stages_[k];
@@ -1030,9 +1034,12 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
     xbar0_work_ = xbar0_;
   }
   Scratch& s = s_;
-  for (int k = 0; k <= n_ && !in_place_; ++k) {
+  for (int k = 0; k <= n_; ++k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
+    w.matrices_in_place = !barrier && o.regularization == 0.0 &&
+                          (!masked || k == n_ || (w.free.array() == 1.0).all());
+    if (w.matrices_in_place) continue;
     w.Qt = st.Q;
     for (int i = 0; i < nx(); ++i) w.Qt(i, i) += o.regularization;
     if (k < n_) {
@@ -1074,18 +1081,18 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
   // barrier weights of nearly active rows grow large (the short form loses
   // definiteness there and the next Cholesky fails). The short form has a
   // fifth fewer products (the paper's arm: 6 states, 2 inputs).
-  work_[n_].P = in_place_ ? stages_[n_].Q : work_[n_].Qt;
+  work_[n_].P = work_[n_].matrices_in_place ? stages_[n_].Q : work_[n_].Qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const MatXX& Pn = work_[k + 1].P;
-    const MatXU& B = in_place_ ? st.B : w.Bw;  // B, or with held inputs' columns zero
+    const MatXU& B = w.matrices_in_place ? st.B : w.Bw;  // B, or with held inputs' columns zero
     s.PB.noalias() = Pn * B;
     MatUU& Quu = s.Quu;
-    Quu = in_place_ ? st.R : w.Rt;
+    Quu = w.matrices_in_place ? st.R : w.Rt;
     Quu.noalias() += B.transpose() * s.PB;
     MatUX& Qux = s.Qux;
-    Qux = in_place_ ? st.S : w.St;
+    Qux = w.matrices_in_place ? st.S : w.St;
     if (barrier) {
       Qux.noalias() += s.PB.transpose() * st.A;
     } else {
@@ -1114,7 +1121,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
       w.K = -Qux;
       w.llt.solveInPlace(w.K);
     }
-    w.P = in_place_ ? st.Q : w.Qt;
+    w.P = w.matrices_in_place ? st.Q : w.Qt;
     if (!barrier) {
       // The lower triangle of A'(P A) + Qux'K, mirrored (P symmetric).
       bool finite = true;
@@ -1199,16 +1206,16 @@ void RiccatiEngine<Nx, Nu, Ng>::CostateGradient() {
 template <int Nx, int Nu, int Ng>
 void RiccatiEngine<Nx, Nu, Ng>::VectorPass() {
   Scratch& s = s_;
-  work_[n_].p = in_place_ ? stages_[n_].q : work_[n_].qt;
+  work_[n_].p = vectors_in_place_ ? stages_[n_].q : work_[n_].qt;
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const Work& nx = work_[k + 1];
     s.v = nx.p;
-    AddAx(1.0, nx.P, in_place_ ? st.b : w.be, s.v);
-    s.qu = in_place_ ? st.r : w.rt;
-    AddAtx(1.0, in_place_ ? st.B : w.Bw, s.v, s.qu);
-    s.qx = in_place_ ? st.q : w.qt;
+    AddAx(1.0, nx.P, vectors_in_place_ ? st.b : w.be, s.v);
+    s.qu = vectors_in_place_ ? st.r : w.rt;
+    AddAtx(1.0, w.matrices_in_place ? st.B : w.Bw, s.v, s.qu);
+    s.qx = vectors_in_place_ ? st.q : w.qt;
     AddAtx(1.0, st.A, s.v, s.qx);
     if (w.use_inverse) {
       w.kff.setZero();
@@ -1237,7 +1244,7 @@ void RiccatiEngine<Nx, Nu, Ng>::ForwardPass(bool delta) {
     w.du = w.kff;
     AddAx(1.0, w.K, w.dx, w.du);
     VecX& next = work_[k + 1].dx;
-    next = in_place_ ? st.b : w.be;
+    next = vectors_in_place_ ? st.b : w.be;
     AddAx(1.0, st.A, w.dx, next);
     AddAx(1.0, st.B, w.du, next);
   }

@@ -478,6 +478,9 @@ class SqpSolver {
       if (!accepted) {
         summary_.status = Status::kLineSearchFailed;
         summary_.message = "line search found no decrease";
+        // The QP's A and B are the last trial's (kJacobiansInQp): the
+        // iterate's again, for the residuals below.
+        if (kJacobiansInQp) Linearize(&x_, u_, &lin_, single_shooting_);
         break;
       }
       x_.swap(x_trial_);
@@ -606,12 +609,23 @@ class SqpSolver {
   struct NoBlock {};
   template <class M>
   using PerStage = std::conditional_t<kHeldJacobian, NoBlock, M>;
+  // A and B are written into the QP's stages (fixed-size engines, whose
+  // stage matrices are the evaluator's types), not copied there: the QP
+  // stage then holds the Jacobians of the last point linearised, which is
+  // the iterate's but after a line search that rejects every trial
+  // (Solve linearises the iterate again then) or a failed solve (the next
+  // one linearises anew). Otherwise each linearisation keeps its own.
+  static constexpr bool kJacobiansInQp =
+      std::is_same_v<decltype(Qp::Stage::A), typename Evaluator::StateMatrix> &&
+      std::is_same_v<decltype(Qp::Stage::B), typename Evaluator::InputMatrix>;
+  template <class M>
+  using OwnAB = std::conditional_t<kJacobiansInQp, NoBlock, M>;
 
   // One stage's linearisation (k = N: only the terminal parts).
   struct Linearization {
     State f;                                     // f(x_k, u_k, p_k)
-    typename Evaluator::StateMatrix A;
-    typename Evaluator::InputMatrix B;
+    OwnAB<typename Evaluator::StateMatrix> A;
+    OwnAB<typename Evaluator::InputMatrix> B;
     typename Evaluator::Residual r;
     PerStage<typename Evaluator::ResidualX> Jx;
     PerStage<typename Evaluator::ResidualU> Ju;
@@ -750,8 +764,18 @@ class SqpSolver {
         jx = &l.Jx;
         ju = &l.Ju;
       }
-      if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, &l.A, &l.B, jx, ju,
-                          &l.Hx, &l.Hu)) {
+      typename Evaluator::StateMatrix* A;
+      typename Evaluator::InputMatrix* B;
+      if constexpr (kJacobiansInQp) {
+        typename Qp::Stage& st = qp_.stage(k);
+        A = &st.A;
+        B = &st.B;
+      } else {
+        A = &l.A;
+        B = &l.B;
+      }
+      if (!eval_.Evaluate(x[k], u[k], ParameterData(k), &l.f, &l.r, &l.h, A, B, jx, ju, &l.Hx,
+                          &l.Hu)) {
         return false;
       }
       if constexpr (kHeldJacobian) jacobian_held_ = true;
@@ -774,6 +798,22 @@ class SqpSolver {
       return ju_held_;
     } else {
       return l.Ju;
+    }
+  }
+
+  // Stage k's A and B: in the QP's stage, or the linearisation's own.
+  const typename Evaluator::StateMatrix& DynamicsJacobianX(int k, const Linearization& l) const {
+    if constexpr (kJacobiansInQp) {
+      return std::as_const(qp_).stage(k).A;
+    } else {
+      return l.A;
+    }
+  }
+  const typename Evaluator::InputMatrix& DynamicsJacobianU(int k, const Linearization& l) const {
+    if constexpr (kJacobiansInQp) {
+      return std::as_const(qp_).stage(k).B;
+    } else {
+      return l.B;
     }
   }
 
@@ -845,8 +885,10 @@ class SqpSolver {
       typename Qp::Stage& st = qp_.stage(k);
       const Linearization& l = lin[k];
       if (k < n_) {
-        st.A = l.A;
-        st.B = l.B;
+        if constexpr (!kJacobiansInQp) {
+          st.A = l.A;
+          st.B = l.B;
+        }
         st.b = l.f - x_[k + 1];
         // Lazy (coefficient-based) products: fixed small sizes, no GEMM
         // set-up; Q's lower triangle, mirrored. Kept from the first QP when
@@ -976,11 +1018,11 @@ class SqpSolver {
       if (k < n_) {
         State gx = -pi_[k];
         internal::AddAtx(1.0, JacobianX(l), l.r, gx);
-        internal::AddAtx(1.0, l.A, pi_[k + 1], gx);
+        internal::AddAtx(1.0, DynamicsJacobianX(k, l), pi_[k + 1], gx);
         if (rows) internal::AddAtx(-1.0, st.C, mult, gx);
         Input gu = Input::Zero();
         internal::AddAtx(1.0, JacobianU(l), l.r, gu);
-        internal::AddAtx(1.0, l.B, pi_[k + 1], gu);
+        internal::AddAtx(1.0, DynamicsJacobianU(k, l), pi_[k + 1], gu);
         if (rows) internal::AddAtx(-1.0, st.D, mult, gu);
         if (k > 0) stat = std::max(stat, gx.template lpNorm<Eigen::Infinity>());
         stat = std::max(stat, gu.template lpNorm<Eigen::Infinity>());
