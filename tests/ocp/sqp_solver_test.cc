@@ -9,6 +9,7 @@
 #include <cmath>
 #include <vector>
 
+#include <ceres/jet.h>
 #include <gtest/gtest.h>
 
 #include "common/pendulum_problem.h"
@@ -451,6 +452,73 @@ TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
     const OcpSummary& rs = soft.Solve(Eigen::Vector2d(0.0, 6.0));
     EXPECT_EQ(rs.status, Status::kConverged) << rs.BriefReport();
     EXPECT_GT(rs.max_soft_violation, 1.0);
+  }
+}
+
+// A pendulum whose own DynamicsJacobian lies: it reports the input's effect
+// reversed and 30 times too strong (-30 B), so that the QP's step raises the
+// true cost and every trial of the line search is rejected. The residuals
+// the summary reports are then those at the iterate, with its Jacobians, as
+// this test computes them from the functors (the same lying ones); the QP
+// stages hold the last trial's A and B until the solver linearises the
+// iterate again (without that, multiple shooting's stationarity here is
+// 0.138683 against the iterate's 0.138607; single shooting's is the
+// terminal stage's, which has no A or B).
+struct LyingPendulum : PendulumTracking {
+  bool DynamicsJacobian(const double* x, const double* u, const double* p, double* x_next,
+                        double* A, double* B) const {
+    using J = ceres::Jet<double, 3>;
+    const J xj[2] = {J(x[0], 0), J(x[1], 1)}, uj[1] = {J(u[0], 2)};
+    J f[2];
+    if (!Dynamics(xj, uj, p, f)) return false;
+    for (int i = 0; i < 2; ++i) {
+      x_next[i] = f[i].a;
+      A[i] = f[i].v[0];      // column-major 2x2
+      A[2 + i] = f[i].v[1];
+      B[i] = -30.0 * f[i].v[2];
+    }
+    return true;
+  }
+};
+
+TEST(SqpSolver, FailedLineSearchReportsTheIteratesResiduals) {
+  static_assert(OcpTraits<LyingPendulum>::kHasDynamicsJacobian);
+  for (const auto shooting : {SqpOptions::Shooting::kMultiple, SqpOptions::Shooting::kSingle}) {
+    SqpOptions o = Options();
+    o.shooting = shooting;
+    o.cost_resolution = 0.0;  // no early stop: the line search decides
+    o.max_line_search_steps = 1;  // trials at 1 and 1/2: far from the iterate
+    const LyingPendulum p;
+    SqpSolver<LyingPendulum> s(p, OcpConstraints<LyingPendulum>(), o);
+    TargetOf(&s, 1.0);
+    const Eigen::Vector2d x0(-0.5, 0.0);
+    const OcpSummary& r = s.Solve(x0);
+    ASSERT_EQ(r.status, Status::kLineSearchFailed) << r.BriefReport();
+    // Stationarity at the iterate, from the functors: per stage
+    // gx = Jx'r - pi_k + A'pi_{k+1} (k >= 1), gu = Ju'r + B'pi_{k+1}, and
+    // at N gx = JxN'rN - pi_N (r = (3 (q - p), 0.5 dq, 0.3 u), rN = (10 (q -
+    // p), 2 dq); no rows).
+    double stat = 0.0;
+    for (int k = 0; k < kN; ++k) {
+      const Eigen::Vector2d x = s.state(k);
+      const double u = s.input(k)[0], target = 1.0;
+      Eigen::Vector2d f;
+      Eigen::Matrix2d A;
+      Eigen::Vector2d B;
+      ASSERT_TRUE(p.DynamicsJacobian(x.data(), &u, &target, f.data(), A.data(), B.data()));
+      const Eigen::Vector2d jr(3.0 * 3.0 * (x[0] - target), 0.5 * 0.5 * x[1]);
+      const Eigen::Vector2d pi = s.dynamics_multiplier(k), pn = s.dynamics_multiplier(k + 1);
+      const Eigen::Vector2d gx = jr - pi + A.transpose() * pn;
+      const double gu = 0.3 * 0.3 * u + B.dot(pn);
+      if (k > 0) stat = std::max(stat, gx.lpNorm<Eigen::Infinity>());
+      stat = std::max(stat, std::abs(gu));
+    }
+    const Eigen::Vector2d xn = s.state(kN);
+    const Eigen::Vector2d gn =
+        Eigen::Vector2d(100.0 * (xn[0] - 1.0), 4.0 * xn[1]) - s.dynamics_multiplier(kN);
+    stat = std::max(stat, gn.lpNorm<Eigen::Infinity>());
+    EXPECT_GT(stat, 1e-3);  // the lying Jacobian's point is far from stationary
+    EXPECT_NEAR(r.stationarity, stat, 1e-12 * std::max(1.0, stat)) << r.BriefReport();
   }
 }
 

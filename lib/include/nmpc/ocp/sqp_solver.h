@@ -212,8 +212,6 @@ class SqpSolver {
         n_(options.horizon),
         qp_(options.horizon) {
     if (options_.condensing) qp_.EnableCondensing();
-    single_shooting_ =
-        options_.shooting == SqpOptions::Shooting::kSingle && !options_.real_time_iteration;
     x_.assign(n_ + 1, State::Zero());
     u_.assign(n_, Input::Zero());
     x_trial_ = x_;
@@ -335,25 +333,20 @@ class SqpSolver {
   // the next solve simulates the states from its x0 anyway.
   void ShiftWarmStart() {
     Settle();
-    if (single_shooting_) {
+    if (SingleShooting()) {
       // The next solve simulates the states from its x0: the shifted ones
       // (x_N kept) are only the plan shown until then.
-      for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
       for (int k = 0; k < n_; ++k) x_[k] = x_[k + 1];
-      for (int k = 0; k < n_; ++k) pi_[k] = pi_[k + 1];
-      prepared_ = false;
-      return;
+    } else {
+      State x0_next, xn;
+      const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
+      for (int k = 1; k < n_; ++k) x_[k] = x_[k + 1];
+      // (u_{N-1}, repeated below, is the last interval's input either way.)
+      if (eval_.Dynamics(x_[n_], u_[n_ - 1], ParameterData(n_ - 1), &xn)) x_[n_] = xn;
+      x_[0] = ok0 ? x0_next : x_[1];
     }
-    State x0_next;
-    const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
     for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
-    for (int k = 1; k < n_; ++k) x_[k] = x_[k + 1];
-    State xn;
-    if (eval_.Dynamics(x_[n_], u_[n_ - 1], ParameterData(n_ - 1), &xn)) x_[n_] = xn;
-    x_[0] = ok0 ? x0_next : x_[1];
-    for (int k = 0; k < n_; ++k) {
-      pi_[k] = pi_[k + 1];
-    }
+    for (int k = 0; k < n_; ++k) pi_[k] = pi_[k + 1];
     prepared_ = false;
   }
 
@@ -369,7 +362,7 @@ class SqpSolver {
     summary_ = OcpSummary();
     elastic_used_ = false;
     x_measured_ = x0;
-    if (!BeginSolve(x0, single_shooting_)) return Finish(start);
+    if (!BeginSolve(x0, SingleShooting())) return Finish(start);
     // Multiple shooting: x_0 stays the warm start's (the state predicted at
     // the last step): the QP's dx_0 = x0 - x_0 embeds the measurement, and
     // the linearised dynamics carry it along the whole trajectory in the
@@ -378,7 +371,7 @@ class SqpSolver {
     summary_.status = Status::kMaxIterations;
     const auto t_lin = Now();
     ++summary_.evaluations;
-    if (!Linearize(&x_, u_, &lin_, single_shooting_)) {
+    if (!Linearize(&x_, u_, &lin_, SingleShooting())) {
       summary_.linearization_time += Seconds(t_lin);
       return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
     }
@@ -457,7 +450,7 @@ class SqpSolver {
         u_trial_ = u_;
         Apply(alpha, &x_trial_, &u_trial_);
         ++summary_.evaluations;
-        if (!Linearize(&x_trial_, u_trial_, &lin_trial_, single_shooting_)) continue;
+        if (!Linearize(&x_trial_, u_trial_, &lin_trial_, SingleShooting())) continue;
         mt = MeritOf(lin_trial_, x_trial_, u_trial_, x0);
         // A few ulps of slack so that rounding alone never rejects a step.
         const double slack = 8.0 * std::numeric_limits<double>::epsilon() * std::abs(phi0);
@@ -480,7 +473,7 @@ class SqpSolver {
         summary_.message = "line search found no decrease";
         // The QP's A and B are the last trial's (kJacobiansInQp): the
         // iterate's again, for the residuals below.
-        if (kJacobiansInQp) Linearize(&x_, u_, &lin_, single_shooting_);
+        if (kJacobiansInQp) Linearize(&x_, u_, &lin_, SingleShooting());
         break;
       }
       x_.swap(x_trial_);
@@ -593,6 +586,12 @@ class SqpSolver {
   }
 
  private:
+  // Converged solves by single shooting (the real-time iteration keeps its
+  // states whatever the option says).
+  bool SingleShooting() const {
+    return options_.shooting == SqpOptions::Shooting::kSingle && !options_.real_time_iteration;
+  }
+
   using Clock = std::chrono::steady_clock;
   // The clock, or nothing when the options say not to measure time.
   Clock::time_point Now() const {
@@ -1065,17 +1064,13 @@ class SqpSolver {
       return false;
     }
     SaveWarmStart();
-    if (simulated_by_linearisation) {
-      x_[0] = x0;
-      has_guess_ = true;
-      rollout_pending_ = false;
-      return true;
-    }
     const bool simulate = !options_.real_time_iteration && options_.warm_start == SqpOptions::WarmStart::kSimulate;
-    if (!has_guess_ || rollout_pending_ || simulate) {
+    if (simulated_by_linearisation || !has_guess_ || rollout_pending_ || simulate) {
       x_[0] = x0;
-      for (int k = 0; k < n_; ++k) {
-        if (!eval_.Dynamics(x_[k], u_[k], ParameterData(k), &x_[k + 1])) x_[k + 1] = x_[k];
+      if (!simulated_by_linearisation) {
+        for (int k = 0; k < n_; ++k) {
+          if (!eval_.Dynamics(x_[k], u_[k], ParameterData(k), &x_[k + 1])) x_[k + 1] = x_[k];
+        }
       }
       has_guess_ = true;
       rollout_pending_ = false;
@@ -1159,7 +1154,6 @@ class SqpSolver {
   }
 
   SqpOptions options_;
-  bool single_shooting_ = false;  // options_.shooting kSingle, converged
   State x_measured_ = State::Zero();  // the x0 of the last Solve or Feedback
   OcpConstraints<Problem> constraints_;
   Evaluator eval_;
