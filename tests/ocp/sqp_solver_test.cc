@@ -462,8 +462,9 @@ TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
 // this test computes them from the functors (the same lying ones); the QP
 // stages hold the last trial's A and B until the solver linearises the
 // iterate again (without that, multiple shooting's stationarity here is
-// 0.138683 against the iterate's 0.138607; single shooting's is the
-// terminal stage's, which has no A or B).
+// 0.138683 against the iterate's 0.138607). The single-shooting case cannot
+// catch that: its largest residual is the terminal stage's, which has no A
+// or B; it checks the rest of the residuals after a failed search.
 struct LyingPendulum : PendulumTracking {
   bool DynamicsJacobian(const double* x, const double* u, const double* p, double* x_next,
                         double* A, double* B) const {

@@ -55,10 +55,13 @@
 // runs no Jets. A residual whose Jacobian is the same at every x, u and p
 // (r = Vx x + Vu u + c(p), as acados' LINEAR_LS) may say so:
 //   static constexpr bool kConstantResidualJacobian = true;
-// the SQP then builds the stage blocks J'J of its QPs once (the terminal
-// stage's at every QP), and again after each mutable_problem(): call it for
-// every change of the problem's data (keeping its reference does not
-// count). CheckOcpJacobians checks the claim at a second point.
+// the SQP then takes the Jacobian once, at the first stage it linearises,
+// for every stage (its QPs' blocks J'J built once, the gradients J'r and
+// the KKT test with it; the terminal residual's at every QP), and again
+// after each mutable_problem(): call it for every change of the problem's
+// data (keeping its reference does not count). A wrong claim makes the SQP
+// converge to a wrong point: CheckOcpJacobians checks the claim at a second
+// point. Each linearisation then evaluates r alone, on doubles.
 #ifndef NMPC_OCP_PROBLEM_H_
 #define NMPC_OCP_PROBLEM_H_
 

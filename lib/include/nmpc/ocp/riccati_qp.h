@@ -396,10 +396,11 @@ class RiccatiEngine {
   // regularisation.
   bool held_factorised_ = false;
   double held_regularization_ = 0.0;
-  // The last factorisation read the stages' q, r and b in place (data mode
-  // without regularisation: its Work copies would be the same values), and
-  // the passes after it read them there too (Work::matrices_in_place: the
-  // same for Q, S, R and B, per stage).
+  // The last factorisation read the stages' q, r and b in place (data mode:
+  // its Work copies would be the same values), and the passes after it read
+  // them there too (Work::matrices_in_place: the same for Q, S, R and B, per
+  // stage, where no regularisation, barrier or held input changes them; a
+  // -0.0 on a diagonal then stays -0.0, where the copy plus 0.0 gave +0.0).
   bool vectors_in_place_ = false;
   // The passes' temporaries. Residuals() and RowValues() are const but write
   // here: one engine must not be read from two threads at once.
@@ -1018,19 +1019,10 @@ template <int Nx, int Nu, int Ng>
 bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mode mode) {
   // (Every caller has ended a prepared factorisation: held_factorised_.)
   const bool barrier = mode == Mode::kBarrier, masked = mode == Mode::kHeldInputs;
-  vectors_in_place_ = mode == Mode::kData && o.regularization == 0.0;
+  vectors_in_place_ = mode == Mode::kData;
   if (barrier) {
     UpdateGradients();
-  } else if (mode == Mode::kData && !vectors_in_place_) {
-    for (int k = 0; k <= n_; ++k) {
-      Work& w = work_[k];
-      const Stage& st = stages_[k];
-      w.qt = st.q;
-      if (k < n_) {
-        w.rt = st.r;
-        w.be = st.b;
-      }
-    }
+  } else if (mode == Mode::kData) {
     xbar0_work_ = xbar0_;
   }
   Scratch& s = s_;

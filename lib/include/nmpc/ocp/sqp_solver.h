@@ -6,7 +6,8 @@
 // Variables w = (x_0 .. x_N, u_0 .. u_{N-1}). Each iteration linearises every
 // stage with Jets (stage_evaluator.h): A_k, B_k, the defect
 // b_k = f(x_k, u_k, p_k) - x_{k+1}, the residual r_k and its Jacobian J_k
-// (Gauss-Newton Hessian J'J, gradient J'r), and the constraints; the QP in
+// (Gauss-Newton Hessian J'J, gradient J'r; a constant J is taken once,
+// problem.h kConstantResidualJacobian), and the constraints; the QP in
 // the step (dx, du) keeps dx_0 = x0 - x_0, the linearised dynamics and the
 // linearised inequalities (soft ones with slacks). The step is accepted by a
 // backtracking line search that weighs the cost against the infeasibility
@@ -436,7 +437,8 @@ class SqpSolver {
         break;
       }
       // Backtracking (trial points with their Jacobians: the accepted one is
-      // the next linearisation). A trial is accepted when its infeasibility
+      // the next linearisation; each trial writes its A and B into the QP's
+      // stages, kJacobiansInQp, once this QP is solved). A trial is accepted when its infeasibility
       // theta stays below theta_max and either (nearly feasible, the model
       // predicting a decrease) the cost decreases by Armijo's condition, or
       // theta or the cost decreases by a fraction of theta.
@@ -472,8 +474,16 @@ class SqpSolver {
         summary_.status = Status::kLineSearchFailed;
         summary_.message = "line search found no decrease";
         // The QP's A and B are the last trial's (kJacobiansInQp): the
-        // iterate's again, for the residuals below.
-        if (kJacobiansInQp) Linearize(&x_, u_, &lin_, SingleShooting());
+        // iterate's again, for the residuals below (counted and timed as
+        // the others; it linearised before, so a failure now is the
+        // functors').
+        if (kJacobiansInQp) {
+          const auto t_lin = Now();
+          ++summary_.evaluations;
+          const bool ok = Linearize(&x_, u_, &lin_, SingleShooting());
+          summary_.linearization_time += Seconds(t_lin);
+          if (!ok) return Fail(Status::kModelFailure, "a functor failed or is not finite", start);
+        }
         break;
       }
       x_.swap(x_trial_);
@@ -1012,7 +1022,7 @@ class SqpSolver {
       const typename Qp::Stage& st = std::as_const(qp_).stage(k);
       // The rows' term (C'mult, D'mult); a stage without rows has none.
       const bool rows = !rows_[k].empty();
-      Eigen::Matrix<double, kNg, 1> mult;
+      Eigen::Matrix<double, kNg, 1> mult = Eigen::Matrix<double, kNg, 1>::Zero();
       if (rows) mult = lam_[k].col(0) - lam_[k].col(1);
       if (k < n_) {
         State gx = -pi_[k];

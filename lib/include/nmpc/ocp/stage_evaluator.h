@@ -10,7 +10,7 @@
 // A problem's own DynamicsJacobian replaces the Jets for f, its
 // ResidualJacobian those for r (with both and kNh == 0 no Jets run). Without
 // Jacobians (null pointers) every functor runs on doubles; with A and B but
-// Jx and Ju null, r alone runs on doubles (a constant residual Jacobian that
+// Jx or Ju null, r alone runs on doubles (a constant residual Jacobian that
 // the caller holds, kConstantResidualJacobian). Each call returns
 // false when a functor does or a value or derivative is not finite.
 //
@@ -76,9 +76,13 @@ class StageEvaluator {
       }
       return x_next->allFinite() && r->allFinite();
     }
+    // The residual alone on doubles (a constant Jacobian the caller holds).
+    const bool residual_only = Jx == nullptr || Ju == nullptr;
     if constexpr (!Traits::kHasDynamicsJacobian || !Traits::kHasResidualJacobian || kNh > 0) {
-      for (int i = 0; i < kNx; ++i) xj_[i] = Jet(x[i], i);
-      for (int j = 0; j < kNu; ++j) uj_[j] = Jet(u[j], kNx + j);
+      if (!Traits::kHasDynamicsJacobian || kNh > 0 || !residual_only) {
+        for (int i = 0; i < kNx; ++i) xj_[i] = Jet(x[i], i);
+        for (int j = 0; j < kNu; ++j) uj_[j] = Jet(u[j], kNx + j);
+      }
     }
     if constexpr (Traits::kHasDynamicsJacobian) {
       if (!problem_.DynamicsJacobian(x.data(), u.data(), p, x_next->data(), A->data(),
@@ -90,7 +94,7 @@ class StageEvaluator {
       if (!problem_.Dynamics(xj_.data(), uj_.data(), p, fj_.data())) return false;
       if (!Unpack(fj_, x_next, A, B)) return false;
     }
-    if (Jx == nullptr) {
+    if (residual_only) {
       if (!problem_.Residual(x.data(), u.data(), p, r->data()) || !r->allFinite()) return false;
     } else if constexpr (Traits::kHasResidualJacobian) {
       if (!problem_.ResidualJacobian(x.data(), u.data(), p, r->data(), Jx->data(), Ju->data())) {
