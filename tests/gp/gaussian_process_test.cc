@@ -218,6 +218,8 @@ TEST_F(GpFileTest, MalformedFilesAreRejectedWithLineAndReason) {
       {edited(4, "noise_std nan"), ":5: noise_std"},
       {edited(6, "length_scales 1"), ":7: length_scales: expected 2 values, found 1"},
       {edited(8, "input_std 1 0"), ":9: input_std must be > 0"},
+      // (found by the fuzzer: the variance overflowed at the first Variance)
+      {edited(10, "output_std 6.5986748694e259"), ":11: output_std: with signal_std"},
       {edited(12, "rows"), ":13: expected 'data'"},
       {edited(13, "1 2"), ":14: data row 0: expected 3 values, found 2"},
       {edited(14, "1 2 nan"), ":15: data: value is not finite"},

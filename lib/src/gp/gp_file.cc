@@ -155,6 +155,14 @@ GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name
   if (!(gp.input_std_.array() > 0).all()) r.Fail("input_std must be > 0");
   gp.output_mean_ = r.Field("output_mean", 1)[0];
   gp.output_std_ = r.Positive("output_std");
+  {
+    // The predictive variance, output_std^2 (signal_std^2 + noise_std^2) at
+    // most, must be a double.
+    const double sf = gp.hyper_.signal_std, sn = gp.hyper_.noise_std, so = gp.output_std_;
+    if (!std::isfinite(so * so * (sf * sf + sn * sn))) {
+      r.Fail("output_std: with signal_std and noise_std the predictive variance overflows");
+    }
+  }
   const double max_jitter = r.Field("max_jitter", 1)[0];
   if (!(max_jitter >= 0.0)) r.Fail("max_jitter must be >= 0");
   if (const auto w = r.Next("'data'"); w.size() != 1 || w[0] != "data") r.Fail("expected 'data'");
@@ -180,6 +188,9 @@ GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name
     gp.Condition(X, y, max_jitter);
   } catch (const std::invalid_argument& e) {
     r.Fail(e.what());
+  }
+  if (!std::isfinite(gp.Mean(gp.input_mean_)) || !std::isfinite(gp.Variance(gp.input_mean_))) {
+    r.Fail("the model's prediction at input_mean is not finite");
   }
   return gp;
 }
