@@ -144,6 +144,37 @@ TEST(GaussianProcess, RejectsDataItCannotFit) {
   EXPECT_NE(message(X3, Eigen::VectorXd(3)).find("4 inputs but 3 targets"), std::string::npos);
 }
 
+// Finite targets whose spread is too large for a double variance: output_std
+// 1e153 with signal_std 100 (not optimised) makes output_std^2 sf^2 = 1e310,
+// and targets near 1e160 overflow output_std itself. Either would give a
+// model that predicts an infinite variance.
+TEST(GaussianProcess, RejectsTargetsWhoseVarianceOverflows) {
+  Eigen::MatrixXd X(4, 1);
+  X << 0.0, 1.0, 2.0, 3.0;
+  GpOptions fixed;
+  fixed.optimize = false;
+  fixed.initial.signal_std = 100.0;
+  auto message = [&](const Eigen::VectorXd& y) {
+    try {
+      GaussianProcess::Fit(X, y, fixed);
+    } catch (const std::invalid_argument& e) {
+      return std::string(e.what());
+    }
+    return std::string("accepted");
+  };
+  Eigen::VectorXd y(4);
+  y << 1.0, -1.0, 2.0, -2.0;
+  y *= 1e153;
+  EXPECT_NE(message(y).find("predictive variance overflows"), std::string::npos) << message(y);
+  y *= 1e7;
+  EXPECT_NE(message(y).find("predictive variance overflows"), std::string::npos) << message(y);
+  // A spread of 1e150 still fits, and its variance is finite and positive.
+  y /= 1e10;
+  const GaussianProcess gp = GaussianProcess::Fit(X, y, fixed);
+  const double v = gp.Variance(Eigen::VectorXd::Constant(1, 1.5));
+  EXPECT_TRUE(std::isfinite(v) && v > 0.0) << v;
+}
+
 TEST(GaussianProcess, SubsetKeepsHyperparametersAndApproximates) {
   const GaussianProcess gp = Trained(false);
   const std::vector<int> rows = gp.FarthestPointRows(80);

@@ -284,6 +284,14 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
   xs_sqnorm_ = xs_.rowwise().squaredNorm();
   const double sf2 = hyper_.signal_std * hyper_.signal_std;
   const double sn2 = hyper_.noise_std * hyper_.noise_std;
+  // The predictive variance is output_std^2 (sf^2 + sn^2) at most: it must be
+  // a double. Targets near 1e154 already overflow output_std itself.
+  if (!std::isfinite(output_std_ * output_std_ * (sf2 + sn2))) {
+    throw std::invalid_argument(
+        "GP: output_std " + std::to_string(output_std_) + " with signal_std " +
+        std::to_string(hyper_.signal_std) + " and noise_std " + std::to_string(hyper_.noise_std) +
+        ": the predictive variance overflows (the targets' spread is too large)");
+  }
   const Eigen::MatrixXd Kf = KernelMatrix(xs_.transpose(), sf2);
   const Eigen::VectorXd ys = (y_raw.array() - output_mean_) / output_std_;
   jitter_ = 0.0;
@@ -303,6 +311,9 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
   }
   weights_ = (output_std_ * sf2) * llt_.solve(ys);
   xq_.resize(d);
+  if (!std::isfinite(Mean(input_mean_)) || !std::isfinite(Variance(input_mean_))) {
+    throw std::invalid_argument("GP: the model's prediction at input_mean is not finite");
+  }
 }
 
 GaussianProcess GaussianProcess::Subset(const std::vector<int>& rows) const {

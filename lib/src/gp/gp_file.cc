@@ -156,6 +156,7 @@ GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name
   gp.output_mean_ = r.Field("output_mean", 1)[0];
   gp.output_std_ = r.Positive("output_std");
   {
+    // Condition() checks this too; here the message names the field's line.
     // The predictive variance, output_std^2 (signal_std^2 + noise_std^2) at
     // most, must be a double.
     const double sf = gp.hyper_.signal_std, sn = gp.hyper_.noise_std, so = gp.output_std_;
@@ -185,12 +186,9 @@ GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name
     r.Fail("expected 'end' after " + std::to_string(n) + " data rows");
   }
   try {
-    gp.Condition(X, y, max_jitter);
+    gp.Condition(X, y, max_jitter);  // checks, too, that the prediction is finite
   } catch (const std::invalid_argument& e) {
     r.Fail(e.what());
-  }
-  if (!std::isfinite(gp.Mean(gp.input_mean_)) || !std::isfinite(gp.Variance(gp.input_mean_))) {
-    r.Fail("the model's prediction at input_mean is not finite");
   }
   return gp;
 }

@@ -349,6 +349,19 @@ class RiccatiEngine {
     return side == 0 ? g[i] - st.lo[i] : st.hi[i] - g[i];
   }
 
+  // Where the recursion reads stage k's data from: the stage itself where
+  // its Work copy would hold the same values (Work::matrices_in_place for Q,
+  // S, R and B; vectors_in_place_ for q, r and b), else that copy (Qt, St,
+  // Rt, Bw, qt, rt, be).
+  const MatXX& Qk(int k) const { return InPlace(k) ? stages_[k].Q : work_[k].Qt; }
+  const MatUX& Sk(int k) const { return InPlace(k) ? stages_[k].S : work_[k].St; }
+  const MatUU& Rk(int k) const { return InPlace(k) ? stages_[k].R : work_[k].Rt; }
+  const MatXU& Bk(int k) const { return InPlace(k) ? stages_[k].B : work_[k].Bw; }
+  const VecX& qk(int k) const { return vectors_in_place_ ? stages_[k].q : work_[k].qt; }
+  const VecU& rk(int k) const { return vectors_in_place_ ? stages_[k].r : work_[k].rt; }
+  const VecX& bk(int k) const { return vectors_in_place_ ? stages_[k].b : work_[k].be; }
+  bool InPlace(int k) const { return work_[k].matrices_in_place; }
+
   double DataScale() const;
   void RowValues(int k, VecG* g) const;
   void RowProduct(int k, const VecX& x, const VecU& u, VecG* g) const;
@@ -1073,18 +1086,18 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
   // barrier weights of nearly active rows grow large (the short form loses
   // definiteness there and the next Cholesky fails). The short form has a
   // fifth fewer products (the paper's arm: 6 states, 2 inputs).
-  work_[n_].P = work_[n_].matrices_in_place ? stages_[n_].Q : work_[n_].Qt;
+  work_[n_].P = Qk(n_);
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const MatXX& Pn = work_[k + 1].P;
-    const MatXU& B = w.matrices_in_place ? st.B : w.Bw;  // B, or with held inputs' columns zero
+    const MatXU& B = Bk(k);  // B, or with held inputs' columns zero
     s.PB.noalias() = Pn * B;
     MatUU& Quu = s.Quu;
-    Quu = w.matrices_in_place ? st.R : w.Rt;
+    Quu = Rk(k);
     Quu.noalias() += B.transpose() * s.PB;
     MatUX& Qux = s.Qux;
-    Qux = w.matrices_in_place ? st.S : w.St;
+    Qux = Sk(k);
     if (barrier) {
       Qux.noalias() += s.PB.transpose() * st.A;
     } else {
@@ -1113,7 +1126,7 @@ bool RiccatiEngine<Nx, Nu, Ng>::BuildAndFactorize(const RiccatiQpOptions& o, Mod
       w.K = -Qux;
       w.llt.solveInPlace(w.K);
     }
-    w.P = w.matrices_in_place ? st.Q : w.Qt;
+    w.P = Qk(k);
     if (!barrier) {
       // The lower triangle of A'(P A) + Qux'K, mirrored (P symmetric).
       bool finite = true;
@@ -1198,16 +1211,16 @@ void RiccatiEngine<Nx, Nu, Ng>::CostateGradient() {
 template <int Nx, int Nu, int Ng>
 void RiccatiEngine<Nx, Nu, Ng>::VectorPass() {
   Scratch& s = s_;
-  work_[n_].p = vectors_in_place_ ? stages_[n_].q : work_[n_].qt;
+  work_[n_].p = qk(n_);
   for (int k = n_ - 1; k >= 0; --k) {
     Work& w = work_[k];
     const Stage& st = stages_[k];
     const Work& nx = work_[k + 1];
     s.v = nx.p;
-    AddAx(1.0, nx.P, vectors_in_place_ ? st.b : w.be, s.v);
-    s.qu = vectors_in_place_ ? st.r : w.rt;
-    AddAtx(1.0, w.matrices_in_place ? st.B : w.Bw, s.v, s.qu);
-    s.qx = vectors_in_place_ ? st.q : w.qt;
+    AddAx(1.0, nx.P, bk(k), s.v);
+    s.qu = rk(k);
+    AddAtx(1.0, Bk(k), s.v, s.qu);
+    s.qx = qk(k);
     AddAtx(1.0, st.A, s.v, s.qx);
     if (w.use_inverse) {
       w.kff.setZero();
@@ -1236,7 +1249,7 @@ void RiccatiEngine<Nx, Nu, Ng>::ForwardPass(bool delta) {
     w.du = w.kff;
     AddAx(1.0, w.K, w.dx, w.du);
     VecX& next = work_[k + 1].dx;
-    next = vectors_in_place_ ? st.b : w.be;
+    next = bk(k);
     AddAx(1.0, st.A, w.dx, next);
     AddAx(1.0, st.B, w.du, next);
   }

@@ -438,10 +438,11 @@ class SqpSolver {
       }
       // Backtracking (trial points with their Jacobians: the accepted one is
       // the next linearisation; each trial writes its A and B into the QP's
-      // stages, kJacobiansInQp, once this QP is solved). A trial is accepted when its infeasibility
-      // theta stays below theta_max and either (nearly feasible, the model
-      // predicting a decrease) the cost decreases by Armijo's condition, or
-      // theta or the cost decreases by a fraction of theta.
+      // stages, kJacobiansInQp, once this QP is solved). A trial is accepted
+      // when its infeasibility theta stays below theta_max and either (nearly
+      // feasible, the model predicting a decrease) the cost decreases by
+      // Armijo's condition, or theta or the cost decreases by a fraction of
+      // theta.
       const bool cost_step = m0.infeasibility <= theta_min && pred > 0.0;
       const auto t_ls = Now();
       double alpha = 1.0;
