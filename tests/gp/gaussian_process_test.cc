@@ -166,6 +166,7 @@ TEST(GaussianProcess, RejectsTargetsWhoseVarianceOverflows) {
   y << 1.0, -1.0, 2.0, -2.0;
   y *= 1e153;
   EXPECT_NE(message(y).find("predictive variance overflows"), std::string::npos) << message(y);
+  EXPECT_LT(message(y).size(), 200u) << message(y);  // the numbers in short form
   y *= 1e7;
   EXPECT_NE(message(y).find("predictive variance overflows"), std::string::npos) << message(y);
   // A spread of 1e150 still fits, and its variance is finite and positive.

@@ -287,10 +287,11 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
   // The predictive variance is output_std^2 (sf^2 + sn^2) at most: it must be
   // a double. Targets near 1e154 already overflow output_std itself.
   if (!std::isfinite(output_std_ * output_std_ * (sf2 + sn2))) {
-    throw std::invalid_argument(
-        "GP: output_std " + std::to_string(output_std_) + " with signal_std " +
-        std::to_string(hyper_.signal_std) + " and noise_std " + std::to_string(hyper_.noise_std) +
-        ": the predictive variance overflows (the targets' spread is too large)");
+    std::ostringstream why;  // %g-like: to_string would print 1e153 in 150 digits
+    why << "GP: output_std " << output_std_ << " with signal_std " << hyper_.signal_std
+        << " and noise_std " << hyper_.noise_std
+        << ": the predictive variance overflows (the targets' spread is too large)";
+    throw std::invalid_argument(why.str());
   }
   const Eigen::MatrixXd Kf = KernelMatrix(xs_.transpose(), sf2);
   const Eigen::VectorXd ys = (y_raw.array() - output_mean_) / output_std_;
