@@ -284,9 +284,8 @@ void GaussianProcess::Condition(const Eigen::MatrixXd& X_raw, const Eigen::Vecto
   xs_sqnorm_ = xs_.rowwise().squaredNorm();
   const double sf2 = hyper_.signal_std * hyper_.signal_std;
   const double sn2 = hyper_.noise_std * hyper_.noise_std;
-  // The predictive variance is output_std^2 (sf^2 + sn^2) at most: it must be
-  // a double. Targets near 1e154 already overflow output_std itself.
-  if (!std::isfinite(output_std_ * output_std_ * (sf2 + sn2))) {
+  // Targets spread near 1e154 already overflow output_std itself.
+  if (VarianceOverflows(output_std_, hyper_.signal_std, hyper_.noise_std)) {
     std::ostringstream why;  // %g-like: to_string would print 1e153 in 150 digits
     why << "GP: output_std " << output_std_ << " with signal_std " << hyper_.signal_std
         << " and noise_std " << hyper_.noise_std

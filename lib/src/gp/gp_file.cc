@@ -155,14 +155,9 @@ GaussianProcess GaussianProcess::Parse(std::istream& in, const std::string& name
   if (!(gp.input_std_.array() > 0).all()) r.Fail("input_std must be > 0");
   gp.output_mean_ = r.Field("output_mean", 1)[0];
   gp.output_std_ = r.Positive("output_std");
-  {
-    // Condition() checks this too; here the message names the field's line.
-    // The predictive variance, output_std^2 (signal_std^2 + noise_std^2) at
-    // most, must be a double.
-    const double sf = gp.hyper_.signal_std, sn = gp.hyper_.noise_std, so = gp.output_std_;
-    if (!std::isfinite(so * so * (sf * sf + sn * sn))) {
-      r.Fail("output_std: with signal_std and noise_std the predictive variance overflows");
-    }
+  // Condition() checks this too; here the message names the field's line.
+  if (VarianceOverflows(gp.output_std_, gp.hyper_.signal_std, gp.hyper_.noise_std)) {
+    r.Fail("output_std: with signal_std and noise_std the predictive variance overflows");
   }
   const double max_jitter = r.Field("max_jitter", 1)[0];
   if (!(max_jitter >= 0.0)) r.Fail("max_jitter must be >= 0");

@@ -147,6 +147,13 @@ class GaussianProcess {
   // Fit or Load. Throws std::invalid_argument when no jitter helps.
   void Condition(const Eigen::MatrixXd& X_raw, const Eigen::VectorXd& y_raw,
                  double max_jitter);
+  // The predictive variance is output_std^2 (sf^2 + sn^2) at most: true when
+  // that is not a finite double (Condition throws; the file reader names
+  // output_std's line first).
+  static bool VarianceOverflows(double output_std, double signal_std, double noise_std) {
+    return !std::isfinite(output_std * output_std *
+                          (signal_std * signal_std + noise_std * noise_std));
+  }
 
   GpHyperparameters hyper_;
   Eigen::VectorXd input_mean_, input_std_;
