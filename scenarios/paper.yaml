@@ -56,7 +56,7 @@ controllers:
     max_line_search_steps: 10
     armijo: 1e-4
     cost_resolution: 1e-10
-    transcription: auto   # multiple shooting from horizon 20 on (nmpc_rti: 10), else condensed (docs/ocp.md)
+    transcription: auto   # multiple shooting from horizon 20 on (the _rti ones: 10), else condensed (docs/ocp.md)
   ipopt_nmpc:
     horizon: 10
     substeps: 1

@@ -7,6 +7,7 @@
 
 #include <algorithm>
 #include <cmath>
+#include <cstdio>
 #include <vector>
 
 #include <ceres/jet.h>
@@ -201,6 +202,91 @@ TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
     rti_single.ShiftWarmStart();
     rti_multiple.ShiftWarmStart();
   }
+}
+
+// Multiple shooting's shift, both ways (SqpOptions::shift_ends), against the
+// states predicted here from the functor: kEvaluate puts f(x_0, u_0) at x_0
+// and f(x_N, u_{N-1}) at x_N, kCopy puts the old x_1 at x_0 and keeps x_N;
+// the states between and the inputs move the same way in both. Then two
+// real-time closed loops on a plant a little off the model, one with each
+// shift, pushed off the model for a while: the commands stay close, and
+// both settle where a converged SQP's closed loop does.
+TEST(SqpSolver, ShiftEndsEvaluatedOrCopied) {
+  const PendulumTracking problem;
+  SqpOptions eo = Options(), co = Options();
+  co.shift_ends = SqpOptions::ShiftEnds::kCopy;
+  Solver evaluating(problem, Rows(), eo), copying(problem, Rows(), co);
+  const Eigen::Vector2d x0(-0.8, 0.4);
+  for (Solver* s : {&evaluating, &copying}) {
+    SetTarget(s, 0.6);
+    ASSERT_EQ(s->Solve(x0).status, Status::kConverged);
+  }
+  std::vector<Eigen::Vector2d> x(kN + 1);
+  std::vector<double> u(kN);
+  for (int k = 0; k <= kN; ++k) x[k] = evaluating.state(k);
+  for (int k = 0; k < kN; ++k) u[k] = evaluating.input(k)[0];
+  for (int k = 0; k <= kN; ++k) ASSERT_EQ(copying.state(k), x[k]) << "the same solve";
+  Eigen::Vector2d f0, fN;
+  ASSERT_TRUE(problem.Dynamics(x[0].data(), &u[0], nullptr, f0.data()));
+  ASSERT_TRUE(problem.Dynamics(x[kN].data(), &u[kN - 1], nullptr, fN.data()));
+  // The converged plan's own prediction: f(x_0, u_0) = x_1 up to the defect,
+  // and f(x_N, u_{N-1}) is a state beyond it, not x_N.
+  ASSERT_GT((fN - x[kN]).norm(), 1e-3) << "the ends should differ between the shifts";
+  evaluating.ShiftWarmStart();
+  copying.ShiftWarmStart();
+  EXPECT_LT((evaluating.state(0) - f0).lpNorm<Eigen::Infinity>(), 1e-12);
+  EXPECT_LT((evaluating.state(kN) - fN).lpNorm<Eigen::Infinity>(), 1e-12);
+  EXPECT_EQ(copying.state(0), x[1]);
+  EXPECT_EQ(copying.state(kN), x[kN]);
+  for (int k = 1; k < kN; ++k) {
+    EXPECT_EQ(evaluating.state(k), x[k + 1]) << k;
+    EXPECT_EQ(copying.state(k), x[k + 1]) << k;
+  }
+  for (int k = 0; k < kN; ++k) {
+    const double want = u[std::min(k + 1, kN - 1)];
+    EXPECT_EQ(evaluating.input(k)[0], want) << k;
+    EXPECT_EQ(copying.input(k)[0], want) << k;
+  }
+  // The real-time iteration with each shift.
+  SqpOptions er = Options(/*rti=*/true), cr = Options(/*rti=*/true);
+  cr.shift_ends = SqpOptions::ShiftEnds::kCopy;
+  Solver rti_evaluating(problem, Rows(), er), rti_copying(problem, Rows(), cr);
+  Solver converged(problem, Rows(), Options());  // the reference loop
+  SetTarget(&converged, 0.6);
+  Eigen::Vector2d xe(-0.8, 0.4), xc = xe, xs = xe;
+  double worst = 0.0;
+  for (int step = 0; step < 80; ++step) {
+    for (Solver* s : {&rti_evaluating, &rti_copying}) {
+      SetTarget(s, 0.6);
+      s->Prepare();
+    }
+    ASSERT_FALSE(IsFailure(rti_evaluating.Feedback(xe).status)) << step;
+    ASSERT_FALSE(IsFailure(rti_copying.Feedback(xc).status)) << step;
+    worst = std::max(worst, std::abs(rti_evaluating.command()[0] - rti_copying.command()[0]));
+    ASSERT_EQ(converged.Solve(xs).status, Status::kConverged) << step;
+    Eigen::Vector2d ne, nc, ns;
+    ASSERT_TRUE(problem.Dynamics(xe.data(), rti_evaluating.command().data(), nullptr, ne.data()));
+    ASSERT_TRUE(problem.Dynamics(xc.data(), rti_copying.command().data(), nullptr, nc.data()));
+    ASSERT_TRUE(problem.Dynamics(xs.data(), converged.command().data(), nullptr, ns.data()));
+    const Eigen::Vector2d push(0.0, step < 20 ? 0.02 : 0.0);  // unmodelled, then none
+    xe = ne + push;
+    xc = nc + push;
+    xs = ns + push;
+    for (Solver* s : {&rti_evaluating, &rti_copying, &converged}) s->ShiftWarmStart();
+  }
+  std::printf("largest command difference %.3g; final states %.3g apart, %.3g and %.3g "
+              "from the converged loop's\n", worst, (xe - xc).lpNorm<Eigen::Infinity>(),
+              (xe - xs).lpNorm<Eigen::Infinity>(), (xc - xs).lpNorm<Eigen::Infinity>());
+  EXPECT_GT(worst, 0.0) << "the shifts should give different iterates";
+  EXPECT_LT(worst, 1e-4) << "the largest command difference, of inputs up to 8";
+  EXPECT_LT((xe - xc).lpNorm<Eigen::Infinity>(), 1e-6);
+  // Both settle where the converged loop does (the cost's own offset from
+  // 0.6: gravity needs a torque that R weighs), not where they started; to
+  // 2.2e-4, since one step a period from the shifted plan has a fixed point
+  // of its own (the same with either shift).
+  EXPECT_LT((xe - xs).lpNorm<Eigen::Infinity>(), 1e-3);
+  EXPECT_LT((xc - xs).lpNorm<Eigen::Infinity>(), 1e-3);
+  EXPECT_GT((xs - Eigen::Vector2d(-0.8, 0.4)).norm(), 1.0);
 }
 
 TEST(SqpSolver, RealTimeIterationsConvergeToTheSqpSolution) {

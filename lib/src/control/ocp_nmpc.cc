@@ -25,6 +25,11 @@ SqpOptions TrackingSqpOptions(const GaussNewtonNmpcOptions& o) {
   // (Multiple shooting's warm start: the shifted states, not re-simulated:
   // measured 3.0 against 3.9 iterations a step at horizon 80.)
   s.warm_start = SqpOptions::WarmStart::kShift;
+  // The real-time iteration copies the shifted ends instead of evaluating
+  // the dynamics there (SqpOptions::shift_ends; with a GP in the dynamics
+  // the two evaluations were 7 % of the step's instructions, docs/ocp.md).
+  s.shift_ends = o.real_time_iteration ? SqpOptions::ShiftEnds::kCopy
+                                       : SqpOptions::ShiftEnds::kEvaluate;
   s.condensing = o.condensed_qp;
   // StepSummary has no times (the closed loop times each step from
   // outside): no clock in the step, which was about 0.1 us of the 0.19 us

@@ -78,24 +78,24 @@ struct GaussNewtonNmpcOptions : PredictionOptions {
   // recursion, linear in the horizon; its converged solves are single
   // shooting on those stages up to horizon 40, SqpOptions::shooting); kAuto
   // takes OcpNmpc from horizon 20 on, and on the two-link arm for the
-  // real-time iteration without a GP from horizon 10 on, the condensed one
-  // below, where each measured faster (nmpc_horizon_bench and callgrind,
-  // docs/ocp.md; other models, such as the URDF chains, were not measured
-  // for the second rule). The two give the same closed loop to 6 digits.
+  // real-time iteration (with or without a GP) from horizon 10 on, the
+  // condensed one below, where each measured faster (nmpc_horizon_bench and
+  // callgrind, docs/ocp.md; other models, such as the URDF chains, were not
+  // measured for the second rule). The two give the same closed loop to 6
+  // digits.
   enum class Transcription { kAuto, kCondensed, kMultipleShooting };
   Transcription transcription = Transcription::kAuto;
   // OcpNmpc only: condense each of its QPs (SqpOptions::condensing: the
   // same steps, the dense QP in the inputs instead of the Riccati
   // recursion). Default false.
   bool condensed_qp = false;
-  // with_gp: the controller carries a GP forward correction (gp_nmpc*);
   // two_link_arm: the model is nmpc::TwoLinkArm, where the real-time rule
   // was measured.
-  bool UsesMultipleShooting(bool with_gp, bool two_link_arm) const {
+  bool UsesMultipleShooting(bool two_link_arm) const {
     if (transcription != Transcription::kAuto) {
       return transcription == Transcription::kMultipleShooting;
     }
-    return horizon >= 20 || (two_link_arm && real_time_iteration && !with_gp && horizon >= 10);
+    return horizon >= 20 || (two_link_arm && real_time_iteration && horizon >= 10);
   }
 
   bool IsValid(int joints, std::string* why) const;

@@ -124,6 +124,18 @@ struct SqpOptions {
   // The real-time iteration always keeps the states (it linearises before
   // x0 is known).
   enum class Shooting { kMultiple, kSingle } shooting = Shooting::kMultiple;
+  // How ShiftWarmStart fills the two ends of the shifted states under
+  // multiple shooting (single shooting always copies). kEvaluate (default):
+  // x_0 <- f(x_0, u_0, p_0), the state predicted from this step's measured
+  // state and command, and x_N <- f(x_N, u_{N-1}, p_{N-1}): two evaluations
+  // of the dynamics. kCopy: x_0 <- x_1 and x_N kept (acados' shift), no
+  // evaluation; the next QP's dx_0 = x0 - x_0 still embeds the measurement,
+  // and the first step's defects at the ends are then larger. On the paper's
+  // arm with a GP in the dynamics the two evaluations were 7 % of a
+  // real-time step's instructions and 9 % of its time (docs/ocp.md), and
+  // the closed loop was the same to 6 digits; TrackingSqpOptions takes
+  // kCopy for the real-time iteration.
+  enum class ShiftEnds { kEvaluate, kCopy } shift_ends = ShiftEnds::kEvaluate;
   RiccatiQpOptions qp;
   // The QP method when the only inequalities are hard input bounds:
   // projected Newton on the Riccati recursion (riccati_qp.h SolveInputBox:
@@ -331,12 +343,13 @@ class SqpSolver {
   // (the state predicted from this step's measurement and command), x_N by
   // one more step of the dynamics (repeated if that fails). Single shooting
   // (converged) simulates nothing: x_k <- x_{k+1} for k < N, x_N kept, since
-  // the next solve simulates the states from its x0 anyway.
+  // the next solve simulates the states from its x0 anyway; nor does
+  // SqpOptions::shift_ends = kCopy under multiple shooting.
   void ShiftWarmStart() {
     Settle();
-    if (SingleShooting()) {
-      // The next solve simulates the states from its x0: the shifted ones
-      // (x_N kept) are only the plan shown until then.
+    if (SingleShooting() || options_.shift_ends == SqpOptions::ShiftEnds::kCopy) {
+      // Single shooting: the next solve simulates the states from its x0,
+      // and the shifted ones (x_N kept) are only the plan shown until then.
       for (int k = 0; k < n_; ++k) x_[k] = x_[k + 1];
     } else {
       State x0_next, xn;

@@ -116,7 +116,7 @@ std::unique_ptr<Controller<Model>> MakePaperController(const std::string& name,
   if (base == "nmpc" || base == "gp_nmpc") {
     std::shared_ptr<const VelocityCorrection<Model>> forward;
     if (base == "gp_nmpc") forward = gps->template ForwardCorrection<Model>();
-    if (gn.UsesMultipleShooting(forward != nullptr, std::is_same_v<Model, TwoLinkArm>)) {
+    if (gn.UsesMultipleShooting(std::is_same_v<Model, TwoLinkArm>)) {
       c = std::make_unique<OcpNmpc<Model>>(nominal, gn, forward);
     } else {
       c = std::make_unique<GaussNewtonNmpc<Model>>(nominal, gn, forward);
