@@ -7,7 +7,6 @@
 
 #include <algorithm>
 #include <cmath>
-#include <cstdio>
 #include <vector>
 
 #include <ceres/jet.h>
@@ -204,49 +203,69 @@ TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
   }
 }
 
-// Multiple shooting's shift, both ways (SqpOptions::shift_ends), against the
-// states predicted here from the functor: kEvaluate puts f(x_0, u_0) at x_0
-// and f(x_N, u_{N-1}) at x_N, kCopy puts the old x_1 at x_0 and keeps x_N;
-// the states between and the inputs move the same way in both. Then two
-// real-time closed loops on a plant a little off the model, one with each
-// shift, pushed off the model for a while: the commands stay close, and
-// both settle where a converged SQP's closed loop does.
+// Multiple shooting's shift, both ways (SqpOptions::shift_ends), on a guess
+// that is not dynamically consistent (x_1 != f(x_0, u_0), x_N != f(x_N,
+// u_{N-1})), against the states predicted here from the functor: kEvaluate
+// puts f(x_0, u_0) at x_0 and f(x_N, u_{N-1}) at x_N, kCopy puts the old x_1
+// at x_0 and keeps x_N; the states between and the inputs move the same way
+// in both. Where the evaluation fails, kEvaluate falls back to the copy at
+// either end. Then two real-time closed loops on a plant a little off the
+// model, one with each shift, pushed off the model for a while: the
+// commands stay close, and both settle where a converged SQP's closed loop
+// does.
 TEST(SqpSolver, ShiftEndsEvaluatedOrCopied) {
-  const PendulumTracking problem;
+  PendulumTracking problem;
+  problem.fail_above = true;  // Dynamics fails where q > 2
   SqpOptions eo = Options(), co = Options();
   co.shift_ends = SqpOptions::ShiftEnds::kCopy;
-  Solver evaluating(problem, Rows(), eo), copying(problem, Rows(), co);
-  const Eigen::Vector2d x0(-0.8, 0.4);
-  for (Solver* s : {&evaluating, &copying}) {
-    SetTarget(s, 0.6);
-    ASSERT_EQ(s->Solve(x0).status, Status::kConverged);
-  }
-  std::vector<Eigen::Vector2d> x(kN + 1);
-  std::vector<double> u(kN);
-  for (int k = 0; k <= kN; ++k) x[k] = evaluating.state(k);
-  for (int k = 0; k < kN; ++k) u[k] = evaluating.input(k)[0];
-  for (int k = 0; k <= kN; ++k) ASSERT_EQ(copying.state(k), x[k]) << "the same solve";
-  Eigen::Vector2d f0, fN;
-  ASSERT_TRUE(problem.Dynamics(x[0].data(), &u[0], nullptr, f0.data()));
-  ASSERT_TRUE(problem.Dynamics(x[kN].data(), &u[kN - 1], nullptr, fN.data()));
-  // The converged plan's own prediction: f(x_0, u_0) = x_1 up to the defect,
-  // and f(x_N, u_{N-1}) is a state beyond it, not x_N.
-  ASSERT_GT((fN - x[kN]).norm(), 1e-3) << "the ends should differ between the shifts";
-  evaluating.ShiftWarmStart();
-  copying.ShiftWarmStart();
-  EXPECT_LT((evaluating.state(0) - f0).lpNorm<Eigen::Infinity>(), 1e-12);
-  EXPECT_LT((evaluating.state(kN) - fN).lpNorm<Eigen::Infinity>(), 1e-12);
-  EXPECT_EQ(copying.state(0), x[1]);
-  EXPECT_EQ(copying.state(kN), x[kN]);
-  for (int k = 1; k < kN; ++k) {
-    EXPECT_EQ(evaluating.state(k), x[k + 1]) << k;
-    EXPECT_EQ(copying.state(k), x[k + 1]) << k;
-  }
-  for (int k = 0; k < kN; ++k) {
-    const double want = u[std::min(k + 1, kN - 1)];
-    EXPECT_EQ(evaluating.input(k)[0], want) << k;
-    EXPECT_EQ(copying.input(k)[0], want) << k;
-  }
+  // first_q: x_0's angle (above 2: its evaluation fails); last_q: x_N's.
+  auto check = [&](double first_q, double last_q) {
+    SCOPED_TRACE(testing::Message() << "x_0 angle " << first_q << ", x_N angle " << last_q);
+    std::vector<Eigen::Vector2d> x(kN + 1);
+    std::vector<Eigen::Matrix<double, 1, 1>> u(kN);
+    for (int k = 0; k <= kN; ++k) x[k] = Eigen::Vector2d(-0.8 + 0.07 * k, 0.4 - 0.03 * k);
+    for (int k = 0; k < kN; ++k) u[k][0] = 0.5 * std::cos(k);
+    x[0][0] = first_q;
+    x[kN][0] = last_q;
+    Solver evaluating(problem, Rows(), eo), copying(problem, Rows(), co);
+    for (Solver* s : {&evaluating, &copying}) {
+      SetTarget(s, 0.6);
+      s->SetInitialGuess(x, u);
+      s->ShiftWarmStart();
+    }
+    Eigen::Vector2d f0, fN;
+    const bool ok0 = problem.Dynamics(x[0].data(), u[0].data(), nullptr, f0.data());
+    const bool okN = problem.Dynamics(x[kN].data(), u[kN - 1].data(), nullptr, fN.data());
+    ASSERT_EQ(ok0, first_q <= 2.0);
+    ASSERT_EQ(okN, last_q <= 2.0);
+    if (ok0) {
+      ASSERT_GT((f0 - x[1]).norm(), 1e-2) << "the x_0 ends should differ between the shifts";
+      EXPECT_LT((evaluating.state(0) - f0).lpNorm<Eigen::Infinity>(), 1e-12);
+    } else {
+      EXPECT_EQ(evaluating.state(0), x[1]) << "the copy, when the evaluation fails";
+    }
+    if (okN) {
+      ASSERT_GT((fN - x[kN]).norm(), 1e-2) << "the x_N ends should differ between the shifts";
+      EXPECT_LT((evaluating.state(kN) - fN).lpNorm<Eigen::Infinity>(), 1e-12);
+    } else {
+      EXPECT_EQ(evaluating.state(kN), x[kN]) << "kept, when the evaluation fails";
+    }
+    EXPECT_EQ(copying.state(0), x[1]);
+    EXPECT_EQ(copying.state(kN), x[kN]);
+    for (int k = 1; k < kN; ++k) {
+      EXPECT_EQ(evaluating.state(k), x[k + 1]) << k;
+      EXPECT_EQ(copying.state(k), x[k + 1]) << k;
+    }
+    for (int k = 0; k < kN; ++k) {
+      const double want = u[std::min(k + 1, kN - 1)][0];
+      EXPECT_EQ(evaluating.input(k)[0], want) << k;
+      EXPECT_EQ(copying.input(k)[0], want) << k;
+    }
+  };
+  check(-0.8, 0.5);
+  check(2.5, 0.5);   // x_0's evaluation fails
+  check(-0.8, 2.5);  // x_N's evaluation fails
+  problem.fail_above = false;
   // The real-time iteration with each shift.
   SqpOptions er = Options(/*rti=*/true), cr = Options(/*rti=*/true);
   cr.shift_ends = SqpOptions::ShiftEnds::kCopy;
@@ -274,18 +293,15 @@ TEST(SqpSolver, ShiftEndsEvaluatedOrCopied) {
     xs = ns + push;
     for (Solver* s : {&rti_evaluating, &rti_copying, &converged}) s->ShiftWarmStart();
   }
-  std::printf("largest command difference %.3g; final states %.3g apart, %.3g and %.3g "
-              "from the converged loop's\n", worst, (xe - xc).lpNorm<Eigen::Infinity>(),
-              (xe - xs).lpNorm<Eigen::Infinity>(), (xc - xs).lpNorm<Eigen::Infinity>());
   EXPECT_GT(worst, 0.0) << "the shifts should give different iterates";
   EXPECT_LT(worst, 1e-4) << "the largest command difference, of inputs up to 8";
   EXPECT_LT((xe - xc).lpNorm<Eigen::Infinity>(), 1e-6);
   // Both settle where the converged loop does (the cost's own offset from
   // 0.6: gravity needs a torque that R weighs), not where they started; to
-  // 2.2e-4, since one step a period from the shifted plan has a fixed point
-  // of its own (the same with either shift).
-  EXPECT_LT((xe - xs).lpNorm<Eigen::Infinity>(), 1e-3);
-  EXPECT_LT((xc - xs).lpNorm<Eigen::Infinity>(), 1e-3);
+  // 2.2e-4 (measured), since one step a period from the shifted plan has a
+  // fixed point of its own (the same with either shift).
+  EXPECT_LT((xe - xs).lpNorm<Eigen::Infinity>(), 5e-4);
+  EXPECT_LT((xc - xs).lpNorm<Eigen::Infinity>(), 5e-4);
   EXPECT_GT((xs - Eigen::Vector2d(-0.8, 0.4)).norm(), 1.0);
 }
 

@@ -26,7 +26,9 @@
 // Real-time iteration (options.real_time_iteration): one QP per control
 // step, split as in acados:
 //   Prepare():     linearise at the warm start (x_0 = the state predicted
-//                  from the last measurement and command), factorise;
+//                  from the last measurement and command: f(x_0, u_0), or
+//                  with SqpOptions::shift_ends = kCopy the last plan's x_1),
+//                  factorise;
 //   Feedback(x0):  dx_0 = x0 - x_0; without inequality rows u_0 from the
 //                  feedback law u_0 + K_0 dx_0 + k_0 (microseconds); the
 //                  rest of the step (the other stages' states, inputs and
@@ -340,11 +342,13 @@ class SqpSolver {
 
   // Shifts the solution by one interval for the next control step: u_k <-
   // u_{k+1} (last repeated), x_k <- x_{k+1} for k >= 1, x_0 <- f(x_0, u_0, p_0)
-  // (the state predicted from this step's measurement and command), x_N by
-  // one more step of the dynamics (repeated if that fails). Single shooting
-  // (converged) simulates nothing: x_k <- x_{k+1} for k < N, x_N kept, since
-  // the next solve simulates the states from its x0 anyway; nor does
-  // SqpOptions::shift_ends = kCopy under multiple shooting.
+  // (the state predicted from this step's measurement and command; the old
+  // x_1 if that evaluation fails), x_N by one more step of the dynamics
+  // (kept if that fails). Single shooting (converged) simulates nothing:
+  // x_k <- x_{k+1} for k < N, x_N kept, since the next solve simulates the
+  // states from its x0 anyway; nor does SqpOptions::shift_ends = kCopy under
+  // multiple shooting (x_0 is then the plan's x_1: the prediction of the
+  // last QP step, linearised).
   void ShiftWarmStart() {
     Settle();
     if (SingleShooting() || options_.shift_ends == SqpOptions::ShiftEnds::kCopy) {
@@ -354,10 +358,10 @@ class SqpSolver {
     } else {
       State x0_next, xn;
       const bool ok0 = eval_.Dynamics(x_[0], u_[0], ParameterData(0), &x0_next);
+      x_[0] = ok0 ? x0_next : x_[1];  // (x_1 before the shift moves it)
       for (int k = 1; k < n_; ++k) x_[k] = x_[k + 1];
       // (u_{N-1}, repeated below, is the last interval's input either way.)
       if (eval_.Dynamics(x_[n_], u_[n_ - 1], ParameterData(n_ - 1), &xn)) x_[n_] = xn;
-      x_[0] = ok0 ? x0_next : x_[1];
     }
     for (int k = 0; k + 1 < n_; ++k) u_[k] = u_[k + 1];
     for (int k = 0; k < n_; ++k) pi_[k] = pi_[k + 1];
@@ -378,10 +382,10 @@ class SqpSolver {
     x_measured_ = x0;
     if (!BeginSolve(x0, SingleShooting())) return Finish(start);
     // Multiple shooting: x_0 stays the warm start's (the state predicted at
-    // the last step): the QP's dx_0 = x0 - x_0 embeds the measurement, and
-    // the linearised dynamics carry it along the whole trajectory in the
-    // first step. Single shooting: x_0 = x0, and the first linearisation
-    // simulates the states from it.
+    // the last step, ShiftWarmStart): the QP's dx_0 = x0 - x_0 embeds the
+    // measurement, and the linearised dynamics carry it along the whole
+    // trajectory in the first step. Single shooting: x_0 = x0, and the
+    // first linearisation simulates the states from it.
     summary_.status = Status::kMaxIterations;
     const auto t_lin = Now();
     ++summary_.evaluations;
