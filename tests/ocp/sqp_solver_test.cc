@@ -209,8 +209,8 @@ TEST(SqpSolver, SingleShootingIteratesAreSimulations) {
 // puts f(x_0, u_0) at x_0 and f(x_N, u_{N-1}) at x_N, kCopy puts the old x_1
 // at x_0 and keeps x_N; the states between and the inputs move the same way
 // in both. Where the evaluation fails, kEvaluate falls back to the copy at
-// either end. Then two real-time closed loops on a plant a little off the
-// model, one with each shift, pushed off the model for a while: the
+// either end. Then two real-time closed loops, one with each shift, on the
+// model itself pushed by an unmodelled rate for the first 20 steps: the
 // commands stay close, and both settle where a converged SQP's closed loop
 // does.
 TEST(SqpSolver, ShiftEndsEvaluatedOrCopied) {

@@ -354,6 +354,7 @@ class SqpSolver {
     if (SingleShooting() || options_.shift_ends == SqpOptions::ShiftEnds::kCopy) {
       // Single shooting: the next solve simulates the states from its x0,
       // and the shifted ones (x_N kept) are only the plan shown until then.
+      // kCopy: the next QP starts from these states as they are.
       for (int k = 0; k < n_; ++k) x_[k] = x_[k + 1];
     } else {
       State x0_next, xn;
