@@ -19,6 +19,7 @@
 #include <cstdio>
 #include <vector>
 
+#include "nmpc/check/ocp_jacobian_check.h"
 #include "nmpc/model/two_link_arm.h"
 #include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/ocp_closed_loop.h"
@@ -77,6 +78,18 @@ struct ArmReach {
 };
 
 int main() {
+  // Every Jacobian the solvers use (the arm's RK4, the end-effector
+  // residuals) against central differences, at states across the reach.
+  double jacobian_error = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Vector4d x(-1.5 + 0.3 * i, std::sin(i), std::cos(2.0 * i), -0.5 * i);
+    const Eigen::Vector2d u(20.0 * std::sin(i), 5.0 * std::cos(i));
+    for (const auto& e : nmpc::CheckOcpJacobians(ArmReach{}, x, u, {})) {
+      jacobian_error = std::max(jacobian_error, e.cmp.max_rel_err);
+    }
+  }
+  std::printf("Jacobians against central differences: max rel err %.1e\n", jacobian_error);
+  if (!(jacobian_error <= 1e-6)) return 1;
   const Eigen::Vector4d x0(-M_PI / 2, 0.0, 0.0, 0.0);  // hanging down, at rest
   nmpc::OcpConstraints<ArmReach> constraints;
   constraints.BoundInput(0, -kTorqueLimit, kTorqueLimit);

@@ -26,6 +26,7 @@
 #include <string>
 #include <vector>
 
+#include "nmpc/check/ocp_jacobian_check.h"
 #include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/ocp_closed_loop.h"
 #include "nmpc/urdf/urdf_chain.h"
@@ -98,6 +99,23 @@ int main(int argc, char** argv) {
   x0 << kClassic, Input::Zero();
   PandaReach problem{{panda, d}, Eigen::Vector3d::Zero()};
   problem.target = problem.Flange(x0.data()) + Eigen::Vector3d(0.2, 0.2, -0.1);
+  // Every Jacobian the solvers use (the chain's RK4, the flange residuals)
+  // against central differences, at states around the classic pose.
+  double jacobian_error = 0.0;
+  for (int i = 0; i < 5; ++i) {
+    State x;
+    Input u;
+    for (int j = 0; j < 7; ++j) {
+      x[j] = kClassic[j] + 0.3 * std::sin(i + 2.0 * j);
+      x[7 + j] = std::cos(3.0 * i + j);
+      u[j] = 5.0 * std::sin(i - j);
+    }
+    for (const auto& e : nmpc::CheckOcpJacobians(problem, x, u, {})) {
+      jacobian_error = std::max(jacobian_error, e.cmp.max_rel_err);
+    }
+  }
+  std::printf("Jacobians against central differences: max rel err %.1e\n", jacobian_error);
+  if (!(jacobian_error <= 1e-6)) return 1;
 
   // Every limit of the file as a bound; the velocity rows backed off (the
   // plant, integrated more finely, runs a little ahead of the plan) and soft

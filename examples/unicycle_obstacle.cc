@@ -15,7 +15,10 @@
 #include <algorithm>
 #include <cmath>
 #include <cstdio>
+#include <string>
+#include <vector>
 
+#include "nmpc/check/ocp_jacobian_check.h"
 #include "nmpc/ipopt/ocp_ipopt.h"
 #include "nmpc/ocp/sqp_solver.h"
 #include "nmpc/sim/ocp_closed_loop.h"
@@ -76,6 +79,18 @@ struct UnicycleObstacle {
 
 int main() {
   const UnicycleObstacle problem;
+  // Every Jacobian the solvers use (dynamics, residuals, the obstacle row)
+  // against central differences, at states around the course.
+  double jacobian_error = 0.0;
+  for (int i = 0; i < 10; ++i) {
+    const Eigen::Vector3d x(0.4 * i, std::sin(i), 0.7 * i);
+    const Eigen::Vector2d u(std::cos(i), 0.5 * std::sin(2.0 * i));
+    for (const auto& e : nmpc::CheckOcpJacobians(problem, x, u, {})) {
+      jacobian_error = std::max(jacobian_error, e.cmp.max_rel_err);
+    }
+  }
+  std::printf("Jacobians against central differences: max rel err %.1e\n", jacobian_error);
+  if (!(jacobian_error <= 1e-6)) return 1;
   nmpc::OcpConstraints<UnicycleObstacle> constraints;
   constraints.BoundInput(0, -0.5, 1.0);
   constraints.BoundInput(1, -1.0, 1.0);
@@ -124,28 +139,49 @@ int main() {
   std::printf("plans differ by %.2e (states), %.2e (inputs); costs by %.2e\n", dx, du,
               std::abs(s_sqp.cost - s_ip.cost));
 
-  // Closed loop, 10 s, by the SQP; the plant integrates the same model with
-  // 10 substeps a period and records the clearance at each of them.
-  double clearance = INFINITY;
-  auto plant = [&](const Eigen::Vector3d& x, const Eigen::Vector2d& u, Eigen::Vector3d* next) {
-    *next = x;
-    for (int i = 0; i < 10; ++i) {
-      nmpc::Discretize(Unicycle{}, {0.01, 1}, next->data(), u.data(), next->data());
-      clearance = std::min(clearance, problem.Clearance(*next));
-    }
-    return next->allFinite();
+  // Closed loops, 10 s, by the SQP, its real-time iteration (from the
+  // converged plan) and Ipopt; the plant integrates the same model with 10
+  // substeps a period and records the clearance at each of them.
+  struct Loop {
+    const char* name;
+    double goal_error, clearance, median_ms, max_ms;
+    int failures;
+    bool plant_failed;
+  };
+  auto drive = [&](auto* solver, const char* name) {
+    double clearance = INFINITY;
+    auto plant = [&](const Eigen::Vector3d& x, const Eigen::Vector2d& u, Eigen::Vector3d* next) {
+      *next = x;
+      for (int i = 0; i < 10; ++i) {
+        nmpc::Discretize(Unicycle{}, {0.01, 1}, next->data(), u.data(), next->data());
+        clearance = std::min(clearance, problem.Clearance(*next));
+      }
+      return next->allFinite();
+    };
+    nmpc::OcpLoopOptions loop;
+    loop.dt = 0.1;
+    loop.steps = 100;
+    const auto run = nmpc::SimulateOcpLoop(solver, plant, nmpc::NoParameters(), x0, loop);
+    const Eigen::Vector3d& xf = run.final_state;
+    const Loop l{name, std::hypot(xf[0] - problem.goal_x, xf[1] - problem.goal_y), clearance,
+                 run.control_ms.median, run.control_ms.max, run.failures, run.plant_failed};
+    std::printf("closed loop 10 s, %-5s: final (%.4f, %.4f, %.4f), goal error %.2e m, min "
+                "clearance %.2e m, %.2f ms median, %.2f ms max, %d failures\n",
+                name, xf[0], xf[1], xf[2], l.goal_error, l.clearance, l.median_ms, l.max_ms,
+                l.failures);
+    return l;
   };
   nmpc::SqpSolver<UnicycleObstacle> mpc(problem, constraints, so);
-  nmpc::OcpLoopOptions loop;
-  loop.dt = 0.1;
-  loop.steps = 100;
-  const auto run = nmpc::SimulateOcpLoop(&mpc, plant, nmpc::NoParameters(), x0, loop);
-  const Eigen::Vector3d& xf = run.final_state;
-  const double goal_error = std::hypot(xf[0] - problem.goal_x, xf[1] - problem.goal_y);
-  std::printf("closed loop 10 s: final (%.4f, %.4f, %.4f), goal error %.2e m, min clearance "
-              "%.2e m, %.2f ms median, %.2f ms max, %d failures\n",
-              xf[0], xf[1], xf[2], goal_error, clearance, run.control_ms.median,
-              run.control_ms.max, run.failures);
+  nmpc::SqpOptions ro = so;
+  ro.real_time_iteration = true;
+  nmpc::SqpSolver<UnicycleObstacle> rti(problem, constraints, ro);
+  std::vector<Eigen::Vector3d> xs;
+  std::vector<Eigen::Vector2d> us;
+  for (int k = 0; k <= kN; ++k) xs.push_back(sqp.state(k));
+  for (int k = 0; k < kN; ++k) us.push_back(sqp.input(k));
+  rti.SetInitialGuess(xs, us);
+  nmpc::OcpIpopt<UnicycleObstacle> ipopt_mpc(problem, constraints, io);
+  const Loop loops[] = {drive(&mpc, "sqp"), drive(&rti, "rti"), drive(&ipopt_mpc, "ipopt")};
 
   bool ok = true;
   auto check = [&](bool pass, const char* what) {
@@ -163,8 +199,11 @@ int main() {
   // 2.2 m^2 on the straight line); satisfied: nowhere below it.
   check(h_sqp - 0.01 <= 1e-6 && h_ip - 0.01 <= 1e-6, "the obstacle constraint is active");
   check(h_sqp - 0.01 >= -1e-9 && h_ip - 0.01 >= -1e-9, "the obstacle constraint holds");
-  check(goal_error <= 0.02, "the closed loop ends within 2 cm of the goal");
-  check(clearance > 0.0, "the closed loop never enters the disc");
-  check(run.failures == 0 && !run.plant_failed, "no failed step");
+  for (const Loop& l : loops) {
+    const std::string who = std::string(l.name) + ": ";
+    check(l.goal_error <= 0.02, (who + "the closed loop ends within 2 cm of the goal").c_str());
+    check(l.clearance > 0.0, (who + "the closed loop never enters the disc").c_str());
+    check(l.failures == 0 && !l.plant_failed, (who + "no failed step").c_str());
+  }
   return ok ? 0 : 1;
 }

@@ -56,6 +56,7 @@ gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
 
 if(NMPC_WITH_IPOPT)
   add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc ipopt/constraint_example_test.cc ipopt/ocp_ipopt_test.cc
+                 ipopt/ocp_closed_loop_test.cc
                  ipopt/ocp_ipopt_nmpc_test.cc
                  ipopt/stage_constraint_jacobian_test.cc)
   target_link_libraries(nmpc_ipopt_tests PRIVATE nmpc::ipopt GTest::gtest_main)

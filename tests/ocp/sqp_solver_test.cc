@@ -482,6 +482,17 @@ TEST(SqpSolver, WarmStartAfterShiftTakesFewerIterations) {
   EXPECT_LE(warm, 3);
 }
 
+// A pendulum whose stage residual is NaN where q > 2 (its functor returns
+// true): the solvers must see it as a model failure.
+struct NanPendulum : PendulumTracking {
+  template <typename T>
+  bool Residual(const T* x, const T* u, const double* p, T* r) const {
+    PendulumTracking::Residual(x, u, p, r);
+    if (ValuePart(x[0]) > 2.0) r[1] = T(NAN);
+    return true;
+  }
+};
+
 TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
   {  // non-finite measurement: invalid input, the fallback's command
     SqpOptions o = Options();
@@ -525,6 +536,50 @@ TEST(SqpSolver, FailuresGiveAStatusAndASafeCommand) {
     EXPECT_EQ(f.Solve(Eigen::Vector2d(2.5, 0.25)).status, Status::kModelFailure);
     EXPECT_EQ(seen, Eigen::Vector2d(2.5, 0.25));
     EXPECT_EQ(f.command()[0], -1.0);
+  }
+  {  // a functor that returns true with a NaN, converged and real-time
+    for (const bool rti : {false, true}) {
+      SqpOptions o = Options(rti);
+      o.fallback = [](const double*, double* u) {
+        u[0] = 20.0;  // beyond the input bound: clipped to 8
+        return true;
+      };
+      OcpConstraints<NanPendulum> c;
+      c.BoundInput(0, -8.0, 8.0);
+      c.BoundPath(0, -5.0, 5.0);
+      SqpSolver<NanPendulum> s(NanPendulum{}, c, o);
+      for (int k = 0; k <= kN; ++k) s.SetParameter(k, Eigen::Matrix<double, 1, 1>(0.5));
+      const OcpSummary& r = rti ? s.Feedback(Eigen::Vector2d(2.5, 0.0)) : s.Solve(Eigen::Vector2d(2.5, 0.0));
+      EXPECT_EQ(r.status, Status::kModelFailure) << rti << " " << r.BriefReport();
+      EXPECT_STRNE(r.message, "");
+      EXPECT_EQ(s.command()[0], 8.0) << rti;
+    }
+  }
+  {  // the real-time feedback at a non-finite measurement, after a prepared step
+    Solver s(PendulumTracking{}, Rows(), Options(true));
+    SetTarget(&s, 0.5);
+    s.Prepare();
+    ASSERT_FALSE(IsFailure(s.Feedback(Eigen::Vector2d(0.1, 0.0)).status));
+    s.ShiftWarmStart();
+    s.Prepare();
+    const OcpSummary& r = s.Feedback(Eigen::Vector2d(0.1, NAN));
+    EXPECT_EQ(r.status, Status::kInvalidInput);
+    EXPECT_TRUE(s.command().allFinite());
+    EXPECT_LE(std::abs(s.command()[0]), 8.0);
+  }
+  {  // a QP stopped at its iteration cap: a failure, the fallback's command
+    SqpOptions o = Options();
+    o.qp.max_iterations = 1;
+    o.fallback = [](const double*, double* u) {
+      u[0] = -0.75;
+      return true;
+    };
+    Solver s(PendulumTracking{}, Rows(), o);
+    SetTarget(&s, 1.5);  // far: the bounds and the path row are active
+    const OcpSummary& r = s.Solve(Eigen::Vector2d(-1.0, 1.5));
+    EXPECT_EQ(r.status, Status::kSolverFailure) << r.BriefReport();
+    EXPECT_STRNE(r.message, "");
+    EXPECT_EQ(s.command()[0], -0.75);
   }
   {  // a hard rate bound the start violates beyond what the input can fix
     OcpConstraints<PendulumTracking> c = Rows();
@@ -643,6 +698,20 @@ TEST(SqpSolver, BadSetUpThrowsNamingTheField) {
     EXPECT_NE(std::string(e.what()).find("horizon"), std::string::npos) << e.what();
   }
   EXPECT_THROW(c.BoundPath(1, 0.0, 1.0), std::out_of_range);
+  // A soft row without weight, a negative margin: named by the row.
+  for (int bad = 0; bad < 2; ++bad) {
+    OcpConstraints<PendulumTracking> w = Rows();
+    if (bad == 0) w.BoundState(1, -2.0, 2.0).Soft(0.0, 0.0);
+    if (bad == 1) w.BoundPath(0, -5.0, 5.0).BackOff(-0.1);
+    try {
+      Solver s(PendulumTracking{}, w, Options());
+      FAIL() << (bad == 0 ? "soft weights 0, 0 accepted" : "a negative margin accepted");
+    } catch (const std::invalid_argument& e) {
+      const std::string m = e.what();
+      EXPECT_NE(m.find(bad == 0 ? "state bound 1" : "path bound 0"), std::string::npos) << m;
+      EXPECT_NE(m.find(bad == 0 ? "soft weights" : "margin"), std::string::npos) << m;
+    }
+  }
   Solver s(PendulumTracking{}, Rows(), Options());
   EXPECT_THROW(s.SetParameter(kN + 1, Eigen::Matrix<double, 1, 1>(0.0)), std::out_of_range);
   EXPECT_THROW(s.SetInitialGuess(std::vector<Eigen::Vector2d>(3), std::vector<Eigen::Matrix<double, 1, 1>>(2)),

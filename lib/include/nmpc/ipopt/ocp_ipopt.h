@@ -69,6 +69,7 @@
 #include "nmpc/ipopt/sparse_nlp.h"
 #include "nmpc/ocp/constraints.h"
 #include "nmpc/ocp/problem.h"
+#include "nmpc/ocp/safe_command.h"
 #include "nmpc/ocp/stage_evaluator.h"
 #include "nmpc/ocp/summary.h"
 
@@ -562,6 +563,12 @@ struct OcpIpoptOptions {
   // kCondensed solve (the bounds' and rows' multipliers are still Ipopt's).
   // Multiple shooting has them from Ipopt and ignores this.
   bool dynamics_multipliers = true;
+  // The command after a failed solve (command()), as SqpOptions::fallback:
+  // if set and it returns true with a finite input, that input; otherwise
+  // the first input of the start the solve began from (the previous
+  // solution, shifted, or the user's guess); clipped to the input bounds
+  // (safe_command.h). Called with the measured state; must not throw.
+  OcpFallback fallback;
 
   bool IsValid(std::string* why) const {
     auto fail = [why](const std::string& w) {
@@ -607,17 +614,21 @@ class OcpIpopt {
       : options_(Validated(options, constraints)),
         nlp_(MakeNlp(problem, constraints, options_)),
         solver_(options_.ipopt),
-        w_(Eigen::VectorXd::Zero(nlp_->structure().n())) {
+        w_(Eigen::VectorXd::Zero(nlp_->structure().n())),
+        input_box_(InputBox<kNu>::Of(constraints)) {
     const int N = options_.horizon;
     states_.assign(N + 1, State::Zero());
     inputs_.assign(N, Input::Zero());
     multipliers_.Resize(N);
+    nonfinite_.assign(N + 1, 0);
+    command_ = input_box_.SafeCommand(Input::Zero(), nullptr, nullptr);
   }
   OcpIpopt(const OcpIpopt&) = delete;
   OcpIpopt& operator=(const OcpIpopt&) = delete;
 
   int horizon() const { return options_.horizon; }
   const OcpIpoptOptions& options() const { return options_; }
+  const Problem& problem() const { return nlp_->problem(); }
 
   // p_k for stage k = 0 .. N (N: the terminal stage); zero until set.
   // Throws std::out_of_range for another k.
@@ -627,6 +638,9 @@ class OcpIpopt {
                               " outside 0 .. " + std::to_string(options_.horizon));
     }
     nlp_->SetParameter(stage, p);
+    const bool bad = !p.allFinite();
+    if (bad != static_cast<bool>(nonfinite_[stage])) nonfinite_count_ += bad ? 1 : -1;
+    nonfinite_[stage] = bad;
   }
 
   // The start of the next solve: x_0 .. x_N and u_0 .. u_{N-1} (x_0 is then
@@ -653,7 +667,9 @@ class OcpIpopt {
   // (from where the simulation fails: all at x0, or for kCondensed the last
   // state simulated). On a failure (IsFailure) the states and inputs keep
   // the start they had; for kCondensed the start's inputs, and its states
-  // simulated from this solve's x0 (what Ipopt started from).
+  // simulated from this solve's x0 (what Ipopt started from), and
+  // command() is the safe command. A non-finite x0 or parameter fails at
+  // once (kInvalidInput), without calling Ipopt.
   // Summary: iterations are Ipopt's (qp_iterations and qp_time stay 0);
   // stationarity and complementarity are Ipopt's final unscaled ones;
   // equality (x_0, the defects and rows with lo = hi; kCondensed has the
@@ -669,6 +685,13 @@ class OcpIpopt {
     if (!x0.allFinite()) {
       s.status = Status::kInvalidInput;
       s.message = "x0 is not finite";
+      command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
+      return s;
+    }
+    if (nonfinite_count_ > 0) {
+      s.status = Status::kInvalidInput;
+      s.message = "non-finite parameter";
+      command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
       return s;
     }
     nlp_->ResetCounters();  // a cold start's pass is this solve's
@@ -696,8 +719,10 @@ class OcpIpopt {
       s.stationarity = r.dual_infeasibility;
       s.complementarity = r.complementarity;
       nlp_->Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
-    } else if (SimulatesStates()) {
-      states_stale_ = true;  // simulated from x0 when asked
+      command_ = input_box_.Clip(inputs_[0]);
+    } else {
+      if (SimulatesStates()) states_stale_ = true;  // simulated from x0 when asked
+      command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
     }
     s.evaluations = nlp_->evaluations();
     s.linearization_time = nlp_->evaluation_time();
@@ -721,6 +746,11 @@ class OcpIpopt {
     return states_.at(k);
   }
   const Input& input(int k) const { return inputs_.at(k); }
+  // What to apply after the last solve: u_0 of the solution clipped to the
+  // input bounds (Ipopt may relax a bound by its bound_relax_factor), or
+  // after a failure (IsFailure) the safe command (OcpIpoptOptions::
+  // fallback). Always finite; before any solve, zero clipped to the bounds.
+  const Input& command() const { return command_; }
 
   // Moves the start of the next solve one stage on: x_k <- x_{k+1},
   // u_k <- u_{k+1}, u_{N-1} repeated, x_N <- f(x_N, u_{N-1}, p_N) (or
@@ -1101,6 +1131,7 @@ class OcpIpopt {
   // What OcpIpopt asks of a transcription, besides the NLP Ipopt solves.
   class Nlp : public SparseNlp {
    public:
+    virtual const Problem& problem() const = 0;
     virtual void SetParameter(int stage, const Parameter& p) = 0;
     // The measurement: x_0's equality (multiple shooting, also written to
     // *w) or the simulation's start (condensed).
@@ -1179,6 +1210,7 @@ class OcpIpopt {
 
    public:
     using Jet2 = SecondOrderJet<kNw>;
+    const Problem& problem() const override { return eval_.problem(); }
 
     MultipleShooting(const Problem& problem, const OcpConstraints<Problem>& c,
                      const OcpIpoptOptions& o)
@@ -1586,6 +1618,7 @@ class OcpIpopt {
     using Nlp::column_source_, Nlp::row_source_, Nlp::rows_, Nlp::s_;
 
    public:
+    const Problem& problem() const override { return eval_.problem(); }
     Condensed(const Problem& problem, const OcpConstraints<Problem>& c, const OcpIpoptOptions& o)
         : eval_(problem),
           N_(o.horizon),
@@ -1938,6 +1971,10 @@ class OcpIpopt {
   mutable bool states_stale_ = false;
   std::vector<Input> inputs_;
   StageMultipliers multipliers_;
+  InputBox<kNu> input_box_;
+  Input command_;
+  std::vector<char> nonfinite_;  // per stage: its parameter is not finite
+  int nonfinite_count_ = 0;
 };
 
 }  // namespace nmpc

@@ -66,6 +66,7 @@
 #include "nmpc/ocp/constraints.h"
 #include "nmpc/ocp/problem.h"
 #include "nmpc/ocp/riccati_qp.h"
+#include "nmpc/ocp/safe_command.h"
 #include "nmpc/ocp/stage_evaluator.h"
 #include "nmpc/ocp/summary.h"
 
@@ -173,8 +174,9 @@ struct SqpOptions {
   // The command after a failed solve: if set and it returns true with a
   // finite input u[0 .. kNu), that input (clipped to the input bounds);
   // otherwise the warm start's first input (the previous plan shifted),
-  // clipped. Called with the measured state x[0 .. kNx); must not throw.
-  std::function<bool(const double* x, double* u)> fallback;
+  // clipped (safe_command.h). Called with the measured state x[0 .. kNx);
+  // must not throw.
+  OcpFallback fallback;
   // Called after each SQP iteration of a converged solve, if set (logging;
   // must not throw).
   std::function<void(const SqpIteration&)> log;
@@ -252,15 +254,7 @@ class SqpSolver {
     }
     input_box_only_ = has_rows_ && only_hard_inputs &&
                       options_.input_box_qp == SqpOptions::InputBoxQp::kProjectedNewton;
-    u_lo_.setConstant(-INFINITY);
-    u_hi_.setConstant(INFINITY);
-    for (int i = 0; i < kNu; ++i) {
-      const InequalityBound& b = constraints_.input()[i];
-      if (b.active()) {
-        u_lo_[i] = b.enforced_lo();
-        u_hi_[i] = b.enforced_hi();
-      }
-    }
+    input_box_ = InputBox<kNu>::Of(constraints_);
   }
 
   int horizon() const { return n_; }
@@ -290,14 +284,14 @@ class SqpSolver {
       throw std::invalid_argument("SqpSolver::SetInitialGuess: needs N + 1 states and N inputs");
     }
     for (int k = 0; k <= n_; ++k) x_[k] = x[k];
-    for (int k = 0; k < n_; ++k) u_[k] = u[k].cwiseMax(u_lo_).cwiseMin(u_hi_);
+    for (int k = 0; k < n_; ++k) u_[k] = input_box_.Clip(u[k]);
     has_guess_ = true;
     prepared_ = false;
   }
   // A constant input guess; the states follow by simulation at the next solve.
   void SetInitialGuess(const Input& u) {
     Settle();
-    for (int k = 0; k < n_; ++k) u_[k] = u.cwiseMax(u_lo_).cwiseMin(u_hi_);
+    for (int k = 0; k < n_; ++k) u_[k] = input_box_.Clip(u);
     has_guess_ = false;
     rollout_pending_ = true;
     prepared_ = false;
@@ -1031,6 +1025,16 @@ class SqpSolver {
     }
   }
 
+  // One side of a row: its multiplier lam >= 0 and gap = g - bound (>= 0
+  // where that side holds). A hard side: lam gap. A soft one, with its
+  // slack at the optimum for g, s = max(0, -gap): lam (gap + s), and the
+  // slack's own pair, s against its bound's multiplier l1 + l2 s - lam.
+  static double Complementarity(double lam, double gap, const InequalityBound& b) {
+    if (!b.soft) return std::abs(lam * gap);
+    const double s = std::max(0.0, -gap);
+    return std::max(std::abs(lam) * std::max(0.0, gap), std::abs((b.l1 + b.l2 * s - lam) * s));
+  }
+
   // KKT residuals of the NLP at the linearisation `lin` (of x_, u_ before
   // the last step in RTI) with the multipliers of the last QP.
   void Kkt(const Linearizations& lin, const State& x0) {
@@ -1068,8 +1072,8 @@ class SqpSolver {
         } else {
           ineq = std::max(ineq, v);
         }
-        if (std::isfinite(b.lo)) comp = std::max(comp, std::abs(lam_[k](row, 0) * (g - b.enforced_lo())));
-        if (std::isfinite(b.hi)) comp = std::max(comp, std::abs(lam_[k](row, 1) * (b.enforced_hi() - g)));
+        if (std::isfinite(b.lo)) comp = std::max(comp, Complementarity(lam_[k](row, 0), g - b.enforced_lo(), b));
+        if (std::isfinite(b.hi)) comp = std::max(comp, Complementarity(lam_[k](row, 1), b.enforced_hi() - g, b));
       });
     }
     summary_.stationarity = stat;
@@ -1141,7 +1145,7 @@ class SqpSolver {
     return AcceptCommand(u_[0], start);
   }
   const OcpSummary& AcceptCommand(const Input& u0, Clock::time_point start) {
-    command_ = u0.cwiseMax(u_lo_).cwiseMin(u_hi_);
+    command_ = input_box_.Clip(u0);
     if (!command_.allFinite()) {
       return Fail(Status::kSolverFailure, "solution is not finite", start);
     }
@@ -1162,18 +1166,7 @@ class SqpSolver {
     summary_.message = why;
     prepared_ = false;
     step_pending_ = false;
-    Input u = u_[0];
-    if (options_.fallback) {
-      Input out = u;
-      if (options_.fallback(x0.data(), out.data()) && out.allFinite()) u = out;
-    }
-    if (!u.allFinite()) u.setZero();
-    command_ = u.cwiseMax(u_lo_).cwiseMin(u_hi_);
-    // A bound pair that excludes 0 with a non-finite plan: clip gave a bound.
-    for (int i = 0; i < kNu; ++i) {
-      if (!std::isfinite(command_[i])) command_[i] = std::isfinite(u_lo_[i]) ? u_lo_[i] : u_hi_[i];
-      if (!std::isfinite(command_[i])) command_[i] = 0.0;
-    }
+    command_ = input_box_.SafeCommand(u_[0], options_.fallback, x0.data());
   }
 
   const OcpSummary& Finish(Clock::time_point start) {
@@ -1198,7 +1191,7 @@ class SqpSolver {
   Linearizations lin_, lin_trial_;
   mutable States pi_;
   mutable std::vector<RowSides, Eigen::aligned_allocator<RowSides>> lam_;
-  Input u_lo_, u_hi_;
+  InputBox<kNu> input_box_;  // the command's clip
   Input command_ = Input::Zero();
   std::vector<std::vector<Row>> rows_;  // per stage, fixed at set-up
   bool has_rows_ = false, input_box_only_ = false, box_multipliers_valid_ = false;

@@ -29,13 +29,17 @@ struct OcpSummary {
   // Wall-clock time per phase, seconds.
   double linearization_time = 0.0, qp_time = 0.0, line_search_time = 0.0, total_time = 0.0;
 
-  // One line: status, iterations, cost, residuals, time.
+  // One line: status, iterations, cost, residuals (the softened violation
+  // when there is one), time.
   std::string BriefReport() const {
-    char buf[320];
+    char soft[32] = "";
+    if (max_soft_violation > 0.0) std::snprintf(soft, sizeof(soft), " soft %.1e", max_soft_violation);
+    char buf[352];
     std::snprintf(buf, sizeof(buf),
-                  "%s: %d it (%d qp), cost %.6e, stat %.1e eq %.1e ineq %.1e comp %.1e, %.3f ms%s%s",
+                  "%s: %d it (%d qp), cost %.6e, stat %.1e eq %.1e ineq %.1e comp %.1e%s, %.3f ms%s%s",
                   StatusName(status), iterations, qp_iterations, cost, stationarity, equality,
-                  inequality, complementarity, 1e3 * total_time, message[0] ? ": " : "", message);
+                  inequality, complementarity, soft, 1e3 * total_time, message[0] ? ": " : "",
+                  message);
     return buf;
   }
 };

@@ -19,11 +19,17 @@
 //   auto run = nmpc::SimulateOcpLoop(&sqp, nmpc::PlantFromModel(CartPole{}, {0.05, 10}),
 //                                    nmpc::NoParameters(), x0, o);
 //
+// The solver is any with SetParameter, Solve, command() and ShiftWarmStart
+// (SqpSolver, OcpIpopt); one whose options() have real_time_iteration set
+// runs Prepare, then Feedback.
+//
 // If the problem declares `double dt() const` (its prediction step), the
 // loop checks that it equals the loop's period and throws
 // std::invalid_argument naming both otherwise (a different step would
 // shift the warm start by the wrong amount); set
-// OcpLoopOptions::allow_different_prediction_step to run anyway.
+// OcpLoopOptions::allow_different_prediction_step to run anyway. Without
+// dt() the parameters are sampled at the loop's period and nothing is
+// checked: OcpLoopResult::prediction_step_checked says which.
 #ifndef NMPC_SIM_OCP_CLOSED_LOOP_H_
 #define NMPC_SIM_OCP_CLOSED_LOOP_H_
 
@@ -81,6 +87,9 @@ struct OcpLoopResult {
   TimingStats control_ms, feedback_ms;
   int failures = 0;         // steps whose status IsFailure()
   bool plant_failed = false;  // the plant returned false or non-finite: run cut short
+  // The problem's dt() was compared with the loop's period (false: it has
+  // none, or allow_different_prediction_step let a different one run).
+  bool prediction_step_checked = false;
 };
 
 // One period of a continuous model (model.h) by RK4 with substeps.
@@ -106,6 +115,12 @@ template <class P, class = void>
 struct HasDt : std::false_type {};
 template <class P>
 struct HasDt<P, std::void_t<decltype(std::declval<const P&>().dt())>> : std::true_type {};
+// Solvers with a real-time iteration (Prepare / Feedback): SqpSolver.
+template <class S, class = void>
+struct HasRealTimeIteration : std::false_type {};
+template <class S>
+struct HasRealTimeIteration<S, std::void_t<decltype(std::declval<const S&>().options().real_time_iteration)>>
+    : std::true_type {};
 }  // namespace ocp_detail
 
 template <class Solver, class Plant, class Parameters>
@@ -119,17 +134,19 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
   if (!options.IsValid(&why)) throw std::invalid_argument("OcpLoopOptions: " + why);
   double h = options.dt;
   using Problem = std::decay_t<decltype(solver->problem())>;
+  OcpLoopResult<State, Input> out;
   if constexpr (ocp_detail::HasDt<Problem>::value) {
     h = solver->problem().dt();
-    if (std::abs(h - options.dt) > 1e-12 * options.dt && !options.allow_different_prediction_step) {
+    const bool same = std::abs(h - options.dt) <= 1e-12 * options.dt;
+    if (!same && !options.allow_different_prediction_step) {
       throw std::invalid_argument(
           "SimulateOcpLoop: the problem's prediction step dt() = " + std::to_string(h) +
           " s differs from the loop's period " + std::to_string(options.dt) +
           " s (the warm start shifts by one prediction step per period); set "
           "allow_different_prediction_step to run anyway");
     }
+    out.prediction_step_checked = same;
   }
-  OcpLoopResult<State, Input> out;
   out.steps.resize(options.steps);
   std::vector<double> control, feedback;
   control.reserve(options.steps);
@@ -137,7 +154,10 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
   typename Solver::Parameter p;
   State x = x0, next;
   int n = 0;
-  const bool rti = solver->options().real_time_iteration;
+  bool rti = false;
+  if constexpr (ocp_detail::HasRealTimeIteration<Solver>::value) {
+    rti = solver->options().real_time_iteration;
+  }
   for (int k = 0; k < options.steps; ++k) {
     const double t = k * options.dt;
     auto& rec = out.steps[n++];
@@ -156,15 +176,21 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
       solver->SetParameter(0, bad);
     }
     Clock::time_point measured;
-    if (rti) {
-      solver->Prepare();
-      measured = Clock::now();
-      rec.summary = solver->Feedback(x);
-    } else {
+    bool solved = false;
+    if constexpr (ocp_detail::HasRealTimeIteration<Solver>::value) {
+      if (rti) {
+        solver->Prepare();
+        measured = Clock::now();
+        rec.summary = solver->Feedback(x);
+        solved = true;
+      }
+    }
+    if (!solved) {
       measured = Clock::now();
       rec.summary = solver->Solve(x);
     }
     rec.u = solver->command();
+    if (!have) rec.summary.message = "the parameter source had no value for this step";
     const auto stop = Clock::now();
     // The shift (and what a real-time feedback left of its step) is the
     // step's work too, done after the command is out.
