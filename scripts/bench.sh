@@ -5,7 +5,8 @@
 #      arguments go to it),
 #   2. the horizon table of the paper's NMPC (nmpc_horizon_bench: condensed
 #      against the OCP layer's Riccati SQP at horizons 10-80, converged and
-#      real-time iteration, with and without torque limits),
+#      real-time iteration, with and without torque limits), and the same
+#      runs' instructions per step (scripts/horizon_counts.sh, callgrind),
 #   3. the joints table (nmpc_joints_bench: the hand-written two-link arm
 #      against URDF chains of 2, 3 and 7 joints: xdot and RK4 with their Jet
 #      Jacobians, converged and real-time-iteration NMPC steps),
@@ -23,6 +24,8 @@ echo "== per-step benchmarks (nmpc_bench)"
 build/tests/bench/nmpc_bench "$@"
 echo "== horizon table (nmpc_horizon_bench)"
 build/tests/bench/nmpc_horizon_bench
+echo "== instructions per step against the horizon (scripts/horizon_counts.sh)"
+scripts/horizon_counts.sh
 echo "== joints table (nmpc_joints_bench)"
 build/tests/bench/nmpc_joints_bench
 echo "== examples (their own closed loops)"

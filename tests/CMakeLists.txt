@@ -159,6 +159,15 @@ if(NMPC_BUILD_APPS)
                      "-DSCENARIOS=${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_multiple_shooting_limited.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_ocp_condensed_limited.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_condensed.yaml,${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_condensed_limited.yaml"
                      -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/ipopt_transcriptions.cmake)
   endif()
+  # The RMSE in README.md, docs/comparison.md and docs/torque_limits.md
+  # against one default run of nmpc_compare (40 s in Release; not run with
+  # the sanitizers, where the 78 runs take several minutes).
+  if(NOT NMPC_SANITIZE)
+    add_test(NAME docs.results_tables
+             COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
+                     -DOUT=${CMAKE_CURRENT_BINARY_DIR}/docs_tables -DDOCS=${PROJECT_SOURCE_DIR}
+                     -P ${CMAKE_CURRENT_SOURCE_DIR}/apps/docs_tables.cmake)
+  endif()
   add_test(NAME readme.scenario_example
            COMMAND ${CMAKE_COMMAND} -DEXE=$<TARGET_FILE:nmpc_compare>
                    -DREADME=${PROJECT_SOURCE_DIR}/docs/scenarios_and_sweeps.md
