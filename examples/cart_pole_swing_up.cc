@@ -11,6 +11,7 @@
 //
 // Run: build/examples/cart_pole_swing_up   (exit status 0 when every run
 // is upright within 5 s and held, and never past the track limits)
+#include <algorithm>
 #include <cmath>
 #include <cstdio>
 #include <vector>
@@ -73,7 +74,7 @@ struct CartPoleSwingUp {
 
 struct Outcome {
   double upright_time = INFINITY;  // s, from when on |theta - pi| < 0.1 rad, |x| < 0.1 m
-  double max_travel = 0.0;         // m, largest |x| in closed loop
+  double max_travel = 0.0;         // m, largest |x| in closed loop (every substep)
   double max_force = 0.0;
   double median_ms = 0.0, max_ms = 0.0;
   int failures = 0;
@@ -118,7 +119,20 @@ int main() {
   if (!(jacobian_error <= 1e-6)) return 1;
   CartPole plant_model;
   plant_model.cart_friction = 0.2;
-  const auto plant = nmpc::PlantFromModel(plant_model, {0.05, 10, nmpc::IntegrationMethod::kRk4});
+  // 10 RK4 substeps a period, the cart's travel recorded at each of them
+  // (between the controller's samples too).
+  double travel = 0.0;
+  auto plant = [&](const Eigen::Vector4d& x, const Eigen::Matrix<double, 1, 1>& u,
+                   Eigen::Vector4d* next) {
+    *next = x;
+    for (int i = 0; i < 10; ++i) {
+      if (!nmpc::Discretize(plant_model, {0.005, 1}, next->data(), u.data(), next->data())) {
+        return false;
+      }
+      travel = std::max(travel, std::abs((*next)[0]));
+    }
+    return next->allFinite();
+  };
   nmpc::OcpLoopOptions loop;
   loop.dt = 0.05;
   loop.steps = 200;  // 10 s
@@ -139,8 +153,15 @@ int main() {
     nmpc::OcpConstraints<CartPoleSwingUp> constraints;
     constraints.BoundInput(0, -20.0, 20.0);
     if (c.track) {
+      // Hard, backed off by 1 cm: held at 1 m on the plan, the cart ran
+      // 2.9 mm past it between the samples (measured at the plant's
+      // substeps). Soft: kept 2 cm inside.
       auto& track = constraints.BoundState(0, -1.0, 1.0);
-      if (c.soft) track.Soft(1e3, 1e3).BackOff(0.02);  // soft: kept 2 cm inside
+      if (c.soft) {
+        track.Soft(1e3, 1e3).BackOff(0.02);
+      } else {
+        track.BackOff(0.01);
+      }
     }
     nmpc::SqpOptions options;
     options.horizon = 40;  // 2 s
@@ -160,8 +181,10 @@ int main() {
       for (int k = 0; k < options.horizon; ++k) us.push_back(init.input(k));
       sqp.SetInitialGuess(xs, us);
     }
+    travel = 0.0;
     const auto run = nmpc::SimulateOcpLoop(&sqp, plant, nmpc::NoParameters(), x0, loop);
-    const Outcome o = Evaluate(run);
+    Outcome o = Evaluate(run);
+    o.max_travel = std::max(o.max_travel, travel);
     std::printf("%-22s %10.2f %10.4f %9.3f %10.3f %9.3f %8d\n", c.name, o.upright_time,
                 o.max_travel, o.max_force, o.median_ms, o.max_ms, o.failures);
     // Without the track limit the swing-up runs past 1 m: the limit binds.

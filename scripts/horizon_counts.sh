@@ -10,7 +10,7 @@
 # shared machine do not (docs/ocp.md, "How the time grows with the horizon").
 #
 #   scripts/horizon_counts.sh [STEPS]   (default 1000, the whole run of the
-#                                        medians; about 5 min; builds nothing: run
+#                                        medians; 3 min here; builds nothing: run
 #                                        after scripts/bench.sh's build)
 set -euo pipefail
 set -f  # no file-name globbing: the callgrind patterns hold '*'

@@ -54,6 +54,29 @@ set_tests_properties(test_cache.create PROPERTIES FIXTURES_SETUP test_cache
 gtest_discover_tests(nmpc_tests DISCOVERY_MODE PRE_TEST
                      PROPERTIES FIXTURES_REQUIRED test_cache)
 
+# A problem that does not fit the ocp layer stops the compiler at a
+# static_assert naming what is missing (ocp/problem.h), and that error comes
+# first; case 0, the well-formed problem, and case 6, double-only functors
+# with their Jacobians (no Jets needed), compile.
+set(bad_problem_messages
+    "compiles"
+    "declares static constexpr int kNx, kNu and kNr"
+    "Dynamics must accept ceres::Jet for x, u and x_next"
+    "kNh > 0 needs: template <typename T> bool PathConstraint"
+    "an OCP problem needs: template <typename T> bool Residual"
+    "kNrN > 0 needs: template <typename T> bool TerminalResidual"
+    "compiles")
+set(bad_problem_case 0)
+foreach(message IN LISTS bad_problem_messages)
+  add_test(NAME compile_fail.bad_problem_${bad_problem_case}
+           COMMAND ${CMAKE_COMMAND} -DCXX=${CMAKE_CXX_COMPILER}
+                   "-DINCLUDES=${PROJECT_SOURCE_DIR}/lib/include;$<TARGET_PROPERTY:Eigen3::Eigen,INTERFACE_INCLUDE_DIRECTORIES>;$<TARGET_PROPERTY:Ceres::ceres,INTERFACE_INCLUDE_DIRECTORIES>"
+                   -DSOURCE=${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/bad_problems.cc
+                   -DCASE=${bad_problem_case} "-DMESSAGE=${message}"
+                   -P ${CMAKE_CURRENT_SOURCE_DIR}/compile_fail/expect_compile_error.cmake)
+  math(EXPR bad_problem_case "${bad_problem_case} + 1")
+endforeach()
+
 if(NMPC_WITH_IPOPT)
   add_executable(nmpc_ipopt_tests ipopt/ipopt_nmpc_test.cc ipopt/constraint_example_test.cc ipopt/ocp_ipopt_test.cc
                  ipopt/ocp_closed_loop_test.cc

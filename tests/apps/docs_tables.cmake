@@ -24,7 +24,7 @@ file == 1 && FNR > 1 {
 }
 # A table row: | controller | NN % | q1 | q2 | ... or (torque_limits.md)
 # | controller | q1 | q2 | ...
-file > 1 && /^\| [a-z_]+ \| / {
+file > 1 && /^\| [a-z0-9_]+ \| / {
   n = split($0, c, "|")
   for (i = 1; i <= n; i++) gsub(/^ +| +$/, "", c[i])
   if (c[3] ~ /^[0-9]+ %$/) {

@@ -247,7 +247,7 @@ TEST(OcpIpoptSafeCommand, ClippedSolutionOrFallbackOrTheShiftedStart) {
   const OcpSummary bad_p = held.Solve(Eigen::Vector2d(0.0, 0.0));
   EXPECT_EQ(bad_p.status, Status::kInvalidInput);
   EXPECT_STREQ(bad_p.message, "non-finite parameter");
-  EXPECT_EQ(bad_p.iterations, 0);
+  EXPECT_EQ(bad_p.evaluations, 0);  // Ipopt never ran
   EXPECT_EQ(held.command()[0], 8.0);
   held.SetParameter(7, Param1(0.5));
   EXPECT_EQ(held.Solve(Eigen::Vector2d(0.0, 0.0)).status, Status::kConverged);

@@ -44,6 +44,10 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
                                                 const typename OcpTraits<Problem>::Parameter& p,
                                                 double step = 1e-6) {
   using Traits = OcpTraits<Problem>;
+  static_assert(ocp_detail::HasDynamics<Problem, typename Traits::StageJet>::value &&
+                    ocp_detail::HasResidual<Problem, typename Traits::StageJet>::value,
+                "CheckOcpJacobians compares your Jacobians with the Jets of Dynamics and "
+                "Residual: write them as templates on the scalar T");
   using Ev = StageEvaluator<Problem>;
   constexpr int kNx = Traits::kNx, kNu = Traits::kNu, kNr = Traits::kNr;
   constexpr int kNh = Traits::kNh, kNrN = Traits::kNrN, kNhN = Traits::kNhN;

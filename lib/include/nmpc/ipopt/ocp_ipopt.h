@@ -37,7 +37,7 @@
 //   nmpc::OcpIpopt<Unicycle> solver(Unicycle{}, c, o);  // throws on bad set-up
 //   for (;;) {
 //     const nmpc::OcpSummary s = solver.Solve(x_measured);  // never throws
-//     apply(solver.input(0));
+//     apply(solver.command());
 //     solver.ShiftWarmStart();
 //   }
 //
@@ -600,6 +600,10 @@ class OcpIpopt {
   static constexpr int kNx = Traits::kNx, kNu = Traits::kNu, kNr = Traits::kNr,
                        kNrN = Traits::kNrN, kNh = Traits::kNh, kNhN = Traits::kNhN;
   static constexpr int kNw = kNx + kNu;  // variables of one stage
+  static_assert(ocp_detail::HasDynamics<Problem, SecondOrderJet<kNw>>::value &&
+                    ocp_detail::HasResidual<Problem, SecondOrderJet<kNw>>::value,
+                "OcpIpopt calls Dynamics and Residual with its second-order Jets (the exact "
+                "Hessian, OcpIpoptOptions::hessian): write them as templates on the scalar T");
   using State = typename Traits::State;
   using Input = typename Traits::Input;
   using Parameter = typename Traits::Parameter;

@@ -102,7 +102,7 @@ class OcpIpoptNmpc : public Controller<Model> {
     s.evaluations = r.evaluations;
     s.cost = 2.0 * r.cost;  // |r|^2, OcpNmpc's convention
     if (IsFailure(r.status)) return Fail(x, preview, tau, s);
-    *tau = solver_.input(0).cwiseMax(-limit_).cwiseMin(limit_);
+    *tau = solver_.command();  // u_0 clipped to the torque limits (the solver's input bounds)
     if (!tau->allFinite()) {
       s.status = Status::kSolverFailure;
       s.message = "Ipopt returned a non-finite torque";

@@ -101,45 +101,46 @@ template <class P>
 struct HasSizes<P, std::void_t<decltype(P::kNx), decltype(P::kNu), decltype(P::kNr)>>
     : std::true_type {};
 
-// Whether a member can be called with doubles (a readable check; a member
-// that accepts doubles but not Jets still fails later, in the Jet code).
-template <class P, class = void>
+// Whether a member can be called with scalars T (double, and the Jets the
+// solvers differentiate with): a readable check of the signature (the body
+// is not instantiated by it).
+template <class P, class T, class = void>
 struct HasDynamics : std::false_type {};
-template <class P>
-struct HasDynamics<P, std::void_t<decltype(std::declval<const P&>().Dynamics(
-                          std::declval<const double*>(), std::declval<const double*>(),
-                          std::declval<const double*>(), std::declval<double*>()))>>
+template <class P, class T>
+struct HasDynamics<P, T, std::void_t<decltype(std::declval<const P&>().Dynamics(
+                             std::declval<const T*>(), std::declval<const T*>(),
+                             std::declval<const double*>(), std::declval<T*>()))>>
     : std::true_type {};
 
-template <class P, class = void>
+template <class P, class T, class = void>
 struct HasResidual : std::false_type {};
-template <class P>
-struct HasResidual<P, std::void_t<decltype(std::declval<const P&>().Residual(
-                          std::declval<const double*>(), std::declval<const double*>(),
-                          std::declval<const double*>(), std::declval<double*>()))>>
+template <class P, class T>
+struct HasResidual<P, T, std::void_t<decltype(std::declval<const P&>().Residual(
+                             std::declval<const T*>(), std::declval<const T*>(),
+                             std::declval<const double*>(), std::declval<T*>()))>>
     : std::true_type {};
 
-template <class P, class = void>
+template <class P, class T, class = void>
 struct HasTerminalResidual : std::false_type {};
-template <class P>
-struct HasTerminalResidual<P, std::void_t<decltype(std::declval<const P&>().TerminalResidual(
-                                  std::declval<const double*>(), std::declval<const double*>(),
-                                  std::declval<double*>()))>> : std::true_type {};
+template <class P, class T>
+struct HasTerminalResidual<P, T, std::void_t<decltype(std::declval<const P&>().TerminalResidual(
+                                     std::declval<const T*>(), std::declval<const double*>(),
+                                     std::declval<T*>()))>> : std::true_type {};
 
-template <class P, class = void>
+template <class P, class T, class = void>
 struct HasPathConstraint : std::false_type {};
-template <class P>
-struct HasPathConstraint<P, std::void_t<decltype(std::declval<const P&>().PathConstraint(
-                                std::declval<const double*>(), std::declval<const double*>(),
-                                std::declval<const double*>(), std::declval<double*>()))>>
+template <class P, class T>
+struct HasPathConstraint<P, T, std::void_t<decltype(std::declval<const P&>().PathConstraint(
+                                   std::declval<const T*>(), std::declval<const T*>(),
+                                   std::declval<const double*>(), std::declval<T*>()))>>
     : std::true_type {};
 
-template <class P, class = void>
+template <class P, class T, class = void>
 struct HasTerminalConstraint : std::false_type {};
-template <class P>
-struct HasTerminalConstraint<P, std::void_t<decltype(std::declval<const P&>().TerminalConstraint(
-                                    std::declval<const double*>(), std::declval<const double*>(),
-                                    std::declval<double*>()))>> : std::true_type {};
+template <class P, class T>
+struct HasTerminalConstraint<P, T, std::void_t<decltype(std::declval<const P&>().TerminalConstraint(
+                                       std::declval<const T*>(), std::declval<const double*>(),
+                                       std::declval<T*>()))>> : std::true_type {};
 
 template <class P, class = void>
 struct HasDynamicsJacobian : std::false_type {};
@@ -178,25 +179,43 @@ struct OcpTraits {
   static_assert(kNx > 0 && kNu > 0 && kNr > 0, "an OCP problem needs kNx, kNu, kNr > 0");
   static_assert(kNrN >= 0 && kNp >= 0 && kNh >= 0 && kNhN >= 0,
                 "kNrN, kNp, kNh and kNhN must be >= 0");
-  static_assert(ocp_detail::HasDynamics<Problem>::value,
-                "an OCP problem needs: template <typename T> bool Dynamics(const T* x, "
-                "const T* u, const double* p, T* x_next) const");
-  static_assert(ocp_detail::HasResidual<Problem>::value,
-                "an OCP problem needs: template <typename T> bool Residual(const T* x, "
-                "const T* u, const double* p, T* r) const");
-  static_assert(kNrN == 0 || ocp_detail::HasTerminalResidual<Problem>::value,
-                "kNrN > 0 needs: template <typename T> bool TerminalResidual(const T* x, "
-                "const double* p, T* r) const");
-  static_assert(kNh == 0 || ocp_detail::HasPathConstraint<Problem>::value,
-                "kNh > 0 needs: template <typename T> bool PathConstraint(const T* x, "
-                "const T* u, const double* p, T* h) const");
-  static_assert(kNhN == 0 || ocp_detail::HasTerminalConstraint<Problem>::value,
-                "kNhN > 0 needs: template <typename T> bool TerminalConstraint(const T* x, "
-                "const double* p, T* h) const");
   static constexpr bool kHasDynamicsJacobian =
       ocp_detail::HasDynamicsJacobian<Problem>::value;
   static constexpr bool kHasResidualJacobian =
       ocp_detail::HasResidualJacobian<Problem>::value;
+  // The Jets of a stage: its state and input. The SQP calls Dynamics and
+  // Residual on them unless the problem gives their Jacobians
+  // (DynamicsJacobian, ResidualJacobian); the terminal residual and the
+  // constraints always.
+  using StageJet = ceres::Jet<double, (kNx > 0 ? kNx : 1) + (kNu > 0 ? kNu : 1)>;
+  static_assert(ocp_detail::HasDynamics<Problem, double>::value,
+                "an OCP problem needs: template <typename T> bool Dynamics(const T* x, "
+                "const T* u, const double* p, T* x_next) const");
+  static_assert(!ocp_detail::HasDynamics<Problem, double>::value || kHasDynamicsJacobian ||
+                    ocp_detail::HasDynamics<Problem, StageJet>::value,
+                "Dynamics must accept ceres::Jet for x, u and x_next (a template on the "
+                "scalar T; p stays const double*), or the problem must give "
+                "bool DynamicsJacobian(x, u, p, x_next, A, B) const");
+  static_assert(ocp_detail::HasResidual<Problem, double>::value,
+                "an OCP problem needs: template <typename T> bool Residual(const T* x, "
+                "const T* u, const double* p, T* r) const");
+  static_assert(!ocp_detail::HasResidual<Problem, double>::value || kHasResidualJacobian ||
+                    ocp_detail::HasResidual<Problem, StageJet>::value,
+                "Residual must accept ceres::Jet for x, u and r (a template on the scalar "
+                "T; p stays const double*), or the problem must give "
+                "bool ResidualJacobian(x, u, p, r, Jx, Ju) const");
+  static_assert(kNrN == 0 || (ocp_detail::HasTerminalResidual<Problem, double>::value &&
+                              ocp_detail::HasTerminalResidual<Problem, StageJet>::value),
+                "kNrN > 0 needs: template <typename T> bool TerminalResidual(const T* x, "
+                "const double* p, T* r) const");
+  static_assert(kNh == 0 || (ocp_detail::HasPathConstraint<Problem, double>::value &&
+                             ocp_detail::HasPathConstraint<Problem, StageJet>::value),
+                "kNh > 0 needs: template <typename T> bool PathConstraint(const T* x, "
+                "const T* u, const double* p, T* h) const");
+  static_assert(kNhN == 0 || (ocp_detail::HasTerminalConstraint<Problem, double>::value &&
+                              ocp_detail::HasTerminalConstraint<Problem, StageJet>::value),
+                "kNhN > 0 needs: template <typename T> bool TerminalConstraint(const T* x, "
+                "const double* p, T* h) const");
   static constexpr bool kConstantResidualJacobian =
       ocp_detail::ConstantResidualJacobian<Problem>::value;
 

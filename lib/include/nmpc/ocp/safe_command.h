@@ -5,8 +5,10 @@
 //   In order of preference: the user's fallback (OcpFallback), if set and it
 //   returns true with a finite input; else the plan's first input (the warm
 //   start the solve began from: the previous plan, shifted); else zero.
-//   Then clipped to the input bounds; an entry still not finite (a bound pair
-//   that excludes nothing finite) takes a finite bound, else 0.
+//   Then clipped to the hard input bounds (a soft input bound may be
+//   exceeded at its cost, in the plan and in the command alike). Finite:
+//   valid bounds (InequalityBound::IsValid) clip a finite input to a finite
+//   one.
 #ifndef NMPC_OCP_SAFE_COMMAND_H_
 #define NMPC_OCP_SAFE_COMMAND_H_
 
@@ -24,8 +26,8 @@ namespace nmpc {
 // false to decline. Must not throw.
 using OcpFallback = std::function<bool(const double* x, double* u)>;
 
-// The input bounds (enforced sides, margins applied; infinite where none),
-// and the clip.
+// The hard input bounds (enforced sides, margins applied; infinite where
+// none or soft), and the clip.
 template <int kNu>
 struct InputBox {
   using Input = Eigen::Matrix<double, kNu, 1>;
@@ -36,7 +38,7 @@ struct InputBox {
     InputBox box;
     for (int i = 0; i < kNu; ++i) {
       const InequalityBound& b = c.input()[i];
-      if (b.active()) {
+      if (b.active() && !b.soft) {
         box.lo[i] = b.enforced_lo();
         box.hi[i] = b.enforced_hi();
       }
@@ -53,12 +55,7 @@ struct InputBox {
       if (fallback(x0, out.data()) && out.allFinite()) u = out;
     }
     if (!u.allFinite()) u.setZero();
-    Input c = Clip(u);
-    for (int i = 0; i < kNu; ++i) {
-      if (!std::isfinite(c[i])) c[i] = std::isfinite(lo[i]) ? lo[i] : hi[i];
-      if (!std::isfinite(c[i])) c[i] = 0.0;
-    }
-    return c;
+    return Clip(u);
   }
 };
 

@@ -19,9 +19,11 @@
 //   auto run = nmpc::SimulateOcpLoop(&sqp, nmpc::PlantFromModel(CartPole{}, {0.05, 10}),
 //                                    nmpc::NoParameters(), x0, o);
 //
-// The solver is any with SetParameter, Solve, command() and ShiftWarmStart
-// (SqpSolver, OcpIpopt); one whose options() have real_time_iteration set
-// runs Prepare, then Feedback.
+// The solver is any with problem(), horizon(), SetParameter, Solve,
+// command() and ShiftWarmStart (SqpSolver, OcpIpopt); one whose options()
+// have real_time_iteration set runs Prepare, then Feedback. A step whose
+// source had no value leaves p_0 not finite in the solver (set it before
+// solving again outside the loop).
 //
 // If the problem declares `double dt() const` (its prediction step), the
 // loop checks that it equals the loop's period and throws
@@ -190,7 +192,10 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
       rec.summary = solver->Solve(x);
     }
     rec.u = solver->command();
-    if (!have) rec.summary.message = "the parameter source had no value for this step";
+    if (!have) {
+      rec.summary.status = Status::kInvalidInput;
+      rec.summary.message = "the parameter source had no value for this step";
+    }
     const auto stop = Clock::now();
     // The shift (and what a real-time feedback left of its step) is the
     // step's work too, done after the command is out.
