@@ -74,7 +74,7 @@ struct CartPoleSwingUp {
 
 struct Outcome {
   double upright_time = INFINITY;  // s, from when on |theta - pi| < 0.1 rad, |x| < 0.1 m
-  double max_travel = 0.0;         // m, largest |x| in closed loop (every substep)
+  double max_travel = 0.0;         // m, largest |x| in closed loop (the plant's, every substep)
   double max_force = 0.0;
   double median_ms = 0.0, max_ms = 0.0;
   int failures = 0;
@@ -84,7 +84,6 @@ template <class Run>
 Outcome Evaluate(const Run& run) {
   Outcome o;
   for (const auto& s : run.steps) {
-    o.max_travel = std::max(o.max_travel, std::abs(s.x[0]));
     o.max_force = std::max(o.max_force, std::abs(s.u[0]));
     const bool up = std::abs(s.x[1] - M_PI) < 0.1 && std::abs(s.x[0]) < 0.1;
     if (!up) {
@@ -184,7 +183,7 @@ int main() {
     travel = 0.0;
     const auto run = nmpc::SimulateOcpLoop(&sqp, plant, nmpc::NoParameters(), x0, loop);
     Outcome o = Evaluate(run);
-    o.max_travel = std::max(o.max_travel, travel);
+    o.max_travel = travel;  // the samples are among the substeps
     std::printf("%-22s %10.2f %10.4f %9.3f %10.3f %9.3f %8d\n", c.name, o.upright_time,
                 o.max_travel, o.max_force, o.median_ms, o.max_ms, o.failures);
     // Without the track limit the swing-up runs past 1 m: the limit binds.

@@ -106,7 +106,7 @@ std::vector<OcpJacobianEntry> CheckOcpJacobians(const Problem& problem,
   // A hand-written Jacobian (dx, du) and its value against the Jets of the
   // functor fn itself (rows outputs), as `<name>_jet_vs_analytic_x`, `_u`
   // and `_value` (the solvers take values from both paths: they must agree).
-  using Jet [[maybe_unused]] = ceres::Jet<double, kNx + kNu>;
+  using Jet [[maybe_unused]] = typename Traits::StageJet;
   [[maybe_unused]] auto jet_vs_analytic = [&](const std::string& name, auto rows,
                                               const Eigen::MatrixXd& value, const Eigen::MatrixXd& dx,
                                               const Eigen::MatrixXd& du, auto&& fn) {

@@ -566,8 +566,8 @@ struct OcpIpoptOptions {
   // The command after a failed solve (command()), as SqpOptions::fallback:
   // if set and it returns true with a finite input, that input; otherwise
   // the first input of the start the solve began from (the previous
-  // solution, shifted, or the user's guess); clipped to the input bounds
-  // (safe_command.h). Called with the measured state; must not throw.
+  // solution, shifted, or the user's guess); clipped to the hard input
+  // bounds (safe_command.h). Called with the measured state; must not throw.
   OcpFallback fallback;
 
   bool IsValid(std::string* why) const {
@@ -624,8 +624,7 @@ class OcpIpopt {
     states_.assign(N + 1, State::Zero());
     inputs_.assign(N, Input::Zero());
     multipliers_.Resize(N);
-    nonfinite_.assign(N + 1, 0);
-    command_ = input_box_.SafeCommand(Input::Zero(), nullptr, nullptr);
+    command_ = input_box_.Clip(Input::Zero());
   }
   OcpIpopt(const OcpIpopt&) = delete;
   OcpIpopt& operator=(const OcpIpopt&) = delete;
@@ -642,9 +641,6 @@ class OcpIpopt {
                               " outside 0 .. " + std::to_string(options_.horizon));
     }
     nlp_->SetParameter(stage, p);
-    const bool bad = !p.allFinite();
-    if (bad != static_cast<bool>(nonfinite_[stage])) nonfinite_count_ += bad ? 1 : -1;
-    nonfinite_[stage] = bad;
   }
 
   // The start of the next solve: x_0 .. x_N and u_0 .. u_{N-1} (x_0 is then
@@ -692,7 +688,7 @@ class OcpIpopt {
       command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
       return s;
     }
-    if (nonfinite_count_ > 0) {
+    if (!nlp_->ParametersFinite()) {
       s.status = Status::kInvalidInput;
       s.message = "non-finite parameter";
       command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
@@ -724,7 +720,12 @@ class OcpIpopt {
       s.complementarity = r.complementarity;
       nlp_->Residuals(w_, &s.equality, &s.inequality, &s.max_soft_violation);
       command_ = input_box_.Clip(inputs_[0]);
-    } else {
+    }
+    if (!IsFailure(s.status) && !command_.allFinite()) {
+      s.status = Status::kSolverFailure;
+      s.message = "Ipopt returned a non-finite input";
+    }
+    if (IsFailure(s.status)) {
       if (SimulatesStates()) states_stale_ = true;  // simulated from x0 when asked
       command_ = input_box_.SafeCommand(inputs_[0], options_.fallback, x0.data());
     }
@@ -751,7 +752,7 @@ class OcpIpopt {
   }
   const Input& input(int k) const { return inputs_.at(k); }
   // What to apply after the last solve: u_0 of the solution clipped to the
-  // input bounds (Ipopt may relax a bound by its bound_relax_factor), or
+  // hard input bounds (Ipopt may relax a bound by its bound_relax_factor), or
   // after a failure (IsFailure) the safe command (OcpIpoptOptions::
   // fallback). Always finite; before any solve, zero clipped to the bounds.
   const Input& command() const { return command_; }
@@ -1174,6 +1175,12 @@ class OcpIpopt {
 
     int evaluations() const { return evaluations_; }
     double evaluation_time() const { return evaluation_time_; }
+    bool ParametersFinite() const {
+      for (const Parameter& p : parameters_) {
+        if (!p.allFinite()) return false;
+      }
+      return true;
+    }
     void ResetCounters() {
       evaluations_ = 0;
       evaluation_time_ = 0.0;
@@ -1193,6 +1200,7 @@ class OcpIpopt {
 
     RowSet rows_;
     SparseNlpStructure s_;
+    std::vector<Parameter> parameters_;  // p_0 .. p_N, set by SetParameter
     // Where each variable and row of the shifted start comes from: the same
     // quantity one stage later, or itself at the last stage.
     std::vector<int> column_source_, row_source_;
@@ -1210,7 +1218,7 @@ class OcpIpopt {
 
   // Multiple shooting: x_k and u_k are variables, the defects equalities.
   class MultipleShooting : public Nlp {
-    using Nlp::column_source_, Nlp::row_source_, Nlp::rows_, Nlp::s_;
+    using Nlp::column_source_, Nlp::row_source_, Nlp::parameters_, Nlp::rows_, Nlp::s_;
 
    public:
     using Jet2 = SecondOrderJet<kNw>;
@@ -1590,7 +1598,6 @@ class OcpIpopt {
     Evaluator eval_;
     int N_;
     bool exact_;
-    std::vector<Parameter> parameters_;
     int n_primal_ = 0, n_ = 0, m_ = 0;
     std::vector<int> defect_row_;
 
@@ -1619,7 +1626,7 @@ class OcpIpopt {
   // bounds too) is a row, dense in the inputs before it. Gauss-Newton
   // Hessian sum G_k' G_k (dense, N kNu square).
   class Condensed : public Nlp {
-    using Nlp::column_source_, Nlp::row_source_, Nlp::rows_, Nlp::s_;
+    using Nlp::column_source_, Nlp::row_source_, Nlp::parameters_, Nlp::rows_, Nlp::s_;
 
    public:
     const Problem& problem() const override { return eval_.problem(); }
@@ -1943,7 +1950,6 @@ class OcpIpopt {
     int N_, nu_all_;
     bool dynamics_multipliers_;  // OcpIpoptOptions'
     int n_ = 0, m_ = 0;
-    std::vector<Parameter> parameters_;
     State x0_ = State::Zero();
 
     PointCache cache_;  // Prepare's
@@ -1977,8 +1983,6 @@ class OcpIpopt {
   StageMultipliers multipliers_;
   InputBox<kNu> input_box_;
   Input command_;
-  std::vector<char> nonfinite_;  // per stage: its parameter is not finite
-  int nonfinite_count_ = 0;
 };
 
 }  // namespace nmpc

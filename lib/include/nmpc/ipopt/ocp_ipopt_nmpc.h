@@ -102,12 +102,9 @@ class OcpIpoptNmpc : public Controller<Model> {
     s.evaluations = r.evaluations;
     s.cost = 2.0 * r.cost;  // |r|^2, OcpNmpc's convention
     if (IsFailure(r.status)) return Fail(x, preview, tau, s);
-    *tau = solver_.command();  // u_0 clipped to the torque limits (the solver's input bounds)
-    if (!tau->allFinite()) {
-      s.status = Status::kSolverFailure;
-      s.message = "Ipopt returned a non-finite torque";
-      return Fail(x, preview, tau, s);
-    }
+    // u_0 clipped to the torque limits (the solver's input bounds), finite
+    // whenever the status is not a failure.
+    *tau = solver_.command();
     zeta_ += preview[0].q - x.template head<kNq>();
     previous_ = *tau;
     has_previous_ = true;

@@ -172,7 +172,7 @@ struct SqpOptions {
   // reads no clock and leaves the times 0. Default true.
   bool measure_time = true;
   // The command after a failed solve: if set and it returns true with a
-  // finite input u[0 .. kNu), that input (clipped to the input bounds);
+  // finite input u[0 .. kNu), that input (clipped to the hard input bounds);
   // otherwise the warm start's first input (the previous plan shifted),
   // clipped (safe_command.h). Called with the measured state x[0 .. kNx);
   // must not throw.

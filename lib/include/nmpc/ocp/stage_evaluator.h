@@ -50,7 +50,7 @@ class StageEvaluator {
   using PathU = Eigen::Matrix<double, kNhs, kNu>;
   using Terminal = Eigen::Matrix<double, kNhNs, 1>;
   using TerminalX = Eigen::Matrix<double, kNhNs, kNx>;
-  using Jet = ceres::Jet<double, kNx + kNu>;
+  using Jet = typename Traits::StageJet;  // the Jets of a stage: x and u
 
   explicit StageEvaluator(const Problem& problem) : problem_(problem) {}
   const Problem& problem() const { return problem_; }

@@ -123,6 +123,22 @@ struct HasRealTimeIteration : std::false_type {};
 template <class S>
 struct HasRealTimeIteration<S, std::void_t<decltype(std::declval<const S&>().options().real_time_iteration)>>
     : std::true_type {};
+
+// One solve at the measured x: Prepare, then Feedback for a real-time
+// iteration, else Solve; *measured is when the state is known.
+template <class Solver>
+OcpSummary SolveAt(Solver* solver, const typename Solver::State& x,
+                   std::chrono::steady_clock::time_point* measured) {
+  if constexpr (HasRealTimeIteration<Solver>::value) {
+    if (solver->options().real_time_iteration) {
+      solver->Prepare();
+      *measured = std::chrono::steady_clock::now();
+      return solver->Feedback(x);
+    }
+  }
+  *measured = std::chrono::steady_clock::now();
+  return solver->Solve(x);
+}
 }  // namespace ocp_detail
 
 template <class Solver, class Plant, class Parameters>
@@ -156,10 +172,6 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
   typename Solver::Parameter p;
   State x = x0, next;
   int n = 0;
-  bool rti = false;
-  if constexpr (ocp_detail::HasRealTimeIteration<Solver>::value) {
-    rti = solver->options().real_time_iteration;
-  }
   for (int k = 0; k < options.steps; ++k) {
     const double t = k * options.dt;
     auto& rec = out.steps[n++];
@@ -178,19 +190,7 @@ OcpLoopResult<typename Solver::State, typename Solver::Input> SimulateOcpLoop(
       solver->SetParameter(0, bad);
     }
     Clock::time_point measured;
-    bool solved = false;
-    if constexpr (ocp_detail::HasRealTimeIteration<Solver>::value) {
-      if (rti) {
-        solver->Prepare();
-        measured = Clock::now();
-        rec.summary = solver->Feedback(x);
-        solved = true;
-      }
-    }
-    if (!solved) {
-      measured = Clock::now();
-      rec.summary = solver->Solve(x);
-    }
+    rec.summary = ocp_detail::SolveAt(solver, x, &measured);
     rec.u = solver->command();
     if (!have) {
       rec.summary.status = Status::kInvalidInput;
